@@ -1,0 +1,161 @@
+"""ARKit's 91-joint body skeleton: names, parents, the solved joints, the body subset,
+and an approximate neutral T-pose for synthetic takes.
+
+Facts and their sources: ``docs/arkit.md`` (from the project's FACTS file).
+"""
+
+from __future__ import annotations
+
+import json
+from functools import lru_cache
+from importlib import resources
+
+import numpy as np
+
+from ..transforms import compose, rigid_inverse
+
+
+@lru_cache(maxsize=1)
+def _definition() -> dict:
+    return json.loads(resources.files(__package__).joinpath("joints.json").read_text())
+
+
+def joint_names() -> list[str]:
+    """The 91 joint names in ARSkeletonDefinition.defaultBody3D order."""
+    return list(_definition()["names"])
+
+
+def joint_parents() -> np.ndarray:
+    """(91,) parent index of each joint, -1 for ``root``."""
+    return np.asarray(_definition()["parents"], dtype=np.int64)
+
+
+# The joints ARKit actually solves (arfoundation-samples issue 1040); the rest keep a
+# fixed transform relative to their parent.
+SOLVED_JOINTS = (
+    ["root"]
+    + [f"{s}_{j}_joint" for s in ("left", "right") for j in ("upLeg", "leg")]
+    + [f"spine_{k}_joint" for k in range(1, 8)]
+    + [f"{s}_{j}_joint" for s in ("left", "right") for j in ("shoulder_1", "arm", "forearm")]
+    + [f"neck_{k}_joint" for k in range(1, 5)]
+)
+
+# `--joints body`: the solved joints, the chain that reaches them, and the rigid
+# extremities (feet, toes, hands, head) that make a usable figure; fingers and face
+# are dropped. Leaves get End Sites at the child named in BODY_END_SITES.
+BODY_JOINTS = (
+    ["root", "hips_joint"]
+    + [f"{s}_{j}_joint" for s in ("left", "right") for j in ("upLeg", "leg", "foot", "toes")]
+    + [f"spine_{k}_joint" for k in range(1, 8)]
+    + [f"{s}_{j}_joint" for s in ("left", "right") for j in ("shoulder_1", "arm", "forearm", "hand")]
+    + [f"neck_{k}_joint" for k in range(1, 5)]
+    + ["head_joint"]
+)
+BODY_END_SITES = {
+    "left_toes_joint": "left_toesEnd_joint",
+    "right_toes_joint": "right_toesEnd_joint",
+    "left_hand_joint": "left_handMidEnd_joint",
+    "right_hand_joint": "right_handMidEnd_joint",
+}
+HEAD_TOP = 0.12  # metres above head_joint: the End Site of the head in `body`
+
+FOOT_JOINTS = [f"{s}_{j}_joint" for s in ("left", "right") for j in ("foot", "toes", "toesEnd")]
+
+
+def _left_offsets() -> dict[str, tuple[str, tuple[float, float, float]]]:
+    """Joint -> (parent, offset) for the midline and the left side, metres, model space
+    of the T-pose (+X is the character's left, +Y up, +Z forward)."""
+    o: dict[str, tuple[str, tuple[float, float, float]]] = {"hips_joint": ("root", (0.0, 0.0, 0.0))}
+    # legs: the seed report's exported offsets (FACTS.md)
+    o["left_upLeg_joint"] = ("hips_joint", (0.100540, -0.024969, 0.001188))
+    o["left_leg_joint"] = ("left_upLeg_joint", (-0.000063, -0.418794, 0.044015))
+    o["left_foot_joint"] = ("left_leg_joint", (0.000056, -0.451676, -0.071544))
+    o["left_toes_joint"] = ("left_foot_joint", (-0.000148, -0.057876, 0.137335))
+    o["left_toesEnd_joint"] = ("left_toes_joint", (-0.000064, -0.001059, 0.060651))
+    prev = "hips_joint"
+    for k in range(1, 8):  # spine_7 ~0.36 m above the hips
+        o[f"spine_{k}_joint"] = (prev, (0.0, 0.0521, -0.002 if k < 4 else 0.002))
+        prev = f"spine_{k}_joint"
+    # shoulders and arms: bone lengths measured on a real capture (FACTS.md)
+    o["left_shoulder_1_joint"] = ("spine_7_joint", (0.08935, 0.1124, 0.0))
+    o["left_arm_joint"] = ("left_shoulder_1_joint", (0.1450, 0.0, 0.0))
+    o["left_forearm_joint"] = ("left_arm_joint", (0.2660, 0.0, 0.0))
+    o["left_hand_joint"] = ("left_forearm_joint", (0.2680, 0.0, 0.0))
+    for finger, z in (("Index", 0.025), ("Mid", 0.005), ("Ring", -0.013), ("Pinky", -0.03)):
+        o[f"left_hand{finger}Start_joint"] = ("left_hand_joint", (0.03, 0.0, z))
+        o[f"left_hand{finger}_1_joint"] = (f"left_hand{finger}Start_joint", (0.06, 0.0, z * 0.2))
+        o[f"left_hand{finger}_2_joint"] = (f"left_hand{finger}_1_joint", (0.04, 0.0, 0.0))
+        o[f"left_hand{finger}_3_joint"] = (f"left_hand{finger}_2_joint", (0.025, 0.0, 0.0))
+        o[f"left_hand{finger}End_joint"] = (f"left_hand{finger}_3_joint", (0.02, 0.0, 0.0))
+    o["left_handThumbStart_joint"] = ("left_hand_joint", (0.015, -0.01, 0.025))
+    o["left_handThumb_1_joint"] = ("left_handThumbStart_joint", (0.03, -0.005, 0.02))
+    o["left_handThumb_2_joint"] = ("left_handThumb_1_joint", (0.03, 0.0, 0.01))
+    o["left_handThumbEnd_joint"] = ("left_handThumb_2_joint", (0.025, 0.0, 0.005))
+    o["neck_1_joint"] = ("spine_7_joint", (0.0, 0.1342, 0.0))
+    for k in range(2, 5):
+        o[f"neck_{k}_joint"] = (f"neck_{k - 1}_joint", (0.0, 0.03, 0.004))
+    o["head_joint"] = ("neck_4_joint", (0.0, 0.03, 0.0))
+    o["jaw_joint"] = ("head_joint", (0.0, -0.02, 0.04))
+    o["chin_joint"] = ("jaw_joint", (0.0, -0.03, 0.05))
+    o["left_eye_joint"] = ("head_joint", (0.032, 0.07, 0.085))
+    o["left_eyeLowerLid_joint"] = ("left_eye_joint", (0.0, -0.01, 0.005))
+    o["left_eyeUpperLid_joint"] = ("left_eye_joint", (0.0, 0.01, 0.005))
+    o["left_eyeball_joint"] = ("left_eye_joint", (0.0, 0.0, -0.01))
+    o["nose_joint"] = ("head_joint", (0.0, 0.035, 0.11))
+    return o
+
+
+# The child a joint's X axis points at in the approximate neutral pose.
+_MAIN_CHILD = {"hips_joint": "spine_1_joint", "spine_7_joint": "neck_1_joint", "head_joint": None}
+
+
+def approximate_neutral_local(scale: float = 1.0) -> np.ndarray:
+    """(91, 4, 4) approximate neutralBodySkeleton3D.jointLocalTransforms, metres.
+
+    A T-pose built from the figures in FACTS.md (leg offsets, measured bone lengths;
+    other joints estimated). Each joint's X axis points along its bone, as on the
+    device, so the rest orientations are not the identity. For synthetic takes only:
+    real takes carry the device's own neutral skeleton.
+    """
+    names = joint_names()
+    parents = joint_parents()
+    table = _left_offsets()
+    pos = np.zeros((len(names), 3))
+    for j, name in enumerate(names):
+        if j == 0:
+            continue
+        key = name.replace("right_", "left_")
+        parent_name, off = table[key]
+        off = np.array(off) * scale
+        if name.startswith("right_"):
+            off[0] = -off[0]
+        assert names[parents[j]] == parent_name.replace("left_", "right_") if name.startswith("right_") else parent_name
+        pos[j] = pos[parents[j]] + off
+    rot = np.tile(np.eye(3), (len(names), 1, 1))
+    for j, name in enumerate(names):
+        if j == 0:
+            continue
+        kids = [c for c in range(len(names)) if parents[c] == j]
+        main = _MAIN_CHILD.get(name.replace("right_", "left_"), "")
+        if main is None:
+            direction = np.array([0.0, 1.0, 0.0])
+        elif kids:
+            if main:
+                kid = names.index(main.replace("left_", "right_") if name.startswith("right_") else main)
+            elif any("MidStart" in names[c] for c in kids):
+                kid = next(c for c in kids if "MidStart" in names[c])
+            else:
+                kid = kids[0]
+            direction = pos[kid] - pos[j]
+        else:
+            rot[j] = rot[parents[j]]
+            continue
+        x = direction / np.linalg.norm(direction)
+        ref = np.array([0.0, 0.0, 1.0]) if abs(x[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        y = np.cross(ref, x)
+        y /= np.linalg.norm(y)
+        rot[j] = np.stack([x, y, np.cross(x, y)], axis=1)
+    model = compose(rot, pos)
+    local = model.copy()
+    local[1:] = rigid_inverse(model[parents[1:]]) @ model[1:]
+    return local

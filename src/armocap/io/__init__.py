@@ -1,0 +1,1 @@
+"""Readers and writers, one module per format; ``formats`` picks one by file name."""

@@ -1,0 +1,402 @@
+"""BVH (Biovision Hierarchy) reading and writing, vectorized over frames and joints.
+
+Conventions, as Blender's importer, three.js's BVHLoader and MotionBuilder read them:
+- rotation channels are intrinsic in the order they are listed: ``Zrotation
+  Xrotation Yrotation`` means R = Rz @ Rx @ Ry (column vectors), in degrees;
+- a joint's position channels replace its OFFSET (files that put position channels
+  on every joint, such as Bandai Namco's, repeat the offset in them);
+- rest frames are world-aligned: zero on every rotation channel is the rest pose;
+- an End Site closes every leaf.
+Files carry no unit: the reader scales to metres (``units``), the writer from them.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from ..errors import ArmocapError
+from ..euler import ROTATION_ORDERS, euler_to_quats, quats_to_euler
+from ..motion import Motion
+from ..skeleton import Skeleton
+from .atomic import atomic_write
+from .numtext import format_rows
+
+# metres per file unit
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "cmu": 0.056444}
+
+
+@dataclass
+class _Joint:
+    name: str
+    parent: int
+    offset: list[float]
+    channels: list[str]
+    end_site: list[float] | None = None
+
+
+_TOKEN = re.compile(rb"\S+")
+
+
+def _parse_hierarchy(text: bytes, path: str) -> tuple[list[_Joint], int]:
+    """Parse up to MOTION. Returns the joints in file order and the offset of MOTION."""
+    joints: list[_Joint] = []
+    stack: list[int] = []  # joint indices; -2 marks an End Site block
+    pending: tuple[str, int] | None = None
+    tokens = _TOKEN.finditer(text)
+    line_of = lambda pos: _line_at(text, pos)  # noqa: E731  (errors only)
+
+    def need(kind: str, pos: int) -> bytes:
+        try:
+            return next(tokens).group()
+        except StopIteration:
+            raise ArmocapError(f"file ends inside the HIERARCHY, expected {kind}", path, f"line {line_of(pos)}")
+
+    def number(pos: int) -> float:
+        tok = need("a number", pos)
+        try:
+            return float(tok)
+        except ValueError:
+            raise ArmocapError(f"expected a number, found {tok.decode(errors='replace')!r}", path, f"line {line_of(pos)}")
+
+    first = next(tokens, None)
+    if first is None or first.group().upper() != b"HIERARCHY":
+        raise ArmocapError("not a BVH file: it does not start with HIERARCHY", path, "line 1")
+    for m in tokens:
+        tok, pos = m.group(), m.start()
+        word = tok.upper()
+        if word in (b"ROOT", b"JOINT"):
+            if (word == b"ROOT") != (not stack):
+                raise ArmocapError(f"unexpected {tok.decode()}", path, f"line {line_of(pos)}")
+            if stack and stack[-1] == -2:
+                raise ArmocapError("a JOINT inside an End Site", path, f"line {line_of(pos)}")
+            if word == b"ROOT" and joints:
+                raise ArmocapError("more than one ROOT: only one skeleton per file is read", path, f"line {line_of(pos)}")
+            name = need("a joint name", pos).decode(errors="replace")
+            pending = (name, stack[-1] if stack else -1)
+        elif word == b"END":
+            need("Site", pos)
+            if not stack or stack[-1] < 0:
+                raise ArmocapError("End Site outside a joint", path, f"line {line_of(pos)}")
+            pending = ("", -2)
+        elif tok == b"{":
+            if pending is None:
+                raise ArmocapError("'{' without a joint", path, f"line {line_of(pos)}")
+            name, parent = pending
+            pending = None
+            if parent == -2:
+                stack.append(-2)
+            else:
+                joints.append(_Joint(name, parent, [0.0, 0.0, 0.0], []))
+                stack.append(len(joints) - 1)
+        elif tok == b"}":
+            if not stack:
+                raise ArmocapError("unbalanced '}'", path, f"line {line_of(pos)}")
+            stack.pop()
+        elif word == b"OFFSET":
+            if not stack:
+                raise ArmocapError("OFFSET outside a joint", path, f"line {line_of(pos)}")
+            off = [number(pos) for _ in range(3)]
+            if stack[-1] == -2:
+                joints[stack[-2]].end_site = off
+            else:
+                joints[stack[-1]].offset = off
+        elif word == b"CHANNELS":
+            if not stack or stack[-1] < 0:
+                raise ArmocapError("CHANNELS outside a joint", path, f"line {line_of(pos)}")
+            count_tok = need("a channel count", pos)
+            try:
+                count = int(count_tok)
+            except ValueError:
+                raise ArmocapError(f"bad channel count {count_tok.decode(errors='replace')!r}", path, f"line {line_of(pos)}")
+            chans = [need("a channel name", pos).decode(errors="replace") for _ in range(count)]
+            joint = joints[stack[-1]]
+            _check_channels(chans, joint.name, path, lambda: line_of(pos))
+            joint.channels = chans
+        elif word == b"MOTION":
+            if stack:
+                raise ArmocapError("MOTION before the HIERARCHY is closed (missing '}')", path, f"line {line_of(pos)}")
+            if not joints:
+                raise ArmocapError("the HIERARCHY has no joints", path, f"line {line_of(pos)}")
+            return joints, m.end()
+        else:
+            raise ArmocapError(f"unexpected {tok.decode(errors='replace')!r} in the HIERARCHY", path, f"line {line_of(pos)}")
+    raise ArmocapError("no MOTION section", path, f"line {line_of(len(text))}")
+
+
+_CHANNEL_NAMES = {f"{a}{k}" for a in "XYZ" for k in ("position", "rotation")}
+
+
+def _check_channels(chans: list[str], joint: str, path: str, line: Callable[[], int]) -> None:
+    canon = [c[0].upper() + c[1:].lower() for c in chans]
+    for c, orig in zip(canon, chans):
+        if c not in _CHANNEL_NAMES:
+            raise ArmocapError(f"unknown channel {orig!r} on joint {joint}", path, f"line {line()}")
+    rot = [c for c in canon if c.endswith("rotation")]
+    pos = [c for c in canon if c.endswith("position")]
+    if len(set(canon)) != len(canon) or len(rot) not in (0, 3) or len(pos) not in (0, 3):
+        raise ArmocapError(
+            f"joint {joint} has channels {' '.join(chans)}; expected 0 or 3 rotations and 0 or 3 positions",
+            path,
+            f"line {line()}",
+        )
+
+
+def _line_at(text: bytes, pos: int) -> int:
+    return text.count(b"\n", 0, pos) + 1
+
+
+def _parse_header_line(text: bytes, start: int, key: bytes, path: str) -> tuple[bytes, int]:
+    m = re.compile(rb"\s*" + key + rb"\s*:?\s*(\S+)", re.IGNORECASE).match(text, start)
+    if not m:
+        line = _line_at(text, start)
+        raise ArmocapError(f"expected '{key.decode()}' after MOTION", path, f"line {line}")
+    return m.group(1), m.end()
+
+
+def guess_units(rest_height: float) -> str:
+    """The unit a BVH most likely uses, from the rest-pose height of its skeleton in file
+    units: metres for 0.3-3, CMU's cgspeed unit (0.056444 m) for 8-40, centimetres for
+    30-300 ... The guess is reported; pass ``units`` to override it."""
+    if rest_height <= 3.0:
+        return "m"
+    if rest_height <= 40.0:
+        return "cmu"
+    if rest_height <= 400.0:
+        return "cm"
+    return "mm"
+
+
+def read_bvh(path: str | os.PathLike, units: str | float | None = None) -> Motion:
+    """Read a BVH file into a Motion (metres, world-aligned rest frames).
+
+    Args:
+        path: the file.
+        units: file unit: a key of ``UNITS`` ("m", "cm", "mm", "in", "cmu") or metres
+            per unit; None guesses from the skeleton's size (see ``guess_units``).
+
+    Returns:
+        Motion with joints in file order; ``rotation_order`` is the file's order when
+        every joint uses the same one; ``info["units"]`` the unit used.
+    """
+    path = os.fspath(path)
+    try:
+        with open(path, "rb") as f:
+            text = f.read()
+    except OSError as e:
+        raise ArmocapError(f"cannot read: {e.strerror}", path)
+    joints, pos = _parse_hierarchy(text, path)
+    frames_tok, pos = _parse_header_line(text, pos, rb"Frames", path)
+    time_tok, pos = _parse_header_line(text, pos, rb"Frame\s+Time", path)
+    try:
+        n_frames = int(frames_tok)
+        frame_time = float(time_tok)
+    except ValueError:
+        raise ArmocapError("bad 'Frames' or 'Frame Time' value", path, f"line {_line_at(text, pos)}")
+    if n_frames < 0 or not np.isfinite(frame_time) or frame_time <= 0:
+        raise ArmocapError("'Frames' must be >= 0 and 'Frame Time' positive", path, f"line {_line_at(text, pos)}")
+    n_channels = sum(len(j.channels) for j in joints)
+    body = text[pos:]
+    data = _parse_numbers(body, path, _line_at(text, pos), n_channels)
+    expected = n_frames * n_channels
+    if data.size != expected:
+        first_line = _line_at(text, pos)
+        have = data.size // n_channels if n_channels else 0
+        raise ArmocapError(
+            f"MOTION holds {data.size} numbers, but {n_frames} frames of {n_channels} channels need {expected}"
+            + (f" (the data ends in frame {have})" if data.size < expected else ""),
+            path,
+            f"line {first_line + 1 + min(have, n_frames)}",
+        )
+    data = data.reshape(n_frames, n_channels)
+
+    names = [j.name for j in joints]
+    parents = np.array([j.parent for j in joints])
+    offsets = np.array([j.offset for j in joints], dtype=np.float64)
+    rest = np.zeros_like(offsets)
+    for k in range(1, len(joints)):
+        rest[k] = rest[parents[k]] + offsets[k]
+    ends = {k: np.array(j.end_site) for k, j in enumerate(joints) if j.end_site is not None}
+    tips = np.concatenate([rest, np.array([rest[k] + e for k, e in ends.items()]).reshape(-1, 3)])
+    if units is None:
+        unit_name = guess_units(float(np.ptp(tips[:, 1])) if len(tips) else 1.0)
+        scale = UNITS[unit_name]
+    elif isinstance(units, str):
+        if units not in UNITS:
+            raise ArmocapError(f"unknown unit {units!r}; use one of {', '.join(UNITS)} or a number", path)
+        unit_name, scale = units, UNITS[units]
+    else:
+        unit_name, scale = f"{units} m", float(units)
+
+    rotations = np.zeros((n_frames, len(joints), 4))
+    rotations[..., 3] = 1.0
+    translations = np.broadcast_to(offsets, (n_frames, len(joints), 3)).copy()
+    has_pos = np.zeros(len(joints), bool)
+    by_order: dict[str, tuple[list[int], list[list[int]]]] = {}
+    col = 0
+    for k, j in enumerate(joints):
+        letters = [c[0].upper() for c in j.channels]
+        kinds = [c[1:].lower() for c in j.channels]
+        pos_cols = [col + i for i, kind in enumerate(kinds) if kind == "position"]
+        rot_cols = [col + i for i, kind in enumerate(kinds) if kind == "rotation"]
+        if pos_cols:
+            has_pos[k] = True
+            axis_of = [letters[i - col] for i in pos_cols]
+            translations[:, k] = data[:, [pos_cols[axis_of.index(a)] for a in "XYZ"]]
+        if rot_cols:
+            order = "".join(letters[i - col] for i in rot_cols)
+            by_order.setdefault(order, ([], []))
+            by_order[order][0].append(k)
+            by_order[order][1].append(rot_cols)
+        col += len(j.channels)
+    for order, (ks, cols) in by_order.items():
+        angles = data[:, np.array(cols)]  # (F, n, 3)
+        rotations[:, ks] = euler_to_quats(angles, order)
+    translations *= scale
+    skeleton = Skeleton(names, parents, offsets * scale, {k: e * scale for k, e in ends.items()})
+    orders = list(by_order)
+    return Motion(
+        skeleton=skeleton,
+        fps=1.0 / frame_time,
+        rotations=rotations,
+        translations=translations,
+        position_channels=has_pos,
+        rotation_order=orders[0] if len(orders) == 1 else None,
+        info={"units": unit_name, "frame_time": frame_time, "source": path},
+    )
+
+
+def _parse_numbers(body: bytes, path: str, first_line: int, n_channels: int) -> np.ndarray:
+    """All numbers in the MOTION data; a bad token is reported by line and frame."""
+    try:
+        return np.fromstring(body, dtype=np.float64, sep=" ")  # C speed; also splits on newlines
+    except ValueError:
+        pass
+    for i, line in enumerate(body.split(b"\n")):
+        for tok in line.split():
+            try:
+                float(tok)
+            except ValueError:
+                frame = i - 1  # body starts with the rest of the Frame Time line
+                raise ArmocapError(
+                    f"not a number: {tok[:40].decode(errors='replace')!r}",
+                    path,
+                    f"line {first_line + i}, frame {frame}",
+                )
+    raise ArmocapError("unreadable MOTION data", path, f"line {first_line}")
+
+
+def _dfs_order(parents: np.ndarray) -> list[int]:
+    children: dict[int, list[int]] = {}
+    for j, p in enumerate(parents):
+        children.setdefault(int(p), []).append(j)
+    order: list[int] = []
+    stack = list(reversed(children.get(-1, [])))
+    while stack:
+        j = stack.pop()
+        order.append(j)
+        stack.extend(reversed(children.get(j, [])))
+    return order
+
+
+def _fmt(v: float) -> str:
+    return f"{v + 0.0:.6f}"
+
+
+def bvh_text_header(motion: Motion, order: str, scale: float) -> tuple[str, list[int]]:
+    """The HIERARCHY and MOTION header lines, and the joints in the file's order."""
+    sk = motion.skeleton
+    order_idx = _dfs_order(sk.parents)
+    rot = " ".join(f"{a}rotation" for a in order)
+    depth = {}
+    lines = ["HIERARCHY"]
+    open_stack: list[int] = []
+    children = {j: sk.children(j) for j in range(sk.n_joints)}
+    for j in order_idx:
+        p = int(sk.parents[j])
+        while open_stack and open_stack[-1] != p:
+            lines.append("\t" * depth[open_stack.pop()] + "}")
+        d = depth[j] = len(open_stack)
+        ind = "\t" * d
+        lines.append(f"{ind}{'ROOT' if p < 0 else 'JOINT'} {sk.names[j]}")
+        lines.append(ind + "{")
+        off = sk.offsets[j] * scale if p >= 0 else np.zeros(3)
+        lines.append(f"{ind}\tOFFSET {' '.join(_fmt(v) for v in off)}")
+        if motion.position_channels[j]:
+            lines.append(f"{ind}\tCHANNELS 6 Xposition Yposition Zposition {rot}")
+        else:
+            lines.append(f"{ind}\tCHANNELS 3 {rot}")
+        if not children[j]:
+            end = sk.end_sites.get(j)
+            if end is None:
+                end = _default_end_site(sk, j)
+            lines += [f"{ind}\tEnd Site", f"{ind}\t{{", f"{ind}\t\tOFFSET {' '.join(_fmt(v) for v in end * scale)}", f"{ind}\t}}"]
+        open_stack.append(j)
+    while open_stack:
+        lines.append("\t" * depth[open_stack.pop()] + "}")
+    lines += ["MOTION", f"Frames: {motion.n_frames}", f"Frame Time: {1.0 / motion.fps:.10g}"]
+    return "\n".join(lines) + "\n", order_idx
+
+
+def _default_end_site(sk: Skeleton, j: int) -> np.ndarray:
+    """A leaf without an End Site gets one continuing its bone by half its length."""
+    off = sk.offsets[j]
+    n = np.linalg.norm(off)
+    return off * 0.5 if n > 1e-9 else np.array([0.0, 0.05, 0.0])
+
+
+def motion_channels(motion: Motion, order: str, scale: float, joint_order: list[int]) -> np.ndarray:
+    """(F, C) channel values in file order: positions (file units) then Euler angles
+    (degrees, continuous over frames) of each joint in ``joint_order``."""
+    angles = quats_to_euler(motion.rotations[:, joint_order], order)  # (F, J, 3)
+    n_frames = motion.n_frames
+    pos_mask = motion.position_channels[joint_order]
+    width = np.where(pos_mask, 6, 3)
+    out = np.empty((n_frames, int(width.sum())))
+    starts = np.concatenate([[0], np.cumsum(width)[:-1]])
+    rot_cols = (starts + np.where(pos_mask, 3, 0))[:, None] + np.arange(3)
+    out[:, rot_cols.ravel()] = angles.reshape(n_frames, -1)
+    pj = np.flatnonzero(pos_mask)
+    if len(pj):
+        pos_cols = starts[pj][:, None] + np.arange(3)
+        values = motion.translations[:, np.array(joint_order)[pj]] * scale
+        out[:, pos_cols.ravel()] = values.reshape(n_frames, -1)
+    return out
+
+
+def write_bvh(
+    motion: Motion,
+    path: str | os.PathLike,
+    rotation_order: str | None = None,
+    units: str = "m",
+    progress: Callable[[int], None] | None = None,
+) -> None:
+    """Write ``motion`` as a BVH file, atomically (temporary file, then rename).
+
+    Args:
+        motion: the motion (metres).
+        path: the output file.
+        rotation_order: one of XYZ XZY YXZ YZX ZXY ZYX; default the motion's own
+            order, else ZXY.
+        units: "m" (Blender's unit), "cm", "mm", "in" or "cmu".
+        progress: called with the number of frames written so far, now and then.
+    """
+    order = (rotation_order or motion.rotation_order or "ZXY").upper()
+    if order not in ROTATION_ORDERS:
+        raise ArmocapError(f"rotation order must be one of {', '.join(ROTATION_ORDERS)}, not {order!r}")
+    if units not in UNITS:
+        raise ArmocapError(f"unknown unit {units!r}; use one of {', '.join(UNITS)}")
+    scale = 1.0 / UNITS[units]
+    header, joint_order = bvh_text_header(motion, order, scale)
+    values = motion_channels(motion, order, scale, joint_order)
+    with atomic_write(path) as f:
+        f.write(header.encode())
+        step = 2048
+        for f0 in range(0, motion.n_frames, step):
+            f.write(format_rows(values[f0 : f0 + step]))
+            if progress:
+                progress(min(motion.n_frames, f0 + step))

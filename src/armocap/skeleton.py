@@ -1,0 +1,153 @@
+"""Skeleton: joint names, parents and rest offsets; forward kinematics; subsets.
+
+A Skeleton's rest frames are world-aligned (the BVH convention): a joint's rest
+offset is its position minus its parent's, in metres, in the world axes of the rest
+pose (+Y up, character facing +Z, its left along +X). Joints are in topological
+order: every parent comes before its children.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .errors import ArmocapError
+from .transforms import quat_apply
+
+
+@dataclass
+class Skeleton:
+    """names (J,), parents (J,) ints with -1 for the root, offsets (J, 3) metres.
+
+    ``end_sites`` maps a joint index to the (3,) offset of its BVH End Site (the tip
+    of a leaf bone), in the same world-aligned rest frame as ``offsets``.
+    """
+
+    names: list[str]
+    parents: np.ndarray
+    offsets: np.ndarray
+    end_sites: dict[int, np.ndarray] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.names = list(self.names)
+        self.parents = np.asarray(self.parents, dtype=np.int64)
+        self.offsets = np.asarray(self.offsets, dtype=np.float64).reshape(-1, 3)
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.names)
+
+    def index(self, name: str) -> int:
+        return self.names.index(name)
+
+    def children(self, j: int) -> list[int]:
+        return [int(c) for c in np.flatnonzero(self.parents == j)]
+
+    def leaves(self) -> list[int]:
+        has_child = np.zeros(self.n_joints, bool)
+        has_child[self.parents[self.parents >= 0]] = True
+        return [int(j) for j in np.flatnonzero(~has_child)]
+
+    def depth_levels(self) -> list[np.ndarray]:
+        """Joint indices grouped by depth (root first), for level-wise batched FK."""
+        return depth_levels(self.parents)
+
+    def rest_positions(self) -> np.ndarray:
+        """(J, 3) rest-pose joint positions in metres, root at the origin."""
+        pos = np.zeros((self.n_joints, 3))
+        for level in self.depth_levels()[1:]:
+            pos[level] = pos[self.parents[level]] + self.offsets[level]
+        return pos
+
+    def subset(self, keep: list[int] | np.ndarray) -> tuple["Skeleton", np.ndarray]:
+        """The skeleton of joints ``keep`` (closed under parents), and the kept indices
+        in the original order. A kept joint whose children are all dropped gets an End
+        Site at its first dropped child (or keeps the one it had)."""
+        keep = np.unique(np.asarray(keep, dtype=np.int64))
+        kept = np.zeros(self.n_joints, bool)
+        kept[keep] = True
+        bad = [self.names[j] for j in keep if self.parents[j] >= 0 and not kept[self.parents[j]]]
+        if bad:
+            raise ArmocapError(f"joint subset is not closed under parents: {bad[0]}'s parent is missing")
+        remap = -np.ones(self.n_joints, np.int64)
+        remap[keep] = np.arange(len(keep))
+        parents = np.where(self.parents[keep] >= 0, remap[np.maximum(self.parents[keep], 0)], -1)
+        end_sites = {}
+        for new, old in enumerate(keep):
+            kids = self.children(int(old))
+            if old in self.end_sites:
+                end_sites[new] = self.end_sites[int(old)]
+            elif kids and not any(kept[k] for k in kids):
+                end_sites[new] = self.offsets[kids[0]].copy()
+        sub = Skeleton([self.names[j] for j in keep], parents, self.offsets[keep], end_sites)
+        return sub, keep
+
+
+def depth_levels(parents: np.ndarray) -> list[np.ndarray]:
+    """(J,) parent indices in topological order -> joint indices grouped by depth."""
+    parents = np.asarray(parents)
+    depth = np.zeros(len(parents), np.int64)
+    for j in range(len(parents)):  # J steps once per skeleton, not per frame
+        if parents[j] >= 0:
+            depth[j] = depth[parents[j]] + 1
+    return [np.flatnonzero(depth == d) for d in range(depth.max() + 1)]
+
+
+def validate_tree(names: list[str], parents: np.ndarray, file: str | None = None) -> None:
+    """Raise ArmocapError unless names are unique and parents form one tree with the
+    root first and every parent before its child."""
+    if len(names) == 0:
+        raise ArmocapError("skeleton has no joints", file, "skeleton.joints")
+    if len(parents) != len(names):
+        raise ArmocapError(
+            f"skeleton has {len(names)} joint names but {len(parents)} parents", file, "skeleton.parents"
+        )
+    seen = set()
+    for j, name in enumerate(names):
+        if not isinstance(name, str) or not name:
+            raise ArmocapError("joint name must be a non-empty string", file, f"skeleton.joints[{j}]")
+        if name in seen:
+            raise ArmocapError(f"joint name {name!r} appears twice", file, f"skeleton.joints[{j}]")
+        seen.add(name)
+    if parents[0] != -1:
+        raise ArmocapError("the first joint must be the root (parent -1)", file, "skeleton.parents[0]")
+    for j in range(1, len(parents)):
+        p = parents[j]
+        if not (0 <= p < j):
+            raise ArmocapError(
+                f"joint {names[j]} has parent {p}; every joint but the root needs a parent listed before it",
+                file,
+                f"skeleton.parents[{j}]",
+            )
+
+
+def forward_kinematics(
+    parents: np.ndarray, rotations: np.ndarray, translations: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """World rotations and positions of every joint.
+
+    Args:
+        parents: (J,) parent indices, topological order, -1 for the root.
+        rotations: (F, J, 4) local rotation quats (x, y, z, w) of each joint relative
+            to its parent's frame.
+        translations: (F, J, 3) each joint's position in its parent's frame, metres
+            (the root's: in world).
+
+    Returns:
+        (F, J, 4) world rotation quats and (F, J, 3) world positions in metres.
+    """
+    parents = np.asarray(parents)
+    n_frames, n_joints = rotations.shape[:2]
+    world_q = np.empty((n_frames, n_joints, 4))
+    world_p = np.empty((n_frames, n_joints, 3))
+    levels = depth_levels(parents)
+    world_q[:, levels[0]] = rotations[:, levels[0]]
+    world_p[:, levels[0]] = translations[:, levels[0]]
+    for level in levels[1:]:
+        pq = world_q[:, parents[level]]
+        world_p[:, level] = world_p[:, parents[level]] + quat_apply(pq, translations[:, level])
+        composed = Rotation.from_quat(pq.reshape(-1, 4)) * Rotation.from_quat(rotations[:, level].reshape(-1, 4))
+        world_q[:, level] = composed.as_quat().reshape(n_frames, len(level), 4)
+    return world_q, world_p

@@ -1,0 +1,165 @@
+"""Take: a body-tracking capture as recorded, before any conversion.
+
+All transforms are (..., 4, 4) row-major numpy matrices in metres (the readers turn
+the files' column-major numbers into these). World space is ARKit's: right-handed,
++Y up, origin where the AR session started.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import ArmocapError
+from .skeleton import depth_levels, validate_tree
+from .transforms import rigid_inverse
+
+
+@dataclass
+class Take:
+    """A capture.
+
+    Attributes:
+        names: (J,) joint names (ARKit: ARSkeletonDefinition.defaultBody3D order).
+        parents: (J,) parent indices, -1 for the root, parents before children.
+        neutral_local: (J, 4, 4) neutral (T-pose) transform of each joint relative to
+            its parent (neutralBodySkeleton3D.jointLocalTransforms).
+        fps: nominal frame rate.
+        times: (F,) seconds since the take started, increasing.
+        anchors: (F, 4, 4) ARBodyAnchor.transform: world transform of the root.
+        transforms: (F, J, 4, 4) per-joint transforms, model space (relative to the
+            root) when ``space == "model"``, parent space when ``space == "local"``.
+        space: "model" or "local".
+        tracked: (F,) bool, ARBodyAnchor.isTracked.
+        scale: (F,) estimatedScaleFactor.
+        joint_tracked: (F, J) bool or None (ARSkeleton.isJointTracked).
+        source: free-form facts about the recorder (app, device, settings).
+        warnings: what the reader found and worked around (lost frames, a cut tail).
+    """
+
+    names: list[str]
+    parents: np.ndarray
+    neutral_local: np.ndarray
+    fps: float
+    times: np.ndarray
+    anchors: np.ndarray
+    transforms: np.ndarray
+    space: str = "model"
+    tracked: np.ndarray | None = None
+    scale: np.ndarray | None = None
+    joint_tracked: np.ndarray | None = None
+    source: dict = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.parents = np.asarray(self.parents, dtype=np.int64)
+        self.times = np.asarray(self.times, dtype=np.float64)
+        n = len(self.times)
+        if self.tracked is None:
+            self.tracked = np.ones(n, bool)
+        if self.scale is None:
+            self.scale = np.ones(n)
+        self.tracked = np.asarray(self.tracked, bool)
+        self.scale = np.asarray(self.scale, dtype=np.float64)
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.times)
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.names)
+
+    @property
+    def duration(self) -> float:
+        return float(self.times[-1] - self.times[0]) if self.n_frames else 0.0
+
+    def neutral_model(self) -> np.ndarray:
+        """(J, 4, 4) neutral transforms relative to the root, by forward kinematics."""
+        return model_from_local(self.parents, self.neutral_local[None])[0]
+
+    def model_transforms(self) -> np.ndarray:
+        """(F, J, 4, 4) joint transforms relative to the root."""
+        if self.space == "model":
+            return self.transforms
+        return model_from_local(self.parents, self.transforms)
+
+    def local_transforms(self) -> np.ndarray:
+        """(F, J, 4, 4) joint transforms relative to the parent:
+        ``inverse(model[parent]) @ model[j]`` when the take holds model transforms."""
+        if self.space == "local":
+            return self.transforms
+        return local_from_model(self.parents, self.transforms)
+
+
+def model_from_local(parents: np.ndarray, local: np.ndarray) -> np.ndarray:
+    """(F, J, 4, 4) parent-relative transforms -> (F, J, 4, 4) root-relative ones.
+    The root's model transform is its local one (the identity in ARKit)."""
+    model = np.empty_like(local, dtype=np.float64)
+    levels = depth_levels(parents)
+    model[:, levels[0]] = local[:, levels[0]]
+    for level in levels[1:]:
+        model[:, level] = model[:, parents[level]] @ local[:, level]
+    return model
+
+
+def local_from_model(parents: np.ndarray, model: np.ndarray) -> np.ndarray:
+    """(F, J, 4, 4) root-relative transforms -> parent-relative ones:
+    ``inverse(model[parent]) @ model[j]``; the root keeps its own."""
+    local = np.empty_like(model, dtype=np.float64)
+    local[:, 0] = model[:, 0]
+    local[:, 1:] = rigid_inverse(model[:, parents[1:]]) @ model[:, 1:]
+    return local
+
+
+def validate_take(take: Take, file: str | None = None) -> Take:
+    """Check a take read from ``file``: structure errors raise ArmocapError; frames
+    with non-finite numbers are marked lost (tracked False) with a warning.
+
+    Returns the same take (modified in place for lost frames)."""
+    validate_tree(take.names, take.parents, file)
+    j = take.n_joints
+    f = take.n_frames
+    if take.neutral_local.shape != (j, 4, 4):
+        raise ArmocapError(
+            f"neutral_local has {take.neutral_local.shape[0]} matrices for {j} joints", file, "skeleton.neutral_local"
+        )
+    bad = np.flatnonzero(~np.isfinite(take.neutral_local).all(axis=(1, 2)))
+    if len(bad):
+        raise ArmocapError("non-finite number", file, f"skeleton.neutral_local, joint {take.names[bad[0]]}")
+    if not np.isfinite(take.fps) or take.fps <= 0:
+        raise ArmocapError(f"fps must be a positive number, not {take.fps}", file, "fps")
+    if f == 0:
+        raise ArmocapError("the take has no frames", file, "frames")
+    if take.anchors.shape != (f, 4, 4) or take.transforms.shape != (f, j, 4, 4):
+        raise ArmocapError("frame arrays do not match the skeleton", file, "frames")
+    if take.space not in ("model", "local"):
+        raise ArmocapError(f"unknown transform space {take.space!r}", file, "frames")
+    if not np.isfinite(take.times).all():
+        k = int(np.flatnonzero(~np.isfinite(take.times))[0])
+        raise ArmocapError("time stamp is not a finite number", file, f"frame {k}, field 't'")
+    back = np.flatnonzero(np.diff(take.times) <= 0)
+    if len(back):
+        k = int(back[0]) + 1
+        raise ArmocapError(
+            f"time stamps must increase ({take.times[k]} after {take.times[k - 1]})", file, f"frame {k}, field 't'"
+        )
+    if take.joint_tracked is not None and take.joint_tracked.shape != (f, j):
+        raise ArmocapError("joint_tracked does not match the skeleton", file, "frames")
+    finite = (
+        np.isfinite(take.anchors).all(axis=(1, 2))
+        & np.isfinite(take.transforms).all(axis=(1, 2, 3))
+        & np.isfinite(take.scale)
+    )
+    lost = np.flatnonzero(~finite)
+    if len(lost):
+        take.tracked[lost] = False
+        take.anchors[lost] = np.eye(4)
+        take.transforms[lost] = np.eye(4)
+        take.scale[lost] = 1.0
+        shown = ", ".join(str(k) for k in lost[:5]) + (" ..." if len(lost) > 5 else "")
+        take.warnings.append(
+            f"{file or 'take'}: {len(lost)} frame(s) with non-finite numbers treated as lost (frames {shown})"
+        )
+    return take
