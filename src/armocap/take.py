@@ -16,6 +16,11 @@ from .skeleton import depth_levels, validate_tree
 from .transforms import rigid_inverse
 
 
+# a joint whose local rotation never strays this far from its first value is "untracked"
+# (ARKit's frozen joints do not change by a single float bit; float32 noise is ~1e-7)
+UNTRACKED_TOLERANCE_RAD = 1e-5
+
+
 @dataclass
 class Take:
     """A capture.
@@ -163,3 +168,19 @@ def validate_take(take: Take, file: str | None = None) -> Take:
             f"{file or 'take'}: {len(lost)} frame(s) with non-finite numbers treated as lost (frames {shown})"
         )
     return take
+
+
+def never_moving(q_local: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """(F, K, 4) quats, (F, K) mask -> (K,) True where the rotation never moves."""
+    ref = q_local[np.argmax(valid, axis=0), np.arange(q_local.shape[1])]
+    dot = np.abs(np.sum(q_local * ref[None], axis=-1))
+    angle = 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))
+    return ~(np.where(valid, angle, 0.0) > UNTRACKED_TOLERANCE_RAD).any(axis=0)
+
+
+def lost_gaps(tracked: np.ndarray, times: np.ndarray) -> list[tuple[int, int, float, float]]:
+    """Runs of lost frames: (first frame, last frame, start s, end s)."""
+    lost = np.concatenate([[False], ~tracked, [False]])
+    edges = np.flatnonzero(np.diff(lost.astype(np.int8)))
+    starts, ends = edges[::2], edges[1::2] - 1
+    return [(int(a), int(b), float(times[a]), float(times[b])) for a, b in zip(starts, ends)]

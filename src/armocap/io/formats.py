@@ -1,0 +1,59 @@
+"""Which reader or writer a file name calls for."""
+
+from __future__ import annotations
+
+import os
+
+from ..errors import ArmocapError
+from ..motion import Motion
+from ..take import Take
+from .bvh import read_bvh, write_bvh
+from .take_bin import read_take_bin, write_take_bin
+from .take_json import read_take_json, read_take_jsonl, write_take_json, write_take_jsonl
+from .tmocap import read_tmocap
+
+TAKE_READERS = {
+    ".take.json": read_take_json,
+    ".take.jsonl": read_take_jsonl,
+    ".take.bin": read_take_bin,
+    ".tmocap": read_tmocap,
+}
+TAKE_WRITERS = {
+    ".take.json": write_take_json,
+    ".take.jsonl": write_take_jsonl,
+    ".take.bin": write_take_bin,
+}
+MOTION_KINDS = (".bvh",)
+
+
+def kind_of(path: str | os.PathLike) -> str:
+    """The format key of a path by its ending ('.take.json', '.bvh', ...)."""
+    name = os.fspath(path).lower()
+    for ext in sorted(list(TAKE_READERS) + list(MOTION_KINDS), key=len, reverse=True):
+        if name.endswith(ext):
+            return ext
+    if name.endswith(".json"):
+        return ".take.json"
+    if name.endswith(".jsonl"):
+        return ".take.jsonl"
+    known = ", ".join(sorted(set(TAKE_READERS) | set(MOTION_KINDS)))
+    raise ArmocapError(f"unknown file kind (known endings: {known})", os.fspath(path))
+
+
+def load(path: str | os.PathLike, units: str | float | None = None) -> Take | Motion:
+    """Read a take (``.take.json``, ``.take.jsonl``, ``.take.bin``, ``.tmocap``) or a
+    motion (``.bvh``; ``units`` as for read_bvh). Missing files raise ArmocapError."""
+    kind = kind_of(path)
+    if not os.path.exists(path):
+        raise ArmocapError("no such file", os.fspath(path))
+    if kind in MOTION_KINDS:
+        return read_bvh(path, units=units)
+    return TAKE_READERS[kind](path)
+
+
+def save_take(take: Take, path: str | os.PathLike) -> None:
+    """Write a take in the form its file name asks for."""
+    kind = kind_of(path)
+    if kind not in TAKE_WRITERS:
+        raise ArmocapError(f"cannot write takes as {kind}; use {', '.join(TAKE_WRITERS)}", os.fspath(path))
+    TAKE_WRITERS[kind](take, path)

@@ -1,0 +1,118 @@
+"""armocap's compact binary take (``*.take.bin``): for long takes and phone apps.
+
+Little-endian, no padding, float32; documented in docs/take-format.md:
+
+    header   8s  magic "ARMOTAKE"
+             u32 version (1)
+             u32 flags: bit 0 frames hold local transforms (else model),
+                        bit 1 frames carry per-joint tracked bits
+             f32 fps
+             u32 joint count J
+             J x (u16 name length, UTF-8 name, i16 parent)
+             u32 source length S, S bytes of UTF-8 JSON (free form; S may be 0)
+             J x 16 f32 neutral local transforms, column-major
+    frames   to the end of the file, each:
+             f32 t, f32 scale, u32 frame flags (bit 0 tracked),
+             16 f32 anchor, J x 16 f32 joint transforms (column-major),
+             if flags bit 1: ceil(J / 32) u32 words of tracked bits (joint j in
+             word j // 32, bit j % 32)
+
+There is no frame count: a recorder appends frames as they come, and a reader
+keeps every whole frame of a file cut off mid-record.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import struct
+
+import numpy as np
+
+from ..errors import ArmocapError
+from ..take import Take, validate_take
+from ..transforms import from_column_major, to_column_major
+from .atomic import atomic_write
+from .binary import Cursor, frame_records, pack_joints
+
+MAGIC = b"ARMOTAKE"
+VERSION = 1
+
+
+def _frame_dtype(n_joints: int, with_bits: bool) -> np.dtype:
+    fields = [("t", "<f4"), ("scale", "<f4"), ("flags", "<u4"), ("anchor", "<f4", 16), ("joints", "<f4", (n_joints, 16))]
+    if with_bits:
+        fields.append(("bits", "<u4", (n_joints + 31) // 32))
+    return np.dtype(fields)
+
+
+def read_take_bin(path: str | os.PathLike) -> Take:
+    """Read a ``*.take.bin`` file into a validated Take."""
+    path = os.fspath(path)
+    try:
+        with open(path, "rb") as f:
+            data = f.read()
+    except OSError as e:
+        raise ArmocapError(f"cannot read: {e.strerror}", path)
+    cur = Cursor(data, path)
+    (magic,) = cur.unpack("8s", "the magic")
+    if magic != MAGIC:
+        raise ArmocapError("not an armocap binary take (bad magic)", path, "byte 0")
+    version, flags, fps, n_joints = cur.unpack("IIfI", "the header")
+    if version != VERSION:
+        raise ArmocapError(f"unsupported version {version}", path, "byte 8")
+    if n_joints == 0 or n_joints > 10000:
+        raise ArmocapError(f"implausible joint count {n_joints}", path, "byte 20")
+    names, parents = cur.joints(n_joints)
+    (src_len,) = cur.unpack("I", "the source length")
+    try:
+        source = json.loads(data[cur.pos : cur.pos + src_len].decode("utf-8")) if src_len else {}
+    except (UnicodeDecodeError, json.JSONDecodeError):
+        raise ArmocapError("the source block is not UTF-8 JSON", path, f"byte {cur.pos}")
+    cur.pos += src_len
+    neutral = from_column_major(cur.floats(16 * n_joints, "the neutral pose").reshape(n_joints, 16))
+    with_bits = bool(flags & 2)
+    records, warnings = frame_records(data, cur.pos, _frame_dtype(n_joints, with_bits), path)
+    if len(records) == 0:
+        raise ArmocapError("the take has no frames", path, f"byte {cur.pos}")
+    joint_tracked = None
+    if with_bits:
+        words = records["bits"]
+        j = np.arange(n_joints)
+        joint_tracked = (words[:, j // 32] >> (j % 32).astype(np.uint32)) & 1 == 1
+    take = Take(
+        names=names, parents=parents, neutral_local=neutral, fps=float(fps),
+        times=records["t"].astype(np.float64),
+        anchors=from_column_major(records["anchor"]),
+        transforms=from_column_major(records["joints"]),
+        space="local" if flags & 1 else "model",
+        tracked=(records["flags"] & 1) == 1,
+        scale=records["scale"].astype(np.float64),
+        joint_tracked=joint_tracked, source=source if isinstance(source, dict) else {}, warnings=warnings,
+    )
+    return validate_take(take, path)
+
+
+def write_take_bin(take: Take, path: str | os.PathLike) -> None:
+    """Write a ``*.take.bin`` file atomically (float32: ARKit's own precision)."""
+    with_bits = take.joint_tracked is not None
+    flags = (1 if take.space == "local" else 0) | (2 if with_bits else 0)
+    src = json.dumps(take.source).encode() if take.source else b""
+    head = MAGIC + struct.pack("<IIfI", VERSION, flags, take.fps, take.n_joints)
+    head += pack_joints(take.names, take.parents) + struct.pack("<I", len(src)) + src
+    head += to_column_major(take.neutral_local).astype("<f4").tobytes()
+    rec = np.zeros(take.n_frames, _frame_dtype(take.n_joints, with_bits))
+    rec["t"] = take.times
+    rec["scale"] = take.scale
+    rec["flags"] = take.tracked.astype(np.uint32)
+    rec["anchor"] = to_column_major(take.anchors)
+    rec["joints"] = to_column_major(take.transforms)
+    if with_bits:
+        j = np.arange(take.n_joints)
+        bits = take.joint_tracked.astype(np.uint32) << (j % 32).astype(np.uint32)
+        words = np.zeros((take.n_frames, (take.n_joints + 31) // 32), np.uint32)
+        np.add.at(words, (slice(None), j // 32), bits)
+        rec["bits"] = words
+    with atomic_write(path) as f:
+        f.write(head)
+        f.write(rec.tobytes())

@@ -1,0 +1,265 @@
+"""Take JSON v1 (``*.take.json``) and its JSON Lines form (``*.take.jsonl``).
+
+The contract with recorder apps: see docs/take-format.md and docs/take.schema.json.
+Every 4x4 matrix is 16 numbers in column-major order (simd_float4x4 memory order,
+translation in elements 12, 13, 14).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Any
+
+import numpy as np
+
+from ..errors import ArmocapError
+from ..skeleton import validate_tree
+from ..take import Take, validate_take
+from ..transforms import from_column_major, to_column_major
+from .atomic import atomic_write
+
+FORMAT = "armocap.take"
+VERSION = 1
+_DIGITS = 8  # decimals written: 10 nm, well below ARKit's float32 precision
+
+
+def _read_text(path: str) -> str:
+    try:
+        with open(path, "r", encoding="utf-8") as f:
+            return f.read()
+    except OSError as e:
+        raise ArmocapError(f"cannot read: {e.strerror}", path)
+    except UnicodeDecodeError as e:
+        raise ArmocapError(f"not UTF-8 text (byte {e.start})", path)
+
+
+def read_take_json(path: str | os.PathLike) -> Take:
+    """Read a ``*.take.json`` file into a validated Take."""
+    path = os.fspath(path)
+    text = _read_text(path)
+    try:
+        doc = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise ArmocapError(f"not valid JSON: {e.msg}", path, f"line {e.lineno}, column {e.colno}")
+    if not isinstance(doc, dict):
+        raise ArmocapError("the file must hold one JSON object", path)
+    header = _parse_header(doc, path)
+    frames = doc.get("frames")
+    if not isinstance(frames, list):
+        raise ArmocapError("missing 'frames' (a list of frame objects)", path, "frames")
+    return _build(header, frames, path, [], lambda k: f"frame {k}")
+
+
+def read_take_jsonl(path: str | os.PathLike) -> Take:
+    """Read a ``*.take.jsonl`` file: a header line, then one frame object a line.
+
+    A last line cut off in the middle (a recorder still writing, or killed) is
+    dropped with a warning; every complete frame is kept."""
+    path = os.fspath(path)
+    text = _read_text(path)
+    lines = text.split("\n")
+    numbered = [(i + 1, line) for i, line in enumerate(lines) if line.strip()]
+    if not numbered:
+        raise ArmocapError("the file is empty", path, "line 1")
+    warnings: list[str] = []
+    objects: list[tuple[int, Any]] = []
+    for pos, (lineno, line) in enumerate(numbered):
+        try:
+            objects.append((lineno, json.loads(line)))
+        except json.JSONDecodeError as e:
+            is_tail = pos == len(numbered) - 1 and not text.endswith("\n") and pos > 0
+            if is_tail:
+                warnings.append(f"{path}: line {lineno} is cut off; it was dropped ({len(objects) - 1} frames kept)")
+                break
+            raise ArmocapError(f"not valid JSON: {e.msg}", path, f"line {lineno}, column {e.colno}")
+    first_line, doc = objects[0]
+    if not isinstance(doc, dict):
+        raise ArmocapError("line 1 must be the take's header object", path, f"line {first_line}")
+    header = _parse_header(doc, path)
+    frames = [o for _, o in objects[1:]]
+    frame_lines = [n for n, _ in objects[1:]]
+    return _build(header, frames, path, warnings, lambda k: f"line {frame_lines[k]} (frame {k})")
+
+
+def _parse_header(doc: dict, path: str) -> dict:
+    if doc.get("format") != FORMAT:
+        raise ArmocapError(f"'format' must be {FORMAT!r}, not {doc.get('format')!r}", path, "format")
+    if doc.get("version") != VERSION:
+        raise ArmocapError(f"unsupported version {doc.get('version')!r} (this reader knows {VERSION})", path, "version")
+    fps = doc.get("fps")
+    if not isinstance(fps, (int, float)) or isinstance(fps, bool) or not np.isfinite(fps) or fps <= 0:
+        raise ArmocapError(f"'fps' must be a positive number, not {fps!r}", path, "fps")
+    sk = doc.get("skeleton")
+    if not isinstance(sk, dict):
+        raise ArmocapError("missing 'skeleton' object", path, "skeleton")
+    names, parents = sk.get("joints"), sk.get("parents")
+    if not isinstance(names, list) or not isinstance(parents, list):
+        raise ArmocapError("'skeleton' needs 'joints' and 'parents' lists", path, "skeleton")
+    if not all(isinstance(p, int) and not isinstance(p, bool) for p in parents):
+        k = next(i for i, p in enumerate(parents) if not isinstance(p, int) or isinstance(p, bool))
+        raise ArmocapError("parent indices must be integers", path, f"skeleton.parents[{k}]")
+    n = len(names)
+    neutral_local = _matrices(sk.get("neutral_local"), n, path, "skeleton.neutral_local", names)
+    neutral_model = None
+    if sk.get("neutral_model") is not None:
+        neutral_model = _matrices(sk["neutral_model"], n, path, "skeleton.neutral_model", names)
+    source = doc.get("source") or {}
+    if not isinstance(source, dict):
+        raise ArmocapError("'source' must be an object", path, "source")
+    return {"fps": float(fps), "names": names, "parents": np.array(parents, np.int64),
+            "neutral_local": neutral_local, "neutral_model": neutral_model, "source": source}
+
+
+def _matrices(value: Any, n: int, path: str, where: str, names: list) -> np.ndarray:
+    """A list of n lists of 16 numbers -> (n, 4, 4) matrices, with precise errors."""
+    if not isinstance(value, list) or len(value) != n:
+        got = len(value) if isinstance(value, list) else type(value).__name__
+        raise ArmocapError(f"expected {n} matrices of 16 numbers, found {got}", path, where)
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (ValueError, TypeError):
+        arr = None
+    if arr is None or arr.shape != (n, 16):
+        for j, m in enumerate(value):
+            if not isinstance(m, list) or len(m) != 16 or not all(_is_number(x) for x in m):
+                name = names[j] if j < len(names) and isinstance(names[j], str) else j
+                raise ArmocapError("expected a matrix of 16 numbers", path, f"{where}, joint {name}")
+        raise ArmocapError("expected matrices of 16 numbers", path, where)
+    return from_column_major(arr)
+
+
+def _is_number(x: Any) -> bool:
+    return (isinstance(x, (int, float)) and not isinstance(x, bool)) or x is None
+
+
+def _build(header: dict, frames: list, path: str, warnings: list[str], where) -> Take:
+    names, n = header["names"], len(header["names"])
+    validate_tree(names, header["parents"], path)
+    if not frames:
+        raise ArmocapError("the take has no frames", path, "frames")
+    space = None
+    for k, fr in enumerate(frames):
+        if not isinstance(fr, dict):
+            raise ArmocapError("a frame must be an object", path, where(k))
+        has = [key for key in ("model", "local") if key in fr]
+        if len(has) != 1:
+            raise ArmocapError("a frame needs exactly one of 'model' and 'local'", path, where(k))
+        if space is None:
+            space = has[0]
+        elif has[0] != space:
+            raise ArmocapError(f"frame has '{has[0]}' but earlier frames have '{space}'", path, where(k))
+        for key in ("t", "anchor"):
+            if key not in fr:
+                raise ArmocapError(f"missing field '{key}'", path, f"{where(k)}, field '{key}'")
+    try:
+        times = np.array([fr["t"] for fr in frames], dtype=np.float64)
+        anchors = np.array([fr["anchor"] for fr in frames], dtype=np.float64)
+        joints = np.array([fr[space] for fr in frames], dtype=np.float64)
+    except (ValueError, TypeError):
+        times = anchors = joints = None
+    if joints is None or anchors.shape != (len(frames), 16) or joints.shape != (len(frames), n, 16):
+        _locate_frame_error(frames, space, names, path, where)
+    tracked = np.array([fr.get("tracked", True) for fr in frames], dtype=object)
+    bad = [k for k, v in enumerate(tracked) if not isinstance(v, bool)]
+    if bad:
+        raise ArmocapError("'tracked' must be true or false", path, f"{where(bad[0])}, field 'tracked'")
+    scale = [fr.get("scale", 1.0) for fr in frames]
+    bad = [k for k, v in enumerate(scale) if not _is_number(v)]
+    if bad:
+        raise ArmocapError("'scale' must be a number", path, f"{where(bad[0])}, field 'scale'")
+    joint_tracked = None
+    if any("joint_tracked" in fr for fr in frames):
+        jt = [fr.get("joint_tracked", [True] * n) for fr in frames]
+        bad = [k for k, v in enumerate(jt) if not (isinstance(v, list) and len(v) == n and all(isinstance(b, bool) for b in v))]
+        if bad:
+            raise ArmocapError(f"'joint_tracked' must be {n} booleans", path, f"{where(bad[0])}, field 'joint_tracked'")
+        joint_tracked = np.array(jt, bool)
+    take = Take(
+        names=list(names),
+        parents=header["parents"],
+        neutral_local=header["neutral_local"],
+        fps=header["fps"],
+        times=times,
+        anchors=from_column_major(anchors),
+        transforms=from_column_major(joints),
+        space=space,
+        tracked=tracked.astype(bool),
+        scale=np.array(scale, dtype=np.float64),
+        joint_tracked=joint_tracked,
+        source=header["source"],
+        warnings=warnings,
+    )
+    if header["neutral_model"] is not None:
+        fk = take.neutral_model()
+        err = np.abs(fk - header["neutral_model"]).max(axis=(1, 2))
+        if err.max() > 1e-4:
+            j = int(np.argmax(err))
+            raise ArmocapError(
+                f"neutral_model disagrees with neutral_local by forward kinematics ({err[j]:.3g})",
+                path,
+                f"skeleton.neutral_model, joint {names[j]}",
+            )
+    return validate_take(take, path)
+
+
+def _locate_frame_error(frames: list, space: str, names: list, path: str, where) -> None:
+    n = len(names)
+    for k, fr in enumerate(frames):
+        if not _is_number(fr["t"]):
+            raise ArmocapError("'t' must be a number", path, f"{where(k)}, field 't'")
+        a = fr["anchor"]
+        if not isinstance(a, list) or len(a) != 16 or not all(_is_number(x) for x in a):
+            raise ArmocapError("'anchor' must be 16 numbers", path, f"{where(k)}, field 'anchor'")
+        ms = fr[space]
+        if not isinstance(ms, list) or len(ms) != n:
+            got = len(ms) if isinstance(ms, list) else type(ms).__name__
+            raise ArmocapError(f"'{space}' must hold {n} matrices, found {got}", path, f"{where(k)}, field '{space}'")
+        for j, m in enumerate(ms):
+            if not isinstance(m, list) or len(m) != 16 or not all(_is_number(x) for x in m):
+                raise ArmocapError("expected 16 numbers", path, f"{where(k)}, joint {names[j]}, field '{space}'")
+    raise ArmocapError("unreadable frames", path, "frames")
+
+
+def take_header(take: Take) -> dict:
+    """The take's JSON object without frames (the first line of a JSON Lines file)."""
+    return {
+        "format": FORMAT,
+        "version": VERSION,
+        "fps": take.fps,
+        "source": take.source,
+        "skeleton": {
+            "joints": list(take.names),
+            "parents": [int(p) for p in take.parents],
+            "neutral_local": np.round(to_column_major(take.neutral_local), _DIGITS).tolist(),
+        },
+    }
+
+
+def _frame_objects(take: Take):
+    key = take.space
+    anchors = np.round(to_column_major(take.anchors), _DIGITS).tolist()
+    joints = np.round(to_column_major(take.transforms), _DIGITS).tolist()
+    jt = take.joint_tracked.tolist() if take.joint_tracked is not None else None
+    for k in range(take.n_frames):
+        fr = {"t": float(take.times[k]), "anchor": anchors[k], key: joints[k],
+              "tracked": bool(take.tracked[k]), "scale": float(take.scale[k])}
+        if jt is not None:
+            fr["joint_tracked"] = jt[k]
+        yield fr
+
+
+def write_take_json(take: Take, path: str | os.PathLike) -> None:
+    """Write a ``*.take.json`` file atomically."""
+    doc = take_header(take)
+    doc["frames"] = list(_frame_objects(take))
+    with atomic_write(path) as f:
+        f.write(json.dumps(doc, separators=(",", ":")).encode())
+
+
+def write_take_jsonl(take: Take, path: str | os.PathLike) -> None:
+    """Write a ``*.take.jsonl`` file atomically: header line, then a line per frame."""
+    with atomic_write(path) as f:
+        f.write((json.dumps(take_header(take), separators=(",", ":")) + "\n").encode())
+        for fr in _frame_objects(take):
+            f.write((json.dumps(fr, separators=(",", ":")) + "\n").encode())

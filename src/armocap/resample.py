@@ -1,0 +1,43 @@
+"""Resampling a motion sampled at irregular times to a constant frame rate."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .motion import Motion
+from .transforms import quat_slerp
+
+
+def sample_times(times: np.ndarray, fps: float) -> np.ndarray:
+    """(F,) increasing seconds -> (N,) seconds t0, t0 + 1/fps, ... up to the last time."""
+    n = int(np.floor((times[-1] - times[0]) * fps + 1e-6)) + 1
+    return times[0] + np.arange(n) / fps
+
+
+def resample(motion: Motion, times: np.ndarray, fps: float) -> Motion:
+    """Resample ``motion``, whose frame k was taken at ``times[k]`` seconds, to ``fps``.
+
+    Rotations (F, J, 4) by SLERP between the two frames around each output time,
+    translations (F, J, 3) linearly. Frames already on the grid (within a microsecond)
+    are passed through unchanged.
+
+    Returns a new Motion with N = floor((t_last - t_0) * fps) + 1 frames.
+    """
+    times = np.asarray(times, dtype=np.float64)
+    out_t = sample_times(times, fps)
+    if len(out_t) == len(times) and np.allclose(out_t, times, rtol=0.0, atol=1e-6):
+        return Motion(motion.skeleton, fps, motion.rotations, motion.translations,
+                      motion.position_channels, motion.rotation_order, dict(motion.info))
+    if len(times) == 1:
+        i0 = np.zeros(len(out_t), np.int64)
+        i1, alpha = i0, np.zeros(len(out_t))
+    else:
+        i0 = np.clip(np.searchsorted(times, out_t, side="right") - 1, 0, len(times) - 2)
+        i1 = i0 + 1
+        alpha = np.clip((out_t - times[i0]) / (times[i1] - times[i0]), 0.0, 1.0)
+    n_joints = motion.rotations.shape[1]
+    a = np.broadcast_to(alpha[:, None], (len(out_t), n_joints))
+    rotations = quat_slerp(motion.rotations[i0], motion.rotations[i1], a)
+    translations = motion.translations[i0] + alpha[:, None, None] * (motion.translations[i1] - motion.translations[i0])
+    return Motion(motion.skeleton, fps, rotations, translations, motion.position_channels,
+                  motion.rotation_order, dict(motion.info))

@@ -1,0 +1,81 @@
+"""Short human summaries of takes and motions (what `armocap info` prints)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .motion import Motion
+from .take import Take, lost_gaps, never_moving
+from .transforms import quat_from_matrix
+
+
+def take_summary(take: Take) -> dict:
+    """Facts about a take: frames, duration (s), nominal and measured rate (Hz),
+    joints, tracked frames, gaps of lost tracking, joints that never move."""
+    local = take.local_transforms()
+    valid = np.broadcast_to(take.tracked[:, None], (take.n_frames, take.n_joints))
+    frozen = never_moving(quat_from_matrix(local[..., :3, :3]), valid)
+    frozen[0] = False
+    measured = (take.n_frames - 1) / take.duration if take.duration > 0 else take.fps
+    return {
+        "kind": "take",
+        "frames": take.n_frames,
+        "duration_s": take.duration,
+        "fps": take.fps,
+        "measured_fps": measured,
+        "joints": take.n_joints,
+        "transforms": take.space,
+        "tracked_frames": int(take.tracked.sum()),
+        "gaps": lost_gaps(take.tracked, take.times),
+        "untracked": [take.names[j] for j in np.flatnonzero(frozen)],
+        "scale": float(np.median(take.scale[take.tracked])) if take.tracked.any() else 1.0,
+    }
+
+
+def motion_summary(motion: Motion) -> dict:
+    """Facts about a motion: frames, duration, fps, joints, and what the conversion
+    recorded in ``motion.info`` (gaps, untracked joints, ...)."""
+    out = {
+        "kind": "motion",
+        "frames": motion.n_frames,
+        "duration_s": motion.duration,
+        "fps": motion.fps,
+        "joints": motion.skeleton.n_joints,
+    }
+    for key in ("gaps", "untracked", "frozen", "units", "floor_shift_m", "lost_frames"):
+        if key in motion.info:
+            out[key] = motion.info[key]
+    return out
+
+
+def format_summary(summary: dict) -> list[str]:
+    """The summary as short lines for a terminal."""
+    lines = [
+        f"frames: {summary['frames']}   duration: {summary['duration_s']:.3f} s   "
+        f"fps: {summary['fps']:.6g}" + (f" (measured {summary['measured_fps']:.4g})" if "measured_fps" in summary else "")
+        + f"   joints: {summary['joints']}"
+    ]
+    if "tracked_frames" in summary:
+        lines.append(f"tracked frames: {summary['tracked_frames']} of {summary['frames']} ({summary['transforms']} transforms,"
+                     f" scale {summary['scale']:.3g})")
+    if "units" in summary:
+        lines.append(f"units read: {summary['units']}")
+    gaps = summary.get("gaps")
+    if gaps is not None:
+        if gaps:
+            shown = ", ".join(f"{a:.2f}-{b:.2f} s ({j - i + 1} frames)" for i, j, a, b in gaps[:6])
+            more = f" and {len(gaps) - 6} more" if len(gaps) > 6 else ""
+            lines.append(f"lost tracking: {len(gaps)} gap(s): {shown}{more} (held at the last good pose)")
+        else:
+            lines.append("lost tracking: none")
+    if "untracked" in summary:
+        un = summary["untracked"]
+        if un:
+            lines.append(f"never-moving joints: {len(un)}: {', '.join(un[:8])}{' ...' if len(un) > 8 else ''}")
+        else:
+            lines.append("never-moving joints: none")
+    if summary.get("frozen"):
+        lines.append(f"written as zero rotation (--freeze-untracked): {len(summary['frozen'])} joints")
+    if summary.get("floor_shift_m"):
+        lines.append(f"floor: moved up {summary['floor_shift_m']:.3f} m so the lowest foot touches y = 0")
+    return lines
