@@ -68,6 +68,7 @@ def sample_take(seconds: float = 8.0, fps: float = 60.0, seed: int = 7) -> Take:
     lost = (t > 6.0) & (t < 6.25)  # the body is lost for a quarter second; ARKit keeps stale data
     take.tracked[lost] = False
     stale = np.flatnonzero(lost)
-    take.anchors[stale] = take.anchors[stale[0] - 1]
-    take.transforms[stale] = take.transforms[stale[0] - 1]
+    if len(stale):
+        take.anchors[stale] = take.anchors[stale[0] - 1]
+        take.transforms[stale] = take.transforms[stale[0] - 1]
     return take

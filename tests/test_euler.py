@@ -1,0 +1,39 @@
+"""Euler channels: the two triples of a rotation, continuity through gimbal lock and wraps."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from armocap.euler import ROTATION_ORDERS, euler_to_quats, quats_to_euler
+
+
+@pytest.mark.parametrize("order", ROTATION_ORDERS)
+def test_twin_triple_is_the_same_rotation(order):
+    rng = np.random.default_rng(1)
+    a = rng.uniform(-np.pi, np.pi, (50, 3))
+    twin = np.stack([a[:, 0] + np.pi, np.pi - a[:, 1], a[:, 2] + np.pi], axis=1)
+    r1 = Rotation.from_euler(order, a)
+    r2 = Rotation.from_euler(order, twin)
+    assert (r1.inv() * r2).magnitude().max() < 1e-9
+
+
+@pytest.mark.parametrize("order", ROTATION_ORDERS)
+def test_continuous_through_gimbal_lock_and_full_turns(order):
+    # a smooth path: the first angle turns twice round, the middle one swings through +-90
+    t = np.linspace(0, 1, 2000)
+    angles = np.stack([720 * t, 120 * np.sin(2 * np.pi * t), 400 * t - 100], axis=1)
+    q = Rotation.from_euler(order, angles, degrees=True).as_quat()[:, None, :]
+    out = quats_to_euler(q, order)[:, 0]
+    assert np.abs(np.diff(out, axis=0)).max() < 5.0  # no wraps, no branch flips
+    back = Rotation.from_euler(order, out, degrees=True)
+    assert (back.inv() * Rotation.from_quat(q[:, 0])).magnitude().max() < 1e-6
+    assert np.abs(euler_to_quats(out[:, None], order)[:, 0] - q[:, 0]).min(axis=-1).max() < 2.0  # sanity
+
+
+def test_bvh_channel_order_is_intrinsic():
+    # ZXY channels (z, x, y) mean R = Rz @ Rx @ Ry
+    z, x, y = 30.0, 20.0, 10.0
+    expected = (Rotation.from_euler("z", z, degrees=True) * Rotation.from_euler("x", x, degrees=True)
+                * Rotation.from_euler("y", y, degrees=True))
+    q = euler_to_quats(np.array([[z, x, y]]), "ZXY")[0]
+    assert (Rotation.from_quat(q).inv() * expected).magnitude() < 1e-12

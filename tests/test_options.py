@@ -1,0 +1,145 @@
+"""Conversion options on the sample take: root modes, floor, units, rate, joint sets,
+untracked joints and lost tracking."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from armocap import ConvertOptions, arkit, read_bvh, sample_take, take_to_motion, write_bvh
+from armocap.take import model_from_local
+
+
+@pytest.fixture(scope="module")
+def take():
+    return sample_take()
+
+
+def _world(take):
+    """(F, J, 3) captured world joint positions: anchor @ model."""
+    return (take.anchors[:, None] @ take.model_transforms())[..., :3, 3]
+
+
+def _heading(q):
+    fwd = Rotation.from_quat(q).apply([0, 0, 1])
+    return np.degrees(np.arctan2(fwd[..., 0], fwd[..., 2]))
+
+
+def test_root_world_is_the_anchor(take):
+    m = take_to_motion(take, ConvertOptions(root="world", floor="none", joints="all"))
+    world = _world(take)
+    # the take's frames are jittered in time: compare on the tracked frames nearest the grid
+    grid = np.arange(m.n_frames) / m.fps
+    near = np.abs(take.times[:, None] - grid[None]).argmin(axis=1)
+    ok = take.tracked & (np.abs(take.times - grid[near]) < 1e-9)
+    assert ok.sum() >= 1
+    assert np.abs(m.positions()[near[ok]] - world[ok]).max() < 1e-5
+
+
+def test_root_start_zero_position_and_heading(take):
+    m = take_to_motion(take, ConvertOptions(root="start", floor="none"))
+    assert m.translations[0, 0, [0, 2]] == pytest.approx([0, 0], abs=1e-9)
+    assert _heading(m.rotations[0, 0]) == pytest.approx(0.0, abs=1e-6)
+    # the sample turns by 180 degrees over the take
+    assert abs(abs(_heading(m.rotations[-1, 0])) - 180.0) < 1.0
+
+
+def test_root_in_place_has_no_horizontal_travel(take):
+    m = take_to_motion(take, ConvertOptions(root="in-place"))
+    assert np.abs(m.translations[:, 0, [0, 2]]).max() == 0.0
+    assert np.ptp(m.translations[:, 0, 1]) > 0.005  # the vertical bob stays
+
+
+def test_floor_auto_puts_lowest_foot_on_zero(take):
+    m = take_to_motion(take, ConvertOptions(joints="all"))
+    pos = m.positions()
+    feet = [m.skeleton.names.index(n) for n in arkit.FOOT_JOINTS]
+    assert pos[:, feet, 1].min() == pytest.approx(0.0, abs=1e-4)
+    none = take_to_motion(take, ConvertOptions(joints="all", floor="none"))
+    assert none.positions()[:, feet, 1].min() < -1.0  # ARKit's origin is the phone, 1.2 m up
+
+
+def test_body_joint_set_and_end_sites(take, tmp_path):
+    m = take_to_motion(take)
+    assert m.skeleton.names == [n for n in arkit.joint_names() if n in arkit.BODY_JOINTS]
+    leaves = m.skeleton.leaves()
+    assert sorted(m.skeleton.names[k] for k in leaves) == sorted(
+        ["left_toes_joint", "right_toes_joint", "left_hand_joint", "right_hand_joint", "head_joint"])
+    assert all(k in m.skeleton.end_sites for k in leaves)
+    path = tmp_path / "b.bvh"
+    write_bvh(m, path)
+    assert path.read_text().count("End Site") == 5
+
+
+def test_body_positions_match_full_skeleton(take):
+    body = take_to_motion(take)
+    full = take_to_motion(take, ConvertOptions(joints="all"))
+    idx = [full.skeleton.names.index(n) for n in body.skeleton.names]
+    assert np.abs(body.positions() - full.positions()[:, idx]).max() < 1e-9
+
+
+def test_resampling_to_constant_rate(take, tmp_path):
+    m = take_to_motion(take, ConvertOptions(fps=30.0))
+    assert m.fps == 30.0
+    assert m.n_frames == int(np.floor(take.duration * 30 + 1e-6)) + 1
+    path = tmp_path / "r.bvh"
+    write_bvh(m, path)
+    frame_time = [l for l in path.read_text().splitlines() if l.startswith("Frame Time")][0]
+    value = frame_time.split(":")[1].strip()
+    assert float(value) == pytest.approx(1 / 30, rel=1e-9)
+    assert len(value.replace("0.", "", 1).lstrip("0")) >= 8  # at least 8 significant digits
+
+
+def test_resampling_is_slerp_between_neighbours():
+    from armocap.motion import Motion
+    from armocap.resample import resample
+    from armocap.skeleton import Skeleton
+
+    sk = Skeleton(["a"], [-1], np.zeros((1, 3)))
+    q = Rotation.from_euler("y", [[0], [90]], degrees=True).as_quat()[:, None]
+    t = np.zeros((2, 1, 3))
+    t[1, 0] = [1, 0, 0]
+    out = resample(Motion(sk, 1.0, q, t), np.array([0.0, 1.0]), 4.0)
+    assert out.n_frames == 5
+    angles = Rotation.from_quat(out.rotations[:, 0]).as_euler("YXZ", degrees=True)[:, 0]
+    assert angles == pytest.approx([0, 22.5, 45, 67.5, 90], abs=1e-9)
+    assert out.translations[:, 0, 0] == pytest.approx([0, 0.25, 0.5, 0.75, 1.0])
+
+
+def test_untracked_joints_reported_and_frozen(take, tmp_path):
+    m = take_to_motion(take)
+    assert "left_hand_joint" in m.info["untracked"] and "left_forearm_joint" not in m.info["untracked"]
+    frozen = take_to_motion(take, ConvertOptions(freeze_untracked=True))
+    assert frozen.info["frozen"] == m.info["untracked"]
+    for name in m.info["untracked"]:
+        k = m.skeleton.names.index(name)
+        assert np.abs(frozen.rotations[:, k, :3]).max() == 0.0
+
+
+def test_lost_tracking_holds_last_good_pose(take):
+    m = take_to_motion(take, ConvertOptions(root="world", floor="none"))
+    (first, last, t0, t1), = m.info["gaps"]
+    assert not take.tracked[first:last + 1].any() and take.tracked[first - 1]
+    # frames inside the gap equal the pose at the last good frame
+    inside = np.flatnonzero((np.arange(m.n_frames) / m.fps > t0 + 0.02) & (np.arange(m.n_frames) / m.fps < t1))
+    assert len(inside) > 5
+    assert np.abs(np.diff(m.rotations[inside], axis=0)).max() < 1e-12
+    assert np.abs(np.diff(m.translations[inside], axis=0)).max() < 1e-12
+
+
+def test_untracked_start_is_held_from_first_good_frame():
+    t = sample_take()
+    t.tracked[:10] = False
+    t.transforms[:10] = np.eye(4)  # garbage while lost
+    m = take_to_motion(t, ConvertOptions(root="world", floor="none"))
+    assert np.isfinite(m.rotations).all()
+    assert m.info["gaps"][0][:2] == (0, 9)
+
+
+def test_bone_lengths_from_capture_scale():
+    """A take whose bones are 10% longer than the neutral skeleton's (scale estimation
+    on) keeps its real lengths, so FK still lands on the captured joints."""
+    t = sample_take(seconds=1.0)
+    t.transforms[..., :3, 3] *= 1.1
+    m = take_to_motion(t, ConvertOptions(root="world", floor="none", joints="all"))
+    world = _world(t)
+    assert np.abs(m.positions()[0] - world[0]).max() < 1e-5
