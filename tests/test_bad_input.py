@@ -1,0 +1,150 @@
+"""Bad input: one line naming the file and the place, exit status 2, no traceback,
+nothing written, nothing the user had overwritten."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from armocap import sample_take, save_take
+
+
+def run(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "armocap", *map(str, args)], capture_output=True, text=True, cwd=cwd)
+
+
+@pytest.fixture(scope="module")
+def good_json(tmp_path_factory):
+    path = tmp_path_factory.mktemp("good") / "good.take.json"
+    save_take(sample_take(seconds=0.2), path)
+    return json.loads(path.read_text())
+
+
+def _check_failure(result, out, *needles):
+    assert result.returncode == 2, result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, result.stderr
+    assert "Traceback" not in result.stderr
+    for n in needles:
+        assert n in lines[0], (n, lines[0])
+    assert not out.exists()
+    assert not list(out.parent.glob(f".{out.name}*")), "a temporary file was left behind"
+
+
+def _mutate(doc, how):
+    doc = json.loads(json.dumps(doc))
+    how(doc)
+    return doc
+
+
+CASES = {
+    "bad-format": (lambda d: d.update(format="other"), ["format"]),
+    "bad-version": (lambda d: d.update(version=7), ["version"]),
+    "bad-fps": (lambda d: d.update(fps=-1), ["fps"]),
+    "parent-after-child": (lambda d: d["skeleton"]["parents"].__setitem__(3, 10), ["skeleton.parents[3]"]),
+    "duplicate-joint": (lambda d: d["skeleton"]["joints"].__setitem__(4, d["skeleton"]["joints"][3]), ["skeleton.joints[4]"]),
+    "short-neutral": (lambda d: d["skeleton"]["neutral_local"].pop(), ["skeleton.neutral_local"]),
+    "frame-missing-joint": (lambda d: d["frames"][3]["model"].pop(), ["frame 3", "field 'model'"]),
+    "string-in-matrix": (lambda d: d["frames"][2]["model"][20].__setitem__(5, "x"), ["frame 2", "left_arm_joint"]),
+    "short-anchor": (lambda d: d["frames"][4]["anchor"].pop(), ["frame 4", "anchor"]),
+    "missing-t": (lambda d: d["frames"][1].pop("t"), ["frame 1", "'t'"]),
+    "time-backwards": (lambda d: d["frames"][5].update(t=0.0), ["frame 5", "'t'"]),
+    "bad-tracked": (lambda d: d["frames"][6].update(tracked="yes"), ["frame 6", "tracked"]),
+    "no-frames": (lambda d: d.update(frames=[]), ["frames"]),
+    "model-and-local": (lambda d: d["frames"][2].update(local=d["frames"][2]["model"]), ["frame 2"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_bad_take_json(tmp_path, good_json, case):
+    how, needles = CASES[case]
+    src = tmp_path / "in.take.json"
+    src.write_text(json.dumps(_mutate(good_json, how)))
+    out = tmp_path / "out.bvh"
+    _check_failure(run("convert", src, "-o", out), out, str(src), *needles)
+
+
+def test_invalid_json_names_line(tmp_path):
+    src = tmp_path / "in.take.json"
+    src.write_text('{\n"format": "armocap.take",\n"version": 1,\n"fps": }\n')
+    out = tmp_path / "out.bvh"
+    _check_failure(run("convert", src, "-o", out), out, str(src), "line 4")
+
+
+def test_jsonl_bad_middle_line(tmp_path, good_json):
+    src = tmp_path / "in.take.jsonl"
+    header = {k: v for k, v in good_json.items() if k != "frames"}
+    lines = [json.dumps(header)] + [json.dumps(f) for f in good_json["frames"]]
+    lines[3] = lines[3][:50]
+    src.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out.bvh"
+    _check_failure(run("convert", src, "-o", out), out, str(src), "line 4")
+
+
+def test_missing_file_and_unknown_kind(tmp_path):
+    out = tmp_path / "out.bvh"
+    _check_failure(run("convert", tmp_path / "nope.take.json", "-o", out), out, "nope.take.json", "no such file")
+    src = tmp_path / "x.txt"
+    src.write_text("hello")
+    _check_failure(run("convert", src, "-o", out), out, "x.txt", "unknown file kind")
+
+
+def test_bad_bvh_number_names_line_and_frame(tmp_path):
+    src = tmp_path / "in.bvh"
+    save_take(sample_take(seconds=0.2), tmp_path / "s.take.json")
+    assert run("convert", tmp_path / "s.take.json", "-o", src).returncode == 0
+    lines = src.read_text().splitlines()
+    first = lines.index("MOTION") + 3
+    parts = lines[first + 4].split()
+    parts[7] = "1.2.3"
+    lines[first + 4] = " ".join(parts)
+    src.write_text("\n".join(lines) + "\n")
+    out = tmp_path / "out.bvh"
+    _check_failure(run("convert", src, "-o", out), out, str(src), f"line {first + 5}", "frame 4")
+
+
+def test_truncated_bvh(tmp_path):
+    src = tmp_path / "in.bvh"
+    assert run("convert", "--sample", "-o", src).returncode == 0
+    text = src.read_text()
+    src.write_text(text[: len(text) - 3000])
+    out = tmp_path / "out.bvh"
+    _check_failure(run("convert", src, "-o", out), out, str(src), "frames")
+
+
+def test_bad_option_value(tmp_path):
+    out = tmp_path / "out.bvh"
+    _check_failure(run("convert", "--sample", "-o", out, "--fps", "-5"), out, "--fps")
+
+
+def test_failed_run_leaves_existing_output_untouched(tmp_path, good_json):
+    src = tmp_path / "in.take.json"
+    src.write_text(json.dumps(_mutate(good_json, CASES["frame-missing-joint"][0])))
+    out = tmp_path / "out.bvh"
+    out.write_text("precious")
+    r = run("convert", src, "-o", out)
+    assert r.returncode == 2 and out.read_text() == "precious"
+
+
+def test_truncated_jsonl_warns_and_converts(tmp_path, good_json):
+    src = tmp_path / "in.take.jsonl"
+    header = {k: v for k, v in good_json.items() if k != "frames"}
+    text = "\n".join([json.dumps(header)] + [json.dumps(f) for f in good_json["frames"]])
+    src.write_text(text[:-100])
+    out = tmp_path / "out.bvh"
+    r = run("convert", src, "-o", out)
+    assert r.returncode == 0, r.stderr
+    assert "warning" in r.stderr and "cut off" in r.stderr
+    assert out.exists()
+
+
+def test_summary_printed(tmp_path):
+    out = tmp_path / "s.bvh"
+    r = run("convert", "--sample", "-o", out)
+    assert r.returncode == 0
+    for word in ("frames:", "duration:", "fps:", "joints:", "lost tracking:", "never-moving joints:"):
+        assert word in r.stdout
+    r = run("info", out, "--json")
+    info = json.loads(r.stdout)
+    assert info["frames"] > 400 and info["joints"] == 30

@@ -1,0 +1,132 @@
+"""Take forms: JSON, JSON Lines, binary and .tmocap, written and read back."""
+
+import json
+import struct
+
+import numpy as np
+import pytest
+
+from armocap import ConvertOptions, load, sample_take, save_take, take_to_motion
+from armocap.transforms import to_column_major
+
+
+@pytest.fixture(scope="module")
+def take():
+    t = sample_take(seconds=1.0)
+    t.times = np.arange(t.n_frames) / t.fps  # on the grid: motion frame k is take frame k
+    t.joint_tracked = np.ones((t.n_frames, t.n_joints), bool)
+    t.joint_tracked[5, [3, 40, 90]] = False
+    return t
+
+
+@pytest.mark.parametrize("ext,tol", [(".take.json", 1e-8), (".take.jsonl", 1e-8), (".take.bin", 2e-6)])
+def test_round_trip(tmp_path, take, ext, tol):
+    path = tmp_path / f"t{ext}"
+    save_take(take, path)
+    back = load(path)
+    assert back.names == take.names and (back.parents == take.parents).all()
+    assert np.abs(back.transforms - take.transforms).max() < tol
+    assert np.abs(back.anchors - take.anchors).max() < tol
+    assert np.abs(back.times - take.times).max() < 1e-6
+    assert (back.tracked == take.tracked).all()
+    assert (back.joint_tracked == take.joint_tracked).all()
+    assert back.fps == take.fps and back.space == take.space
+
+
+def test_json_matrices_are_column_major(tmp_path, take):
+    path = tmp_path / "t.take.json"
+    save_take(take, path)
+    doc = json.loads(path.read_text())
+    anchor = doc["frames"][0]["anchor"]
+    assert anchor[12:15] == pytest.approx(take.anchors[0, :3, 3].tolist(), abs=1e-8)
+    assert anchor[3] == 0 and anchor[7] == 0 and anchor[11] == 0 and anchor[15] == 1
+
+
+@pytest.fixture(scope="module")
+def plain():
+    t = sample_take(seconds=1.0)
+    t.times = np.arange(t.n_frames) / t.fps
+    return t
+
+
+def test_joint_tracked_flags_hold_the_joint(take, plain):
+    a = take_to_motion(plain, ConvertOptions(joints="all", root="world", floor="none"))
+    b = take_to_motion(take, ConvertOptions(joints="all", root="world", floor="none"))
+    k = take.names.index("left_leg_joint")
+    assert np.abs(b.rotations[5, k] - a.rotations[4, k]).max() < 1e-12  # held from frame 4
+    assert np.abs(b.rotations[6] - a.rotations[6]).max() < 1e-12
+
+
+def test_local_only_take_converts_like_model_take(tmp_path, plain):
+    take = plain
+    local = take.local_transforms()
+    t2 = type(take)(take.names, take.parents, take.neutral_local, take.fps, take.times, take.anchors, local, "local",
+                    take.tracked)
+    a = take_to_motion(take, ConvertOptions(joints="all"))
+    b = take_to_motion(t2, ConvertOptions(joints="all"))
+    assert np.abs(a.positions() - b.positions()).max() < 1e-9
+
+
+def test_truncated_jsonl_keeps_complete_frames(tmp_path, take):
+    path = tmp_path / "t.take.jsonl"
+    save_take(take, path)
+    data = path.read_bytes()
+    cut = data[: data.rfind(b"\n", 0, len(data) - 1) + 200]  # into the middle of the last line
+    path.write_bytes(cut)
+    back = load(path)
+    assert back.n_frames == take.n_frames - 1
+    assert any("cut off" in w for w in back.warnings)
+
+
+def test_truncated_binary_keeps_whole_frames(tmp_path, take):
+    path = tmp_path / "t.take.bin"
+    save_take(take, path)
+    path.write_bytes(path.read_bytes()[:-1000])
+    back = load(path)
+    assert back.n_frames == take.n_frames - 1
+    assert any("ends inside frame" in w for w in back.warnings)
+
+
+def test_non_finite_frame_is_lost_with_warning(tmp_path, take):
+    path = tmp_path / "t.take.json"
+    save_take(take, path)
+    doc = json.loads(path.read_text())
+    doc["frames"][7]["model"][20][12] = None
+    path.write_text(json.dumps(doc))
+    back = load(path)
+    assert not back.tracked[7] and back.tracked[6]
+    assert any("non-finite" in w for w in back.warnings)
+
+
+def _tmocap_bytes(take, n_frames=None, cut=0):
+    """A .tmocap file written by hand from its PROTOCOL (not by armocap)."""
+    local = take.local_transforms()
+    f = take.n_frames
+    out = b"TMCP" + struct.pack("<IIfIIf", 1, 0, take.fps, take.n_joints, n_frames or f, take.duration)
+    for name, p in zip(take.names, take.parents):
+        b = name.encode()
+        out += struct.pack("<H", len(b)) + b + struct.pack("<h", p)
+    out += to_column_major(take.neutral_local).astype("<f4").tobytes()
+    for k in range(f):
+        out += struct.pack("<f", take.times[k])
+        out += to_column_major(take.anchors[k]).astype("<f4").tobytes()
+        out += to_column_major(local[k]).astype("<f4").tobytes()
+    return out[: len(out) - cut] if cut else out
+
+
+def test_tmocap_import(tmp_path, plain):
+    take = plain
+    path = tmp_path / "t.tmocap"
+    path.write_bytes(_tmocap_bytes(take))
+    back = load(path)
+    assert back.space == "local" and back.n_frames == take.n_frames
+    a = take_to_motion(take, ConvertOptions(joints="all"))
+    b = take_to_motion(back, ConvertOptions(joints="all"))
+    assert np.abs(a.positions() - b.positions()).max() < 1e-5  # float32 in the file
+
+
+def test_tmocap_truncated(tmp_path, take):
+    path = tmp_path / "t.tmocap"
+    path.write_bytes(_tmocap_bytes(take, cut=10))
+    back = load(path)
+    assert back.n_frames == take.n_frames - 1 and back.warnings
