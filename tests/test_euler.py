@@ -20,7 +20,7 @@ def test_twin_triple_is_the_same_rotation(order):
 @pytest.mark.parametrize("order", ROTATION_ORDERS)
 def test_continuous_through_gimbal_lock_and_full_turns(order):
     # a smooth path: the first angle turns twice round, the middle one swings through +-90
-    t = np.linspace(0, 1, 2000)
+    t = np.linspace(0, 1, 5000)  # more frames than one chunk of the converter
     angles = np.stack([720 * t, 120 * np.sin(2 * np.pi * t), 400 * t - 100], axis=1)
     q = Rotation.from_euler(order, angles, degrees=True).as_quat()[:, None, :]
     out = quats_to_euler(q, order)[:, 0]

@@ -25,11 +25,13 @@ from .errors import ArmocapError
 from .motion import Motion
 from .resample import resample
 from .skeleton import Skeleton
-from .take import Take, lost_gaps, never_moving
+from .take import UNTRACKED_TOLERANCE_RAD, Take, lost_gaps
+from .transforms import quat_apply, quat_from_matrix, quat_inverse, quat_multiply
 
 ROOT_MODES = ("start", "world", "in-place")
 FLOOR_MODES = ("auto", "none")
 JOINT_SETS = ("body", "all")
+_CHUNK = 1024  # frames per chunk
 
 
 @dataclass
@@ -96,59 +98,49 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
         has_any = per_joint.any(axis=0)
         valid[:, has_any] = per_joint[:, has_any]  # a joint never flagged tracked keeps the frame flag
 
-    # Captured local rotations (quats) and translations of the kept joints.
-    if take.space == "local":
-        local = take.transforms[:, keep]
-        q_local = _quats(local[..., :3, :3])
-        t_local = local[..., :3, 3]
-    else:
-        need = np.unique(np.concatenate([keep, parents[keep[1:]]])) if len(keep) > 1 else keep
-        model = take.transforms
-        q_model = np.zeros((take.n_frames, take.n_joints, 4))
-        q_model[:, need] = _quats(model[:, need][..., :3, :3])
-        q_local = np.empty((take.n_frames, len(keep), 4))
-        q_local[:, 0] = q_model[:, keep[0]]
-        t_local = np.empty((take.n_frames, len(keep), 3))
-        t_local[:, 0] = model[:, keep[0], :3, 3]
-        if len(keep) > 1:
-            kj, kp = keep[1:], parents[keep[1:]]
-            q_local[:, 1:] = _mul(_inv(q_model[:, kp]), q_model[:, kj])
-            rp = model[:, kp][..., :3, :3]
-            t_local[:, 1:] = np.einsum("fjik,fji->fjk", rp, model[:, kj][..., :3, 3] - model[:, kp][..., :3, 3])
-
     # Hold the last good value over lost frames and untracked joints.
-    hold = _hold_index(valid[:, keep])
-    q_local = np.take_along_axis(q_local, hold[..., None], axis=0)
-    t_local = np.take_along_axis(t_local, hold[..., None], axis=0)
+    valid_kept = valid[:, keep]
+    hold = _hold_index(valid_kept)
     anchor_idx = _hold_index(valid_frame[:, None])[:, 0]
-    anchors = take.anchors[anchor_idx]
 
     neutral_model = take.neutral_model()
-    q_neutral = _quats(neutral_model[keep, :3, :3])  # (K, 4)
+    q_neutral = quat_from_matrix(neutral_model[keep, :3, :3])  # (K, 4)
     remap = -np.ones(take.n_joints, np.int64)
     remap[keep] = np.arange(len(keep))
     kp_local = remap[kept_parents[1:]]
 
-    # Q_j = N_p L_j N_j^-1; root: G_0 = A L_0 N_0^-1
-    rotations = np.empty_like(q_local)
-    if len(keep) > 1:
-        rotations[:, 1:] = _mul(_mul(q_neutral[kp_local][None], q_local[:, 1:]), _inv(q_neutral[1:])[None])
-    q_anchor = _quats(anchors[:, :3, :3])
-    rotations[:, 0] = _mul(_mul(q_anchor, q_local[:, 0]), _inv(q_neutral[0])[None])
-    root_pos = anchors[:, :3, 3] + np.einsum("fij,fj->fi", anchors[:, :3, :3], t_local[:, 0])
+    # Frame chunks keep the temporaries in cache (whole-take temporaries of a long
+    # take cost more in page faults than in arithmetic).
+    n_frames, n_keep = take.n_frames, len(keep)
+    rotations = np.empty((n_frames, n_keep, 4))
+    t_local = np.empty((n_frames, n_keep, 3))
+    root_pos = np.empty((n_frames, 3))
+    first_valid = hold[np.argmax(valid_kept, axis=0), np.arange(n_keep)][None]
+    anchor_first = take.anchors[anchor_idx[np.argmax(valid_kept, axis=0)]]
+    q_ref, _ = _bvh_rotations(take, keep, kp_local, q_neutral, first_valid, anchor_first[:1])
+    cos_tol = np.cos(UNTRACKED_TOLERANCE_RAD / 2)
+    moved = np.zeros(n_keep, bool)
+    for f0 in range(0, n_frames, _CHUNK):
+        rows = slice(f0, f0 + _CHUNK)
+        anchors = take.anchors[anchor_idx[rows]]
+        q, t_loc = _bvh_rotations(take, keep, kp_local, q_neutral, hold[rows], anchors)
+        rotations[rows] = q
+        t_local[rows] = t_loc
+        # Q_j is the local rotation conjugated by a constant: it moves exactly when L_j does
+        moved |= (np.abs(np.sum(q * q_ref, axis=-1)) < cos_tol).any(axis=0)
+        root_pos[rows] = anchors[:, :3, 3] + np.einsum("fij,fj->fi", anchors[:, :3, :3], t_loc[:, 0])
 
     # Offsets: the captured bones, world-aligned by the parent's neutral rotation.
-    valid_kept = valid[:, keep]
     offsets = np.zeros((len(keep), 3))
     spread = 0.0
     if len(keep) > 1:
-        med = _masked_median(t_local[:, 1:], valid_kept[:, 1:])
-        offsets[1:] = Rotation.from_quat(q_neutral[kp_local]).apply(med)
+        med = _bone_median(t_local[:, 1:], valid_kept[:, 1:])
+        offsets[1:] = quat_apply(q_neutral[kp_local], med)
         lengths = np.linalg.norm(t_local[:, 1:], axis=-1)
         lengths = np.where(valid_kept[:, 1:], lengths, np.nan)
         spread = float(np.nanmax(np.nanmax(lengths, 0) - np.nanmin(lengths, 0)))
 
-    untracked = never_moving(q_local, valid_kept)
+    untracked = ~moved
     untracked[0] = False
     frozen = []
     if options.freeze_untracked:
@@ -162,7 +154,7 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
         heading = Rotation.from_euler("y", np.arctan2(forward[0], forward[2]))
         start = root_pos[first] * [1.0, 0.0, 1.0]
         root_pos = heading.inv().apply(root_pos - start)
-        rotations[:, 0] = (heading.inv() * Rotation.from_quat(rotations[:, 0])).as_quat()
+        rotations[:, 0] = quat_multiply(heading.inv().as_quat(), rotations[:, 0])
         if options.root == "in-place":
             root_pos[:, [0, 2]] = 0.0
 
@@ -192,20 +184,42 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
     return motion
 
 
-def _quats(m: np.ndarray) -> np.ndarray:
-    shape = m.shape[:-2]
-    return Rotation.from_matrix(m.reshape(-1, 3, 3)).as_quat().reshape(shape + (4,))
+def _bvh_rotations(take: Take, keep: np.ndarray, kp_local: np.ndarray, q_neutral: np.ndarray,
+                   hold: np.ndarray, anchors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """BVH local rotations (n, K, 4) and captured local translations (n, K, 3) of the
+    kept joints, joint k taken at frame ``hold[i, k]`` of the take.
 
-
-def _mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    a, b = np.broadcast_arrays(a, b)
-    return (Rotation.from_quat(a.reshape(-1, 4)) * Rotation.from_quat(b.reshape(-1, 4))).as_quat().reshape(a.shape)
-
-
-def _inv(q: np.ndarray) -> np.ndarray:
-    out = np.array(q, dtype=np.float64, copy=True)
-    out[..., :3] *= -1.0
-    return out
+    With model transforms M: Q_j = inverse(M_p N_p^-1) (M_j N_j^-1), the same as
+    N_p L_j N_j^-1 with L_j = inverse(M_p) M_j, in two products instead of three.
+    The root: Q_0 = A M_0 N_0^-1 with A the anchor (rows (n, 4, 4)).
+    ``kp_local`` (K-1,) is the parent of kept joints 1.. among the kept joints.
+    """
+    q_n_inv = quat_inverse(q_neutral)[None]  # (1, K, 4)
+    q_anchor = quat_from_matrix(anchors[:, :3, :3])
+    if take.space == "local":
+        local = take.transforms[hold, keep[None, :]]
+        q_local = quat_from_matrix(local[..., :3, :3])
+        q = np.empty_like(q_local)
+        q[:, 1:] = quat_multiply(quat_multiply(q_neutral[kp_local][None], q_local[:, 1:]), q_n_inv[:, 1:])
+        q[:, 0] = quat_multiply(q_anchor, quat_multiply(q_local[:, 0], q_n_inv[:, 0]))
+        return q, local[..., :3, 3]
+    parents = take.parents[keep[1:]]
+    if (hold == hold[:, :1]).all():  # whole frames held: each model matrix converted once
+        model = take.transforms[hold[:, 0]][:, keep]
+        g = quat_multiply(quat_from_matrix(model[..., :3, :3]), q_n_inv)  # M_j N_j^-1
+        g_parent, parent = g[:, kp_local], model[:, kp_local]
+    else:
+        model = take.transforms[hold, keep[None, :]]
+        g = quat_multiply(quat_from_matrix(model[..., :3, :3]), q_n_inv)
+        parent = take.transforms[hold[:, 1:], parents[None, :]]
+        g_parent = quat_multiply(quat_from_matrix(parent[..., :3, :3]), q_n_inv[:, kp_local])
+    q = np.empty_like(g)
+    q[:, 1:] = quat_multiply(quat_inverse(g_parent), g[:, 1:])
+    q[:, 0] = quat_multiply(q_anchor, g[:, 0])
+    pos = model[..., :3, 3]
+    t_local = pos.copy()
+    t_local[:, 1:] = np.einsum("fjik,fji->fjk", parent[..., :3, :3], pos[:, 1:] - parent[..., :3, 3])
+    return q, t_local
 
 
 def _hold_index(valid: np.ndarray) -> np.ndarray:
@@ -218,10 +232,15 @@ def _hold_index(valid: np.ndarray) -> np.ndarray:
     return np.where(idx < 0, first[None, :], idx)
 
 
-def _masked_median(x: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """(F, K, 3) values, (F, K) mask -> (K, 3) median over the masked frames."""
-    y = np.where(mask[..., None], x, np.nan)
-    med = np.nanmedian(y, axis=0)
+def _bone_median(t_local: np.ndarray, valid: np.ndarray, samples: int = 4096) -> np.ndarray:
+    """(F, K, 3) bone vectors, (F, K) mask -> (K, 3) median over the valid frames, from
+    at most ``samples`` evenly spaced frames (ARKit's bones are rigid to micrometres:
+    the median of a few thousand frames is the median of all)."""
+    step = max(1, len(t_local) // samples)
+    x, m = t_local[::step], valid[::step]
+    if m.all():
+        return np.median(x, axis=0)
+    med = np.nanmedian(np.where(m[..., None], x, np.nan), axis=0)
     return np.where(np.isnan(med), x[0], med)
 
 
@@ -229,10 +248,19 @@ def _lowest_foot(take: Take, valid_frame: np.ndarray) -> float:
     """The lowest world height of the foot and toe joints (of every joint when the
     skeleton has no ARKit foot names) over the tracked frames, metres."""
     feet = [take.names.index(n) for n in arkit.FOOT_JOINTS if n in take.names] or list(range(take.n_joints))
-    model = take.model_transforms()[valid_frame][:, feet]
-    anchors = take.anchors[valid_frame]
-    heights = anchors[:, None, 1, 3] + np.einsum("fk,fjk->fj", anchors[:, 1, :3], model[..., :3, 3])
-    return float(heights.min())
+    lowest = np.inf
+    for f0 in range(0, take.n_frames, _CHUNK):
+        rows = np.flatnonzero(valid_frame[f0 : f0 + _CHUNK]) + f0
+        if not len(rows):
+            continue
+        if take.space == "model":
+            model = take.transforms[rows][:, feet]
+        else:
+            model = take.model_transforms_of(rows)[:, feet]
+        anchors = take.anchors[rows]
+        heights = anchors[:, None, 1, 3] + np.einsum("fk,fjk->fj", anchors[:, 1, :3], model[..., :3, 3])
+        lowest = min(lowest, float(heights.min()))
+    return lowest
 
 
 def _joint_subset(take: Take, joints: str, warnings: list[str]) -> np.ndarray:

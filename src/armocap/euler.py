@@ -13,6 +13,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 ROTATION_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
+_CHUNK = 2048  # frames per chunk
 
 
 def euler_to_quats(angles_deg: np.ndarray, order: str) -> np.ndarray:
@@ -36,20 +37,31 @@ def quats_to_euler(quats: np.ndarray, order: str) -> np.ndarray:
     if order not in ROTATION_ORDERS:
         raise ValueError(f"rotation order must be one of {', '.join(ROTATION_ORDERS)}, not {order!r}")
     n_frames, n_joints = quats.shape[:2]
-    with warnings.catch_warnings():  # gimbal lock: scipy warns and sets the third angle to 0
-        warnings.simplefilter("ignore", UserWarning)
-        principal = Rotation.from_quat(quats.reshape(-1, 4)).as_euler(order).reshape(n_frames, n_joints, 3)
-    if n_frames > 1:
+    out = np.empty((n_frames, n_joints, 3))
+    prev_principal = prev_out = None
+    parity = np.zeros(n_joints, bool)
+    for f0 in range(0, n_frames, _CHUNK):  # chunks keep temporaries in cache
+        chunk = quats[f0 : f0 + _CHUNK]
+        n = len(chunk)
+        with warnings.catch_warnings():  # gimbal lock: scipy warns and sets the third angle to 0
+            warnings.simplefilter("ignore", UserWarning)
+            principal = Rotation.from_quat(chunk.reshape(-1, 4)).as_euler(order).reshape(n, n_joints, 3)
         twin = _twin(principal)
-        prev = principal[:-1]
-        d_same = _wrapped_distance(prev, principal[1:])
-        d_twin = _wrapped_distance(prev, twin[1:])
-        toggles = d_twin < d_same
-        parity = np.zeros((n_frames, n_joints), bool)
-        parity[1:] = np.cumsum(toggles, axis=0) % 2 == 1
-        chosen = np.where(parity[..., None], twin, principal)
-        principal = np.unwrap(chosen, axis=0)
-    return np.degrees(principal)
+        before = np.concatenate([prev_principal[None], principal[:-1]]) if prev_principal is not None else principal[:-1]
+        after, after_twin = (principal, twin) if prev_principal is not None else (principal[1:], twin[1:])
+        toggles = _wrapped_distance(before, after_twin) < _wrapped_distance(before, after)
+        flips = np.cumsum(toggles, axis=0) % 2 == 1
+        if prev_principal is None:
+            flips = np.concatenate([np.zeros((1, n_joints), bool), flips])
+        flips ^= parity[None]
+        chosen = np.where(flips[..., None], twin, principal)
+        if prev_out is not None:
+            chosen = np.unwrap(np.concatenate([prev_out[None], chosen]), axis=0)[1:]
+        else:
+            chosen = np.unwrap(chosen, axis=0)
+        out[f0 : f0 + n] = chosen
+        prev_principal, prev_out, parity = principal[-1], chosen[-1], flips[-1]
+    return np.degrees(out)
 
 
 def _twin(angles: np.ndarray) -> np.ndarray:

@@ -7,6 +7,8 @@ import numpy as np
 from .motion import Motion
 from .transforms import quat_slerp
 
+_CHUNK = 2048  # output frames per chunk
+
 
 def sample_times(times: np.ndarray, fps: float) -> np.ndarray:
     """(F,) increasing seconds -> (N,) seconds t0, t0 + 1/fps, ... up to the last time."""
@@ -36,8 +38,12 @@ def resample(motion: Motion, times: np.ndarray, fps: float) -> Motion:
         i1 = i0 + 1
         alpha = np.clip((out_t - times[i0]) / (times[i1] - times[i0]), 0.0, 1.0)
     n_joints = motion.rotations.shape[1]
-    a = np.broadcast_to(alpha[:, None], (len(out_t), n_joints))
-    rotations = quat_slerp(motion.rotations[i0], motion.rotations[i1], a)
-    translations = motion.translations[i0] + alpha[:, None, None] * (motion.translations[i1] - motion.translations[i0])
+    rotations = np.empty((len(out_t), n_joints, 4))
+    translations = np.empty((len(out_t), n_joints, 3))
+    for f0 in range(0, len(out_t), _CHUNK):  # chunks keep temporaries in cache
+        rows = slice(f0, f0 + _CHUNK)
+        a, b, w = i0[rows], i1[rows], alpha[rows]
+        rotations[rows] = quat_slerp(motion.rotations[a], motion.rotations[b], w[:, None])
+        translations[rows] = motion.translations[a] + w[:, None, None] * (motion.translations[b] - motion.translations[a])
     return Motion(motion.skeleton, fps, rotations, translations, motion.position_channels,
                   motion.rotation_order, dict(motion.info))

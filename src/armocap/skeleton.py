@@ -11,10 +11,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .errors import ArmocapError
-from .transforms import quat_apply
+from .transforms import quat_apply, quat_multiply
 
 
 @dataclass
@@ -148,6 +147,5 @@ def forward_kinematics(
     for level in levels[1:]:
         pq = world_q[:, parents[level]]
         world_p[:, level] = world_p[:, parents[level]] + quat_apply(pq, translations[:, level])
-        composed = Rotation.from_quat(pq.reshape(-1, 4)) * Rotation.from_quat(rotations[:, level].reshape(-1, 4))
-        world_q[:, level] = composed.as_quat().reshape(n_frames, len(level), 4)
+        world_q[:, level] = quat_multiply(pq, rotations[:, level])
     return world_q, world_p

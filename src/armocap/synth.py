@@ -7,11 +7,10 @@ would have recorded: the anchor (world transform of the root) and model transfor
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from .skeleton import forward_kinematics
 from .take import Take, local_from_model, model_from_local
-from .transforms import compose, rigid_inverse
+from .transforms import compose, quat_to_matrix, rigid_inverse
 
 
 def take_from_rotations(
@@ -44,7 +43,7 @@ def take_from_rotations(
     translations = np.broadcast_to(offsets, (n_frames, n_joints, 3)).copy()
     translations[:, 0] = root_positions
     g_quat, positions = forward_kinematics(parents, rotations, translations)
-    g = Rotation.from_quat(g_quat.reshape(-1, 4)).as_matrix().reshape(n_frames, n_joints, 3, 3)
+    g = quat_to_matrix(g_quat)
     world = compose(g @ n_rot[None], positions)  # W_j = G_j N_j
     anchors = world[:, 0]
     model = rigid_inverse(anchors)[:, None] @ world

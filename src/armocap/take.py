@@ -90,6 +90,12 @@ class Take:
             return self.transforms
         return model_from_local(self.parents, self.transforms)
 
+    def model_transforms_of(self, frames: np.ndarray) -> np.ndarray:
+        """(n, J, 4, 4) joint transforms relative to the root at the given frames."""
+        if self.space == "model":
+            return self.transforms[frames]
+        return model_from_local(self.parents, self.transforms[frames])
+
     def local_transforms(self) -> np.ndarray:
         """(F, J, 4, 4) joint transforms relative to the parent:
         ``inverse(model[parent]) @ model[j]`` when the take holds model transforms."""

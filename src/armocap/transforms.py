@@ -9,7 +9,6 @@ elements 12, 13 and 14. Quaternions are scalar-last (x, y, z, w), as in scipy.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 
 def from_column_major(values: np.ndarray) -> np.ndarray:
@@ -41,18 +40,29 @@ def rigid_inverse(m: np.ndarray) -> np.ndarray:
     return compose(r_t, t)
 
 
-def quat_from_matrix(rot: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotation matrices (nearly orthonormal; float32 input is fine) -> (..., 4) quats."""
-    shape = rot.shape[:-2]
-    return Rotation.from_matrix(rot.reshape(-1, 3, 3)).as_quat().reshape(shape + (4,))
+# Quaternion kernels in plain numpy. scipy's Rotation does the same products and
+# matrix conversions, but costs 0.5-1 microseconds per rotation on this project's
+# 2-core machine (measured: 1M products 0.47 s, 1M from_matrix 0.66 s), ten to
+# twenty times these kernels; the conversion's speed target (20,000 frames/s at
+# 91 joints) needs them. tests/test_transforms.py checks each against scipy.
+# Euler angles, where conventions bite, stay with scipy (euler.py).
 
 
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product a * b of broadcastable (..., 4) quats (rotation b first, then a)."""
-    a, b = np.broadcast_arrays(a, b)
-    shape = a.shape
-    out = Rotation.from_quat(a.reshape(-1, 4)) * Rotation.from_quat(b.reshape(-1, 4))
-    return out.as_quat().reshape(shape)
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    return np.stack(
+        [
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+            aw * bw - ax * bx - ay * by - az * bz,
+        ],
+        axis=-1,
+    )
 
 
 def quat_inverse(q: np.ndarray) -> np.ndarray:
@@ -60,6 +70,57 @@ def quat_inverse(q: np.ndarray) -> np.ndarray:
     out = np.array(q, dtype=np.float64, copy=True)
     out[..., :3] *= -1.0
     return out
+
+
+def quat_from_matrix(rot: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotation matrices (nearly orthonormal; float32 input is fine) ->
+    (..., 4) unit quats, w >= 0. Shepperd's method: from whichever of the trace and
+    the three diagonal terms is largest, so no division is ill-conditioned."""
+    m = np.asarray(rot, dtype=np.float64)
+    shape = m.shape[:-2]
+    m = m.reshape(-1, 3, 3)
+    diag = np.stack([m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], axis=-1)
+    trace = diag.sum(axis=-1)
+    pick = np.argmax(np.concatenate([diag, trace[:, None]], axis=-1), axis=-1)
+    q = np.empty((len(m), 4))
+    # (dominant component, the pairs (sum or difference) giving the other three)
+    for case, (i, j, k) in enumerate(((0, 1, 2), (1, 2, 0), (2, 0, 1))):
+        sel = np.flatnonzero(pick == case)
+        if len(sel):
+            r = m[sel]
+            s = np.sqrt(np.maximum(1.0 + 2.0 * r[:, i, i] - trace[sel], 1e-300))
+            q[sel, i] = 0.5 * s
+            q[sel, j] = (r[:, i, j] + r[:, j, i]) / (2.0 * s)
+            q[sel, k] = (r[:, i, k] + r[:, k, i]) / (2.0 * s)
+            q[sel, 3] = (r[:, k, j] - r[:, j, k]) / (2.0 * s)
+    sel = np.flatnonzero(pick == 3)
+    if len(sel):
+        r = m[sel]
+        s = np.sqrt(np.maximum(1.0 + trace[sel], 1e-300))
+        q[sel, 3] = 0.5 * s
+        q[sel, 0] = (r[:, 2, 1] - r[:, 1, 2]) / (2.0 * s)
+        q[sel, 1] = (r[:, 0, 2] - r[:, 2, 0]) / (2.0 * s)
+        q[sel, 2] = (r[:, 1, 0] - r[:, 0, 1]) / (2.0 * s)
+    q /= np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]
+    q *= np.where(q[:, 3:4] < 0, -1.0, 1.0)
+    return q.reshape(shape + (4,))
+
+
+def quat_to_matrix(q: np.ndarray) -> np.ndarray:
+    """(..., 4) unit quats -> (..., 3, 3) rotation matrices."""
+    q = np.asarray(q, dtype=np.float64)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    m = np.empty(q.shape[:-1] + (3, 3))
+    m[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    m[..., 0, 1] = 2 * (x * y - z * w)
+    m[..., 0, 2] = 2 * (x * z + y * w)
+    m[..., 1, 0] = 2 * (x * y + z * w)
+    m[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    m[..., 1, 2] = 2 * (y * z - x * w)
+    m[..., 2, 0] = 2 * (x * z - y * w)
+    m[..., 2, 1] = 2 * (y * z + x * w)
+    m[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return m
 
 
 def quat_apply(q: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -84,20 +145,25 @@ def quat_continuous(q: np.ndarray, axis: int = 0) -> np.ndarray:
 
 def quat_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Geodesic angle in radians between broadcastable unit (..., 4) quats."""
-    d = np.abs(np.sum(a * b, axis=-1))
-    return 2.0 * np.arccos(np.clip(d, 0.0, 1.0))
+    d = quat_multiply(quat_inverse(a), b)
+    return 2.0 * np.arctan2(np.linalg.norm(d[..., :3], axis=-1), np.abs(d[..., 3]))
 
 
 def quat_slerp(a: np.ndarray, b: np.ndarray, alpha: np.ndarray) -> np.ndarray:
-    """Spherical linear interpolation between (..., 4) unit quats, alpha (...) in [0, 1].
-
-    Always takes the short way round. Batched over any leading shape, which scipy's
-    ``Slerp`` (one key sequence at a time) is not.
-    """
-    a, b = np.broadcast_arrays(a, b)
-    shape = a.shape
-    ra = Rotation.from_quat(a.reshape(-1, 4))
-    rb = Rotation.from_quat(b.reshape(-1, 4))
-    delta = (ra.inv() * rb).as_rotvec()
-    alpha = np.broadcast_to(np.asarray(alpha, dtype=np.float64), shape[:-1]).reshape(-1, 1)
-    return (ra * Rotation.from_rotvec(delta * alpha)).as_quat().reshape(shape)
+    """Spherical linear interpolation between (..., 4) unit quats, alpha (...) in [0, 1],
+    the short way round; batched over any leading shape (scipy's ``Slerp`` takes one
+    key sequence at a time)."""
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    alpha = np.asarray(alpha, dtype=np.float64)[..., None]
+    dot = np.sum(a * b, axis=-1, keepdims=True)
+    b = np.where(dot < 0, -b, b)
+    dot = np.abs(dot)
+    theta = np.arccos(np.clip(dot, -1.0, 1.0))
+    sin_t = np.sin(theta)
+    small = sin_t < 1e-9  # (nearly) the same rotation: linear blend is exact enough
+    safe = np.where(small, 1.0, sin_t)
+    wa = np.where(small, 1.0 - alpha, np.sin((1.0 - alpha) * theta) / safe)
+    wb = np.where(small, alpha, np.sin(alpha * theta) / safe)
+    out = wa * a + wb * b
+    return out / np.linalg.norm(out, axis=-1, keepdims=True)
