@@ -26,12 +26,16 @@ def euler_to_quats(angles_deg: np.ndarray, order: str) -> np.ndarray:
 def quats_to_euler(quats: np.ndarray, order: str) -> np.ndarray:
     """(F, J, 4) quats -> (F, J, 3) degrees in channel order, continuous over frames.
 
-    Each rotation has two Tait-Bryan triples, (a, b, c) and (a+180, 180-b, c+180),
-    each up to 360-degree turns. Frame by frame we keep the triple closest to the
-    previous frame's, then unwrap, so curves have neither wraps nor branch flips.
-    The choice is made for all frames at once: whether a frame's principal triple
-    or its twin is closer to the previous principal triple toggles a parity, and the
-    running parity (a cumulative sum) picks the branch.
+    Each rotation has two Tait-Bryan triples, (a, b, c) and its twin
+    (a + pi, pi - b, c + pi), each up to whole turns. Frame by frame we keep the
+    triple closest to the previous frame's (summed wrapped differences), then unwrap,
+    so curves have neither 360-degree wraps nor flips between the two triples.
+
+    The choice needs no loop: with scipy's principal triples (|b| <= pi/2), and
+    wa, wc the wrapped differences of a and c between two frames, the twin is
+    closer exactly when wa + wc + max(|b_prev|, |b|) > 3 pi / 2 (the twin's
+    distance is 3 pi - wa - wc - |b + b_prev|, the principal's wa + wc + |b - b_prev|).
+    Each such toggle flips a parity; its running sum picks the branch.
     """
     order = order.upper()
     if order not in ROTATION_ORDERS:
@@ -46,15 +50,18 @@ def quats_to_euler(quats: np.ndarray, order: str) -> np.ndarray:
         with warnings.catch_warnings():  # gimbal lock: scipy warns and sets the third angle to 0
             warnings.simplefilter("ignore", UserWarning)
             principal = Rotation.from_quat(chunk.reshape(-1, 4)).as_euler(order).reshape(n, n_joints, 3)
-        twin = _twin(principal)
-        before = np.concatenate([prev_principal[None], principal[:-1]]) if prev_principal is not None else principal[:-1]
-        after, after_twin = (principal, twin) if prev_principal is not None else (principal[1:], twin[1:])
-        toggles = _wrapped_distance(before, after_twin) < _wrapped_distance(before, after)
+        ext = principal if prev_principal is None else np.concatenate([prev_principal[None], principal])
+        step = np.abs(np.remainder(np.diff(ext[..., ::2], axis=0) + np.pi, 2 * np.pi) - np.pi)
+        b_abs = np.abs(ext[..., 1])
+        toggles = step.sum(axis=-1) + np.maximum(b_abs[1:], b_abs[:-1]) > 1.5 * np.pi
         flips = np.cumsum(toggles, axis=0) % 2 == 1
         if prev_principal is None:
             flips = np.concatenate([np.zeros((1, n_joints), bool), flips])
         flips ^= parity[None]
-        chosen = np.where(flips[..., None], twin, principal)
+        chosen = principal.copy()
+        chosen[..., 0] += np.pi * flips
+        chosen[..., 2] += np.pi * flips
+        chosen[..., 1] = np.where(flips, np.pi - principal[..., 1], principal[..., 1])
         if prev_out is not None:
             chosen = np.unwrap(np.concatenate([prev_out[None], chosen]), axis=0)[1:]
         else:
@@ -62,18 +69,3 @@ def quats_to_euler(quats: np.ndarray, order: str) -> np.ndarray:
         out[f0 : f0 + n] = chosen
         prev_principal, prev_out, parity = principal[-1], chosen[-1], flips[-1]
     return np.degrees(out)
-
-
-def _twin(angles: np.ndarray) -> np.ndarray:
-    """The other Tait-Bryan triple of the same rotation (radians)."""
-    twin = np.empty_like(angles)
-    twin[..., 0] = angles[..., 0] + np.pi
-    twin[..., 1] = np.pi - angles[..., 1]
-    twin[..., 2] = angles[..., 2] + np.pi
-    return twin
-
-
-def _wrapped_distance(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Sum over the 3 angles of the absolute difference modulo 2*pi (radians)."""
-    d = np.abs((b - a + np.pi) % (2 * np.pi) - np.pi)
-    return d.sum(axis=-1)

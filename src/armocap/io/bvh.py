@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 import re
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Callable
 
@@ -393,10 +394,13 @@ def write_bvh(
     scale = 1.0 / UNITS[units]
     header, joint_order = bvh_text_header(motion, order, scale)
     values = motion_channels(motion, order, scale, joint_order)
-    with atomic_write(path) as f:
+    step = 2048
+    with atomic_write(path) as f, ThreadPoolExecutor(max_workers=2) as pool:
         f.write(header.encode())
-        step = 2048
-        for f0 in range(0, motion.n_frames, step):
-            f.write(format_rows(values[f0 : f0 + step]))
+        # numpy releases the GIL in the formatter's kernels: two cores format chunks
+        # while this thread writes them out in order
+        starts = range(0, motion.n_frames, step)
+        for f0, text in zip(starts, pool.map(lambda s: format_rows(values[s : s + step]), starts)):
+            f.write(text)
             if progress:
                 progress(min(motion.n_frames, f0 + step))
