@@ -1,0 +1,51 @@
+"""The numpy quaternion kernels agree with scipy's Rotation, and the fast number
+formatter with Python's own."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from armocap.io.numtext import format_rows
+from armocap.transforms import (quat_angle, quat_apply, quat_from_matrix, quat_inverse, quat_multiply,
+                                quat_slerp, quat_to_matrix)
+
+R1 = Rotation.random(5000, random_state=1)
+R2 = Rotation.random(5000, random_state=2)
+
+
+def same_rotation(q, r):
+    return np.abs(np.abs(np.sum(q * r.as_quat(), axis=-1)) - 1).max() < 1e-12
+
+
+def test_multiply_inverse_apply():
+    assert same_rotation(quat_multiply(R1.as_quat(), R2.as_quat()), R1 * R2)
+    assert same_rotation(quat_inverse(R1.as_quat()), R1.inv())
+    v = np.random.default_rng(0).normal(size=(5000, 3))
+    assert np.abs(quat_apply(R1.as_quat(), v) - R1.apply(v)).max() < 1e-12
+
+
+@pytest.mark.parametrize("special", [np.eye(3), np.diag([1.0, -1, -1]), np.diag([-1.0, 1, -1]), np.diag([-1.0, -1, 1])])
+def test_from_matrix(special):
+    mats = np.concatenate([R1.as_matrix(), special[None]])
+    assert same_rotation(quat_from_matrix(mats), Rotation.from_matrix(mats))
+    # float32 matrices, as ARKit sends them
+    assert np.abs(np.abs(np.sum(quat_from_matrix(mats.astype(np.float32)) * Rotation.from_matrix(mats).as_quat(), -1)) - 1).max() < 1e-6
+    assert np.abs(quat_to_matrix(R1.as_quat()) - R1.as_matrix()).max() < 1e-12
+
+
+def test_slerp_and_angle():
+    alpha = np.random.default_rng(3).uniform(0, 1, 5000)
+    ref = R1 * Rotation.from_rotvec((R1.inv() * R2).as_rotvec() * alpha[:, None])
+    assert same_rotation(quat_slerp(R1.as_quat(), R2.as_quat(), alpha), ref)
+    assert np.abs(quat_angle(R1.as_quat(), R2.as_quat()) - (R1.inv() * R2).magnitude()).max() < 1e-9
+    same = quat_slerp(R1.as_quat(), R1.as_quat(), alpha)
+    assert same_rotation(same, R1)
+
+
+@pytest.mark.parametrize("scale", [1e-7, 1.0, 180.0, 5e4, 3e6])
+def test_format_rows_matches_printf(scale):
+    x = np.random.default_rng(4).normal(0, scale, (300, 7))
+    x[0, 0], x[1, 1], x[2, 2] = -0.0, -1e-9, 0.9999999
+    expected = "\n".join(" ".join("%.6f" % (v + 0.0) for v in row) for row in x) + "\n"
+    expected = expected.replace("-0.000000", "0.000000")
+    assert format_rows(x).decode() == expected
