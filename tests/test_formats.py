@@ -130,3 +130,17 @@ def test_tmocap_truncated(tmp_path, take):
     path.write_bytes(_tmocap_bytes(take, cut=10))
     back = load(path)
     assert back.n_frames == take.n_frames - 1 and back.warnings
+
+
+def test_written_json_follows_the_schema(tmp_path, take):
+    jsonschema = pytest.importorskip("jsonschema")
+    from conftest import REPO
+
+    schema = json.loads((REPO / "docs" / "take.schema.json").read_text())
+    path = tmp_path / "t.take.json"
+    save_take(take, path)
+    doc = json.loads(path.read_text())
+    jsonschema.validate(doc, schema)
+    del doc["frames"][0]["anchor"]
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate(doc, schema)
