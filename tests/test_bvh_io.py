@@ -46,6 +46,6 @@ def test_bandai_layout_survives(tmp_path):
     text = out.read_text()
     assert text.count("CHANNELS 6") == 22  # position channels on every joint, as in the source
     a, b = read_bvh(src), read_bvh(out)
-    assert all(np.linalg.norm(e) == 0 for e in a.skeleton.end_sites.values())  # zero-length End Sites
-    assert [np.linalg.norm(e) for e in a.skeleton.end_sites.values()] == pytest.approx(
-        [np.linalg.norm(e) for e in b.skeleton.end_sites.values()], abs=1e-9)
+    assert sorted(a.skeleton.end_sites) == sorted(b.skeleton.end_sites)
+    for k, e in a.skeleton.end_sites.items():
+        assert b.skeleton.end_sites[k] == pytest.approx(e, abs=1e-9)
