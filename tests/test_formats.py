@@ -67,24 +67,21 @@ def test_local_only_take_converts_like_model_take(tmp_path, plain):
     assert np.abs(a.positions() - b.positions()).max() < 1e-9
 
 
-def test_truncated_jsonl_keeps_complete_frames(tmp_path, take):
-    path = tmp_path / "t.take.jsonl"
-    save_take(take, path)
-    data = path.read_bytes()
-    cut = data[: data.rfind(b"\n", 0, len(data) - 1) + 200]  # into the middle of the last line
-    path.write_bytes(cut)
-    back = load(path)
-    assert back.n_frames == take.n_frames - 1
-    assert any("cut off" in w for w in back.warnings)
+def _cut_into_last_line(data):
+    return data[: data.rfind(b"\n", 0, len(data) - 1) + 200]
 
 
-def test_truncated_binary_keeps_whole_frames(tmp_path, take):
-    path = tmp_path / "t.take.bin"
+@pytest.mark.parametrize("ext,cut,warning", [
+    (".take.jsonl", _cut_into_last_line, "cut off"),          # into the middle of the last line
+    (".take.bin", lambda data: data[:-1000], "ends inside frame"),  # into the last record
+])
+def test_truncated_file_keeps_complete_frames(tmp_path, take, ext, cut, warning):
+    path = tmp_path / f"t{ext}"
     save_take(take, path)
-    path.write_bytes(path.read_bytes()[:-1000])
+    path.write_bytes(cut(path.read_bytes()))
     back = load(path)
     assert back.n_frames == take.n_frames - 1
-    assert any("ends inside frame" in w for w in back.warnings)
+    assert any(warning in w for w in back.warnings)
 
 
 def test_non_finite_frame_is_lost_with_warning(tmp_path, take):

@@ -24,7 +24,7 @@ from ..errors import ArmocapError
 from ..euler import ROTATION_ORDERS, euler_to_quats, quats_to_euler
 from ..motion import Motion
 from ..skeleton import Skeleton
-from .atomic import atomic_write
+from .files import atomic_write, read_bytes
 from .numtext import format_rows
 
 # metres per file unit
@@ -185,11 +185,7 @@ def read_bvh(path: str | os.PathLike, units: str | float | None = None) -> Motio
         every joint uses the same one; ``info["units"]`` the unit used.
     """
     path = os.fspath(path)
-    try:
-        with open(path, "rb") as f:
-            text = f.read()
-    except OSError as e:
-        raise ArmocapError(f"cannot read: {e.strerror}", path)
+    text = read_bytes(path)
     joints, pos = _parse_hierarchy(text, path)
     frames_tok, pos = _parse_header_line(text, pos, rb"Frames", path)
     time_tok, pos = _parse_header_line(text, pos, rb"Frame\s+Time", path)

@@ -32,7 +32,7 @@ import numpy as np
 from ..errors import ArmocapError
 from ..take import Take, validate_take
 from ..transforms import from_column_major, to_column_major
-from .atomic import atomic_write
+from .files import atomic_write, read_bytes
 from .binary import Cursor, frame_records, pack_joints
 
 MAGIC = b"ARMOTAKE"
@@ -49,11 +49,7 @@ def _frame_dtype(n_joints: int, with_bits: bool) -> np.dtype:
 def read_take_bin(path: str | os.PathLike) -> Take:
     """Read a ``*.take.bin`` file into a validated Take."""
     path = os.fspath(path)
-    try:
-        with open(path, "rb") as f:
-            data = f.read()
-    except OSError as e:
-        raise ArmocapError(f"cannot read: {e.strerror}", path)
+    data = read_bytes(path)
     cur = Cursor(data, path)
     (magic,) = cur.unpack("8s", "the magic")
     if magic != MAGIC:

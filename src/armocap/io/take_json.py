@@ -17,7 +17,7 @@ from ..errors import ArmocapError
 from ..skeleton import validate_tree
 from ..take import Take, validate_take
 from ..transforms import from_column_major, to_column_major
-from .atomic import atomic_write
+from .files import atomic_write, read_bytes
 
 FORMAT = "armocap.take"
 VERSION = 1
@@ -26,10 +26,7 @@ _DIGITS = 8  # decimals written: 10 nm, well below ARKit's float32 precision
 
 def _read_text(path: str) -> str:
     try:
-        with open(path, "r", encoding="utf-8") as f:
-            return f.read()
-    except OSError as e:
-        raise ArmocapError(f"cannot read: {e.strerror}", path)
+        return read_bytes(path).decode("utf-8")
     except UnicodeDecodeError as e:
         raise ArmocapError(f"not UTF-8 text (byte {e.start})", path)
 

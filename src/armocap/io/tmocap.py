@@ -17,17 +17,14 @@ import numpy as np
 from ..errors import ArmocapError
 from ..take import Take, validate_take
 from ..transforms import from_column_major
+from .files import read_bytes
 from .binary import Cursor, frame_records
 
 
 def read_tmocap(path: str | os.PathLike) -> Take:
     """Read a ``.tmocap`` file into a validated Take (local transforms)."""
     path = os.fspath(path)
-    try:
-        with open(path, "rb") as f:
-            data = f.read()
-    except OSError as e:
-        raise ArmocapError(f"cannot read: {e.strerror}", path)
+    data = read_bytes(path)
     cur = Cursor(data, path)
     (magic,) = cur.unpack("4s", "the magic")
     if magic != b"TMCP":

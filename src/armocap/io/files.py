@@ -1,5 +1,6 @@
-"""Write a file all at once: to a temporary file beside it, renamed at the end, so a
-failed run never leaves a half-written file nor touches what was there."""
+"""File access shared by the readers and writers: reading with a clear error, and
+writing all at once (to a temporary file beside the target, renamed at the end, so a
+failed run never leaves a half-written file nor touches what was there)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,17 @@ import os
 import tempfile
 from pathlib import Path
 from typing import BinaryIO, Iterator
+
+from ..errors import ArmocapError
+
+
+def read_bytes(path: str) -> bytes:
+    """The whole file; an unreadable one raises ArmocapError naming it."""
+    try:
+        with open(path, "rb") as f:
+            return f.read()
+    except OSError as e:
+        raise ArmocapError(f"cannot read: {e.strerror}", path)
 
 
 @contextlib.contextmanager
