@@ -24,7 +24,17 @@ def euler_to_quats(angles_deg: np.ndarray, order: str) -> np.ndarray:
 
 
 def quats_to_euler(quats: np.ndarray, order: str) -> np.ndarray:
-    """(F, J, 4) quats -> (F, J, 3) degrees in channel order, continuous over frames.
+    """(F, J, 4) quats -> (F, J, 3) degrees in channel order, continuous over frames
+    (see ``euler_chunks``)."""
+    out = np.empty(quats.shape[:2] + (3,))
+    for f0, angles in euler_chunks(quats, order):
+        out[f0 : f0 + len(angles)] = angles
+    return out
+
+
+def euler_chunks(quats: np.ndarray, order: str, chunk: int = _CHUNK):
+    """Yield (first frame, (n, J, 3) degrees) for consecutive chunks of (F, J, 4) quats:
+    Euler angles in channel order, continuous over frames and across chunks.
 
     Each rotation has two Tait-Bryan triples, (a, b, c) and its twin
     (a + pi, pi - b, c + pi), each up to whole turns. Frame by frame we keep the
@@ -41,15 +51,14 @@ def quats_to_euler(quats: np.ndarray, order: str) -> np.ndarray:
     if order not in ROTATION_ORDERS:
         raise ValueError(f"rotation order must be one of {', '.join(ROTATION_ORDERS)}, not {order!r}")
     n_frames, n_joints = quats.shape[:2]
-    out = np.empty((n_frames, n_joints, 3))
     prev_principal = prev_out = None
     parity = np.zeros(n_joints, bool)
-    for f0 in range(0, n_frames, _CHUNK):  # chunks keep temporaries in cache
-        chunk = quats[f0 : f0 + _CHUNK]
-        n = len(chunk)
+    for f0 in range(0, n_frames, chunk):  # chunks keep temporaries in cache
+        part = quats[f0 : f0 + chunk]
+        n = len(part)
         with warnings.catch_warnings():  # gimbal lock: scipy warns and sets the third angle to 0
             warnings.simplefilter("ignore", UserWarning)
-            principal = Rotation.from_quat(chunk.reshape(-1, 4)).as_euler(order).reshape(n, n_joints, 3)
+            principal = Rotation.from_quat(part.reshape(-1, 4)).as_euler(order).reshape(n, n_joints, 3)
         ext = principal if prev_principal is None else np.concatenate([prev_principal[None], principal])
         step = np.abs(np.remainder(np.diff(ext[..., ::2], axis=0) + np.pi, 2 * np.pi) - np.pi)
         b_abs = np.abs(ext[..., 1])
@@ -66,6 +75,5 @@ def quats_to_euler(quats: np.ndarray, order: str) -> np.ndarray:
             chosen = np.unwrap(np.concatenate([prev_out[None], chosen]), axis=0)[1:]
         else:
             chosen = np.unwrap(chosen, axis=0)
-        out[f0 : f0 + n] = chosen
         prev_principal, prev_out, parity = principal[-1], chosen[-1], flips[-1]
-    return np.degrees(out)
+        yield f0, np.degrees(chosen)

@@ -6,7 +6,7 @@ This is what every writer takes. Zero rotation on every joint is the rest pose
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -14,6 +14,15 @@ from .skeleton import Skeleton, forward_kinematics
 
 
 @dataclass
+class EulerChannels:
+    """Rotations as a BVH file holds them: (F, J, 3) degrees, each joint's three values
+    in the order of ``orders[j]`` (e.g. "ZXY"; None for a joint without rotation
+    channels, which does not rotate)."""
+
+    angles: np.ndarray
+    orders: list[str | None]
+
+
 class Motion:
     """A motion at a constant frame rate.
 
@@ -21,37 +30,65 @@ class Motion:
         skeleton: joint names, parents, rest offsets (metres), End Sites.
         fps: frames per second.
         rotations: (F, J, 4) local rotation quats (x, y, z, w) of each joint relative to
-            its parent, in world-aligned rest frames (BVH semantics).
+            its parent, in world-aligned rest frames (BVH semantics). A motion read from
+            BVH keeps the file's Euler channels and makes the quats on first use (the
+            Euler conversion is the costliest part of reading), and a BVH rewritten in
+            its own order takes the channels as they were, bit for bit.
         translations: (F, J, 3) each joint's position in its parent's frame in metres;
             the root's is its world position. Equal to ``skeleton.offsets`` except on
             joints with position channels.
         position_channels: (J,) bools, the joints that carry position channels in BVH
             (the root always; every joint in some files, e.g. Bandai Namco's).
-        rotation_order: the Euler order the motion came in, if any (a BVH's, e.g.
+        rotation_order: the Euler order the motion came in, if one (a BVH's, e.g.
             "ZYX"); writers use it when no order is asked for.
         info: facts about how the motion was made (gaps, untracked joints, ...).
     """
 
-    skeleton: Skeleton
-    fps: float
-    rotations: np.ndarray
-    translations: np.ndarray
-    position_channels: np.ndarray | None = None
-    rotation_order: str | None = None
-    info: dict = field(default_factory=dict)
+    def __init__(
+        self,
+        skeleton: Skeleton,
+        fps: float,
+        rotations: np.ndarray | None,
+        translations: np.ndarray,
+        position_channels: np.ndarray | None = None,
+        rotation_order: str | None = None,
+        info: dict | None = None,
+        euler: EulerChannels | None = None,
+    ) -> None:
+        if (rotations is None) == (euler is None):
+            raise ValueError("give rotations or euler channels, one of the two")
+        self.skeleton = skeleton
+        self.fps = float(fps)
+        self._rotations = None if rotations is None else np.asarray(rotations, dtype=np.float64)
+        self._euler = euler
+        self.translations = np.asarray(translations, dtype=np.float64)
+        if position_channels is None:
+            position_channels = np.zeros(skeleton.n_joints, bool)
+            position_channels[0] = True
+        self.position_channels = np.asarray(position_channels, bool)
+        self.rotation_order = rotation_order
+        self.info = dict(info or {})
 
-    def __post_init__(self) -> None:
-        self.rotations = np.asarray(self.rotations, dtype=np.float64)
-        self.translations = np.asarray(self.translations, dtype=np.float64)
-        if self.position_channels is None:
-            self.position_channels = np.zeros(self.skeleton.n_joints, bool)
-            self.position_channels[0] = True
-        self.position_channels = np.asarray(self.position_channels, bool)
-        self.fps = float(self.fps)
+    @property
+    def rotations(self) -> np.ndarray:
+        if self._rotations is None:
+            self._rotations = _quats_from_channels(self._euler)
+            self._euler = None  # the quats may now be changed in place: they are the truth
+        return self._rotations
+
+    @rotations.setter
+    def rotations(self, value: np.ndarray) -> None:
+        self._rotations = np.asarray(value, dtype=np.float64)
+        self._euler = None
+
+    @property
+    def euler_channels(self) -> EulerChannels | None:
+        """The BVH channels the motion was read from, while its quats are unmade."""
+        return self._euler
 
     @property
     def n_frames(self) -> int:
-        return self.rotations.shape[0]
+        return self.translations.shape[0]
 
     @property
     def duration(self) -> float:
@@ -65,3 +102,15 @@ class Motion:
     def positions(self) -> np.ndarray:
         """(F, J, 3) world joint positions in metres."""
         return self.world()[1]
+
+
+def _quats_from_channels(euler: EulerChannels) -> np.ndarray:
+    from .euler import euler_to_quats
+
+    n_frames, n_joints = euler.angles.shape[:2]
+    q = np.zeros((n_frames, n_joints, 4))
+    q[..., 3] = 1.0
+    for order in set(o for o in euler.orders if o):
+        cols = [j for j, o in enumerate(euler.orders) if o == order]
+        q[:, cols] = euler_to_quats(euler.angles[:, cols], order)
+    return q

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import os
 import re
+from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Callable
@@ -21,11 +22,13 @@ from typing import Callable
 import numpy as np
 
 from ..errors import ArmocapError
-from ..euler import ROTATION_ORDERS, euler_to_quats, quats_to_euler
-from ..motion import Motion
+from ..euler import ROTATION_ORDERS, euler_chunks
+from ..motion import EulerChannels, Motion
 from ..skeleton import Skeleton
 from .files import atomic_write, read_bytes
 from .numtext import format_rows
+
+_CHUNK = 2048  # frames per chunk
 
 # metres per file unit
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "cmu": 0.056444}
@@ -229,11 +232,10 @@ def read_bvh(path: str | os.PathLike, units: str | float | None = None) -> Motio
     else:
         unit_name, scale = f"{units} m", float(units)
 
-    rotations = np.zeros((n_frames, len(joints), 4))
-    rotations[..., 3] = 1.0
     translations = np.broadcast_to(offsets, (n_frames, len(joints), 3)).copy()
+    angles = np.zeros((n_frames, len(joints), 3))
+    orders: list[str | None] = [None] * len(joints)
     has_pos = np.zeros(len(joints), bool)
-    by_order: dict[str, tuple[list[int], list[list[int]]]] = {}
     col = 0
     for k, j in enumerate(joints):
         letters = [c[0].upper() for c in j.channels]
@@ -245,25 +247,21 @@ def read_bvh(path: str | os.PathLike, units: str | float | None = None) -> Motio
             axis_of = [letters[i - col] for i in pos_cols]
             translations[:, k] = data[:, [pos_cols[axis_of.index(a)] for a in "XYZ"]]
         if rot_cols:
-            order = "".join(letters[i - col] for i in rot_cols)
-            by_order.setdefault(order, ([], []))
-            by_order[order][0].append(k)
-            by_order[order][1].append(rot_cols)
+            orders[k] = "".join(letters[i - col] for i in rot_cols)
+            angles[:, k] = data[:, rot_cols]
         col += len(j.channels)
-    for order, (ks, cols) in by_order.items():
-        angles = data[:, np.array(cols)]  # (F, n, 3)
-        rotations[:, ks] = euler_to_quats(angles, order)
     translations *= scale
     skeleton = Skeleton(names, parents, offsets * scale, {k: e * scale for k, e in ends.items()})
-    orders = list(by_order)
+    used = set(o for o in orders if o)
     return Motion(
         skeleton=skeleton,
         fps=1.0 / frame_time,
-        rotations=rotations,
+        rotations=None,
         translations=translations,
         position_channels=has_pos,
-        rotation_order=orders[0] if len(orders) == 1 else None,
+        rotation_order=used.pop() if len(used) == 1 else None,
         info={"units": unit_name, "frame_time": frame_time, "source": path},
+        euler=EulerChannels(angles, orders),
     )
 
 
@@ -346,23 +344,30 @@ def _default_end_site(sk: Skeleton, j: int) -> np.ndarray:
     return off * 0.5 if n > 1e-9 else np.array([0.0, 0.05, 0.0])
 
 
-def motion_channels(motion: Motion, order: str, scale: float, joint_order: list[int]) -> np.ndarray:
-    """(F, C) channel values in file order: positions (file units) then Euler angles
-    (degrees, continuous over frames) of each joint in ``joint_order``."""
-    angles = quats_to_euler(motion.rotations[:, joint_order], order)  # (F, J, 3)
-    n_frames = motion.n_frames
+def channel_chunks(motion: Motion, order: str, scale: float, joint_order: list[int]):
+    """Yield (first frame, (n, C) channel values in file order) for consecutive chunks:
+    positions (file units) then Euler angles (degrees, continuous over frames) of
+    each joint in ``joint_order``."""
+    source = motion.euler_channels
+    if source is not None and all(o in (order, None) for o in source.orders):
+        angles = source.angles[:, joint_order]  # the file's own channels, unchanged
+        chunks = ((f0, angles[f0 : f0 + _CHUNK]) for f0 in range(0, motion.n_frames, _CHUNK))
+    else:
+        chunks = euler_chunks(motion.rotations[:, joint_order], order, _CHUNK)
     pos_mask = motion.position_channels[joint_order]
     width = np.where(pos_mask, 6, 3)
-    out = np.empty((n_frames, int(width.sum())))
     starts = np.concatenate([[0], np.cumsum(width)[:-1]])
-    rot_cols = (starts + np.where(pos_mask, 3, 0))[:, None] + np.arange(3)
-    out[:, rot_cols.ravel()] = angles.reshape(n_frames, -1)
+    rot_cols = ((starts + np.where(pos_mask, 3, 0))[:, None] + np.arange(3)).ravel()
     pj = np.flatnonzero(pos_mask)
-    if len(pj):
-        pos_cols = starts[pj][:, None] + np.arange(3)
-        values = motion.translations[:, np.array(joint_order)[pj]] * scale
-        out[:, pos_cols.ravel()] = values.reshape(n_frames, -1)
-    return out
+    pos_cols = (starts[pj][:, None] + np.arange(3)).ravel()
+    pos_joints = np.array(joint_order)[pj]
+    for f0, angles in chunks:
+        n = len(angles)
+        out = np.empty((n, int(width.sum())))
+        out[:, rot_cols] = angles.reshape(n, -1)
+        if len(pj):
+            out[:, pos_cols] = (motion.translations[f0 : f0 + n, pos_joints] * scale).reshape(n, -1)
+        yield f0, out
 
 
 def write_bvh(
@@ -389,14 +394,19 @@ def write_bvh(
         raise ArmocapError(f"unknown unit {units!r}; use one of {', '.join(UNITS)}")
     scale = 1.0 / UNITS[units]
     header, joint_order = bvh_text_header(motion, order, scale)
-    values = motion_channels(motion, order, scale, joint_order)
-    step = 2048
     with atomic_write(path) as f, ThreadPoolExecutor(max_workers=2) as pool:
         f.write(header.encode())
-        # numpy releases the GIL in the formatter's kernels: two cores format chunks
-        # while this thread writes them out in order
-        starts = range(0, motion.n_frames, step)
-        for f0, text in zip(starts, pool.map(lambda s: format_rows(values[s : s + step]), starts)):
-            f.write(text)
+        # numpy releases the GIL in the formatter's kernels: the pool formats chunks on
+        # both cores while this thread makes the next chunk's angles and writes in order
+        pending: deque = deque()
+        for f0, values in channel_chunks(motion, order, scale, joint_order):
+            pending.append((f0 + len(values), pool.submit(format_rows, values)))
+            while len(pending) > 3 or (pending and pending[0][1].done()):
+                done, fut = pending.popleft()
+                f.write(fut.result())
+                if progress:
+                    progress(done)
+        for done, fut in pending:
+            f.write(fut.result())
             if progress:
-                progress(min(motion.n_frames, f0 + step))
+                progress(done)
