@@ -2,10 +2,14 @@
 
     python bench/bench_bvh.py [--minutes 10] [--skip-peers]
 
-Converts a synthetic 60 fps, 91-joint take (the sample motion, looped) to a Motion
-and to BVH, then reads and writes that BVH file with armocap and with the peers
-that are installed (pip install 'armocap[bench]'). Prints throughput and ratios;
-times are the best of a few runs.
+Converts a synthetic 60 fps, 91-joint take (the sample motion, made longer) to a
+Motion and to BVH, then reads and writes that BVH file with armocap and with the
+peers that are installed (pip install 'armocap[bench]'). Prints throughput and
+ratios; times are the best of a few runs.
+
+"BVH read" is parsing into a Motion, as the peers' loaders do (they keep Euler
+angles); armocap makes the quaternions on first use, which the second read line
+includes. The machine is shared: expect 10-20 % noise between runs.
 """
 
 from __future__ import annotations
@@ -50,6 +54,8 @@ def main() -> None:
     t_write = best_of(lambda: write_bvh(motion, path), args.repeat)
     size_mb = os.path.getsize(path) / 1e6
     t_read = best_of(lambda: read_bvh(path), args.repeat)
+    # a BVH's quaternions are made on first use; this is the read with them made
+    t_read_q = best_of(lambda: read_bvh(path).rotations, args.repeat)
     fps_conv = take.n_frames / t_conv
     fps_end = take.n_frames / (t_conv + t_write)
     print(f"\nfile: {size_mb:.1f} MB, {motion.n_frames} frames x {motion.skeleton.n_joints} joints\n")
@@ -58,6 +64,7 @@ def main() -> None:
     print(f"{'take -> BVH file (frames/s)':<34}{fps_end:>12,.0f}{TARGET_FPS:>10,.0f}  {'ok' if fps_end >= TARGET_FPS else 'MISSED'}")
     print(f"{'BVH write (MB/s)':<34}{size_mb / t_write:>12.1f}{TARGET_MB_S:>10.0f}  {'ok' if size_mb / t_write >= TARGET_MB_S else 'MISSED'}")
     print(f"{'BVH read (MB/s)':<34}{size_mb / t_read:>12.1f}{TARGET_MB_S:>10.0f}  {'ok' if size_mb / t_read >= TARGET_MB_S else 'MISSED'}")
+    print(f"{'BVH read + quaternions (MB/s)':<34}{size_mb / t_read_q:>12.1f}{'':>10}  (scipy's from_euler: ~1 us a rotation here)")
 
     if args.skip_peers:
         return

@@ -15,6 +15,7 @@ l_j, the captured position. Zero rotations give G = I: the neutral T-pose.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -113,32 +114,39 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
     # take cost more in page faults than in arithmetic).
     n_frames, n_keep = take.n_frames, len(keep)
     rotations = np.empty((n_frames, n_keep, 4))
-    t_local = np.empty((n_frames, n_keep, 3))
     root_pos = np.empty((n_frames, 3))
     first_valid = hold[np.argmax(valid_kept, axis=0), np.arange(n_keep)][None]
     anchor_first = take.anchors[anchor_idx[np.argmax(valid_kept, axis=0)]]
-    q_ref, _ = _bvh_rotations(take, keep, kp_local, q_neutral, first_valid, anchor_first[:1])
+    q_ref, _, _ = _bvh_rotations(take, keep, kp_local, q_neutral, first_valid, anchor_first[:1])
     cos_tol = np.cos(UNTRACKED_TOLERANCE_RAD / 2)
-    moved = np.zeros(n_keep, bool)
-    for f0 in range(0, n_frames, _CHUNK):
+
+    def convert_chunk(f0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         rows = slice(f0, f0 + _CHUNK)
         anchors = take.anchors[anchor_idx[rows]]
-        q, t_loc = _bvh_rotations(take, keep, kp_local, q_neutral, hold[rows], anchors)
+        q, t_loc, lengths = _bvh_rotations(take, keep, kp_local, q_neutral, hold[rows], anchors)
         rotations[rows] = q
-        t_local[rows] = t_loc
-        # Q_j is the local rotation conjugated by a constant: it moves exactly when L_j does
-        moved |= (np.abs(np.sum(q * q_ref, axis=-1)) < cos_tol).any(axis=0)
         root_pos[rows] = anchors[:, :3, 3] + np.einsum("fij,fj->fi", anchors[:, :3, :3], t_loc[:, 0])
+        # Q_j is the local rotation conjugated by a constant: it moves exactly when L_j does
+        moved = (np.abs(np.sum(q * q_ref, axis=-1)) < cos_tol).any(axis=0)
+        return moved, lengths.min(axis=0), lengths.max(axis=0)
 
-    # Offsets: the captured bones, world-aligned by the parent's neutral rotation.
+    # numpy releases the GIL in its kernels: chunks run on both cores
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        parts = list(pool.map(convert_chunk, range(0, n_frames, _CHUNK)))
+    moved = np.logical_or.reduce([p[0] for p in parts])
+
+    # Offsets: the captured bones (median over the tracked frames), world-aligned by the
+    # parent's neutral rotation. Held frames repeat tracked ones, so extremes over all
+    # frames are extremes over the tracked ones.
     offsets = np.zeros((len(keep), 3))
     spread = 0.0
     if len(keep) > 1:
-        med = _bone_median(t_local[:, 1:], valid_kept[:, 1:])
-        offsets[1:] = quat_apply(q_neutral[kp_local], med)
-        lengths = np.linalg.norm(t_local[:, 1:], axis=-1)
-        lengths = np.where(valid_kept[:, 1:], lengths, np.nan)
-        spread = float(np.nanmax(np.nanmax(lengths, 0) - np.nanmin(lengths, 0)))
+        step = max(1, n_frames // 4096)  # ARKit's bones are rigid to micrometres: a sample suffices
+        sample = np.arange(0, n_frames, step)
+        _, t_sample, _ = _bvh_rotations(take, keep, kp_local, q_neutral, hold[sample], take.anchors[anchor_idx[sample]],
+                                        with_bones=True)
+        offsets[1:] = quat_apply(q_neutral[kp_local], _bone_median(t_sample[:, 1:], valid_kept[sample, 1:]))
+        spread = float(np.max(np.max([p[2] for p in parts], 0) - np.min([p[1] for p in parts], 0)))
 
     untracked = ~moved
     untracked[0] = False
@@ -185,14 +193,17 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
 
 
 def _bvh_rotations(take: Take, keep: np.ndarray, kp_local: np.ndarray, q_neutral: np.ndarray,
-                   hold: np.ndarray, anchors: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """BVH local rotations (n, K, 4) and captured local translations (n, K, 3) of the
-    kept joints, joint k taken at frame ``hold[i, k]`` of the take.
+                   hold: np.ndarray, anchors: np.ndarray, with_bones: bool = False
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """BVH local rotations of the kept joints, joint k taken at frame ``hold[i, k]``.
 
     With model transforms M: Q_j = inverse(M_p N_p^-1) (M_j N_j^-1), the same as
     N_p L_j N_j^-1 with L_j = inverse(M_p) M_j, in two products instead of three.
     The root: Q_0 = A M_0 N_0^-1 with A the anchor (rows (n, 4, 4)).
     ``kp_local`` (K-1,) is the parent of kept joints 1.. among the kept joints.
+
+    Returns (n, K, 4) rotations; (n, K, 3) captured local translations, of which only
+    the root's is filled unless ``with_bones``; (n, K-1) bone lengths.
     """
     q_n_inv = quat_inverse(q_neutral)[None]  # (1, K, 4)
     q_anchor = quat_from_matrix(anchors[:, :3, :3])
@@ -202,10 +213,17 @@ def _bvh_rotations(take: Take, keep: np.ndarray, kp_local: np.ndarray, q_neutral
         q = np.empty_like(q_local)
         q[:, 1:] = quat_multiply(quat_multiply(q_neutral[kp_local][None], q_local[:, 1:]), q_n_inv[:, 1:])
         q[:, 0] = quat_multiply(q_anchor, quat_multiply(q_local[:, 0], q_n_inv[:, 0]))
-        return q, local[..., :3, 3]
+        t_local = local[..., :3, 3]
+        return q, t_local, np.linalg.norm(t_local[:, 1:], axis=-1)
     parents = take.parents[keep[1:]]
     if (hold == hold[:, :1]).all():  # whole frames held: each model matrix converted once
-        model = take.transforms[hold[:, 0]][:, keep]
+        frames = hold[:, 0]
+        if len(frames) > 1 and (np.diff(frames) == 1).all():
+            model = take.transforms[frames[0] : frames[-1] + 1]  # a view, no copy
+        else:
+            model = take.transforms[frames]
+        if len(keep) != take.n_joints:
+            model = model[:, keep]
         g = quat_multiply(quat_from_matrix(model[..., :3, :3]), q_n_inv)  # M_j N_j^-1
         g_parent, parent = g[:, kp_local], model[:, kp_local]
     else:
@@ -217,9 +235,12 @@ def _bvh_rotations(take: Take, keep: np.ndarray, kp_local: np.ndarray, q_neutral
     q[:, 1:] = quat_multiply(quat_inverse(g_parent), g[:, 1:])
     q[:, 0] = quat_multiply(q_anchor, g[:, 0])
     pos = model[..., :3, 3]
-    t_local = pos.copy()
-    t_local[:, 1:] = np.einsum("fjik,fji->fjk", parent[..., :3, :3], pos[:, 1:] - parent[..., :3, 3])
-    return q, t_local
+    bone = pos[:, 1:] - parent[..., :3, 3]
+    t_local = np.zeros(pos.shape)
+    t_local[:, 0] = pos[:, 0]
+    if with_bones:
+        t_local[:, 1:] = np.einsum("fjik,fji->fjk", parent[..., :3, :3], bone)
+    return q, t_local, np.sqrt(np.einsum("fji,fji->fj", bone, bone))
 
 
 def _hold_index(valid: np.ndarray) -> np.ndarray:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
+
 import numpy as np
 
 from .motion import Motion
@@ -40,10 +42,14 @@ def resample(motion: Motion, times: np.ndarray, fps: float) -> Motion:
     n_joints = motion.rotations.shape[1]
     rotations = np.empty((len(out_t), n_joints, 4))
     translations = np.empty((len(out_t), n_joints, 3))
-    for f0 in range(0, len(out_t), _CHUNK):  # chunks keep temporaries in cache
+    def resample_chunk(f0: int) -> None:
         rows = slice(f0, f0 + _CHUNK)
         a, b, w = i0[rows], i1[rows], alpha[rows]
         rotations[rows] = quat_slerp(motion.rotations[a], motion.rotations[b], w[:, None])
         translations[rows] = motion.translations[a] + w[:, None, None] * (motion.translations[b] - motion.translations[a])
+
+    # chunks keep temporaries in cache, and run on both cores (numpy releases the GIL)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        list(pool.map(resample_chunk, range(0, len(out_t), _CHUNK)))
     return Motion(motion.skeleton, fps, rotations, translations, motion.position_channels,
                   motion.rotation_order, dict(motion.info))

@@ -12,8 +12,10 @@ Files carry no unit: the reader scales to metres (``units``), the writer from th
 
 from __future__ import annotations
 
+import io
 import os
 import re
+import warnings
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -232,24 +234,27 @@ def read_bvh(path: str | os.PathLike, units: str | float | None = None) -> Motio
     else:
         unit_name, scale = f"{units} m", float(units)
 
-    translations = np.broadcast_to(offsets, (n_frames, len(joints), 3)).copy()
-    angles = np.zeros((n_frames, len(joints), 3))
-    orders: list[str | None] = [None] * len(joints)
     has_pos = np.zeros(len(joints), bool)
+    orders: list[str | None] = [None] * len(joints)
+    rot_cols = np.zeros((len(joints), 3), np.int64)
+    pos_cols = np.zeros((len(joints), 3), np.int64)
     col = 0
     for k, j in enumerate(joints):
-        letters = [c[0].upper() for c in j.channels]
-        kinds = [c[1:].lower() for c in j.channels]
-        pos_cols = [col + i for i, kind in enumerate(kinds) if kind == "position"]
-        rot_cols = [col + i for i, kind in enumerate(kinds) if kind == "rotation"]
-        if pos_cols:
-            has_pos[k] = True
-            axis_of = [letters[i - col] for i in pos_cols]
-            translations[:, k] = data[:, [pos_cols[axis_of.index(a)] for a in "XYZ"]]
-        if rot_cols:
-            orders[k] = "".join(letters[i - col] for i in rot_cols)
-            angles[:, k] = data[:, rot_cols]
+        for i, c in enumerate(j.channels):
+            axis = "XYZ".index(c[0].upper())
+            if c[1:].lower() == "position":
+                has_pos[k] = True
+                pos_cols[k, axis] = col + i
+        rot = [(col + i, c[0].upper()) for i, c in enumerate(j.channels) if c[1:].lower() == "rotation"]
+        if rot:
+            orders[k] = "".join(letter for _, letter in rot)
+            rot_cols[k] = [i for i, _ in rot]
         col += len(j.channels)
+    rotating = np.array([o is not None for o in orders])
+    angles = np.zeros((n_frames, len(joints), 3))
+    angles[:, rotating] = data[:, rot_cols[rotating].ravel()].reshape(n_frames, -1, 3)
+    translations = np.broadcast_to(offsets, (n_frames, len(joints), 3)).copy()
+    translations[:, has_pos] = data[:, pos_cols[has_pos].ravel()].reshape(n_frames, -1, 3)
     translations *= scale
     skeleton = Skeleton(names, parents, offsets * scale, {k: e * scale for k, e in ends.items()})
     used = set(o for o in orders if o)
@@ -266,9 +271,22 @@ def read_bvh(path: str | os.PathLike, units: str | float | None = None) -> Motio
 
 
 def _parse_numbers(body: bytes, path: str, first_line: int, n_channels: int) -> np.ndarray:
-    """All numbers in the MOTION data; a bad token is reported by line and frame."""
+    """All numbers in the MOTION data, flat; a bad token is reported by line and frame.
+
+    numpy's C line parser (loadtxt) is the fastest reader here; files that wrap a frame
+    over several lines fall back to the whitespace-only parser."""
+    if not body.strip():
+        return np.zeros(0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        try:
+            data = np.loadtxt(io.BytesIO(body), dtype=np.float64, comments=None, ndmin=2)
+            if data.shape[1] == n_channels:
+                return data.ravel()
+        except ValueError:
+            pass
     try:
-        return np.fromstring(body, dtype=np.float64, sep=" ")  # C speed; also splits on newlines
+        return np.fromstring(body, dtype=np.float64, sep=" ")  # also splits on newlines
     except ValueError:
         pass
     for i, line in enumerate(body.split(b"\n")):
