@@ -49,3 +49,13 @@ def test_format_rows_matches_printf(scale):
     expected = "\n".join(" ".join("%.6f" % (v + 0.0) for v in row) for row in x) + "\n"
     expected = expected.replace("-0.000000", "0.000000")
     assert format_rows(x).decode() == expected
+
+
+def test_rotvec_round_trip():
+    from armocap.transforms import quat_from_rotvec, quat_to_rotvec
+
+    v = R1.as_rotvec()
+    assert same_rotation(quat_from_rotvec(v), R1)
+    assert np.abs(quat_to_rotvec(R1.as_quat()) - v).max() < 1e-9
+    tiny = np.array([[1e-10, 0, 0], [0, 0, 0]])
+    assert np.abs(quat_to_rotvec(quat_from_rotvec(tiny)) - tiny).max() < 1e-15

@@ -167,3 +167,23 @@ def quat_slerp(a: np.ndarray, b: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     wb = np.where(small, alpha, np.sin(alpha * theta) / safe)
     out = wa * a + wb * b
     return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+def quat_from_rotvec(v: np.ndarray) -> np.ndarray:
+    """(..., 3) rotation vectors (axis * angle, radians) -> (..., 4) unit quats."""
+    v = np.asarray(v, dtype=np.float64)
+    angle = np.linalg.norm(v, axis=-1, keepdims=True)
+    half = 0.5 * angle
+    # sin(half)/angle -> 1/2 as angle -> 0 (series keeps small angles exact)
+    scale = np.where(angle > 1e-8, np.sin(half) / np.where(angle > 1e-8, angle, 1.0), 0.5 - angle**2 / 48.0)
+    return np.concatenate([v * scale, np.cos(half)], axis=-1)
+
+
+def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
+    """(..., 4) unit quats -> (..., 3) rotation vectors (angle in [0, pi])."""
+    q = np.asarray(q, dtype=np.float64)
+    q = np.where(q[..., 3:4] < 0, -q, q)
+    s = np.linalg.norm(q[..., :3], axis=-1, keepdims=True)
+    angle = 2.0 * np.arctan2(s, q[..., 3:4])
+    scale = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0)
+    return q[..., :3] * scale

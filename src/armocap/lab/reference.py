@@ -1,0 +1,242 @@
+"""Reference motion onto ARKit's skeleton: real mocap clips become ground truth.
+
+A name map (``maps/*.json``, documented in docs/accuracy-lab.md) lists *chains*:
+runs of ARKit joints and the run of reference joints they follow. Along a chain,
+each ARKit bone takes the world rotation of the reference segment at the same
+fraction of the chain's length, times a constant rest alignment, so the ARKit bone
+points exactly where that reference segment points and keeps the segment's twist.
+The pelvis (ARKit's root) is oriented from the reference hips and spine positions,
+which needs no assumption about the reference's rest pose (Bandai Namco's rests
+with every bone along +X). The ARKit skeleton is scaled to the reference's leg.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from importlib import resources
+
+import numpy as np
+
+from .. import arkit
+from ..errors import ArmocapError
+from ..motion import Motion
+from ..resample import resample
+from ..synth import take_from_rotations
+from ..take import Take, model_from_local
+from ..transforms import quat_apply, quat_from_matrix, quat_inverse, quat_multiply
+
+
+@dataclass
+class NameMap:
+    """A reference skeleton's map onto ARKit's (see the module doc)."""
+
+    name: str
+    pelvis: dict
+    leg: list[str]
+    chains: list[dict]
+
+    def required(self) -> set[str]:
+        names = {self.pelvis["left"], self.pelvis["right"], self.pelvis["up"], *self.leg}
+        for c in self.chains:
+            names |= {r for r in c["ref"] if r != "end"}
+        return names
+
+
+def builtin_maps() -> list[NameMap]:
+    """The maps shipped with armocap (CMU in two namings, Bandai Namco)."""
+    folder = resources.files(__package__).joinpath("maps")
+    out = []
+    for entry in sorted(folder.iterdir(), key=lambda p: p.name):
+        if entry.name.endswith(".json"):
+            d = json.loads(entry.read_text())
+            out.append(NameMap(d["name"], d["pelvis"], d["leg"], d["chains"]))
+    return out
+
+
+def find_map(names: list[str], path: str | None = None) -> NameMap:
+    """The built-in map whose reference joints all appear in ``names``."""
+    have = set(names)
+    for m in builtin_maps():
+        if m.required() <= have:
+            return m
+    known = ", ".join(m.name for m in builtin_maps())
+    raise ArmocapError(f"no name map fits this skeleton (known: {known})", path)
+
+
+@dataclass
+class Retargeted:
+    """The truth on ARKit's skeleton and how well it follows the reference.
+
+    truth: the take (60 Hz by default), model transforms.
+    bone_error_deg: ARKit joint name -> mean angle between its bone and the reference
+        segment it follows (0 up to rounding: the construction is exact).
+    chain_error_deg: chain name -> mean angle between the whole ARKit chain (first
+        joint to last bone's tip) and the whole reference chain.
+    scale: ARKit neutral skeleton size factor used.
+    """
+
+    truth: Take
+    bone_error_deg: dict[str, float]
+    chain_error_deg: dict[str, float]
+    scale: float
+    map_name: str
+
+
+def retarget_reference(ref: Motion, fps: float = 60.0, name_map: NameMap | None = None,
+                       path: str | None = None) -> Retargeted:
+    """Map a reference motion (metres, from read_bvh) onto ARKit's 91-joint skeleton.
+
+    Args:
+        ref: reference motion (F frames).
+        fps: rate of the truth take (ARKit delivers about 60 Hz).
+        name_map: the map to use; default the built-in one that fits.
+
+    Returns:
+        Retargeted (see there). Joints outside the map (fingers, face) keep their
+        neutral pose relative to their parent.
+    """
+    name_map = name_map or find_map(ref.skeleton.names, path)
+    if ref.fps != fps:
+        ref = resample(ref, np.arange(ref.n_frames) / ref.fps, fps)
+    r_names = ref.skeleton.names
+    r_idx = {n: k for k, n in enumerate(r_names)}
+    r_q, r_pos = ref.world()  # (F, R, 4), (F, R, 3)
+    r_rest = ref.skeleton.rest_positions()
+
+    names, parents = arkit.joint_names(), arkit.joint_parents()
+    a_idx = {n: k for k, n in enumerate(names)}
+    leg_ref = sum(np.linalg.norm(r_rest[r_idx[b]] - r_rest[r_idx[a]]) for a, b in zip(name_map.leg[:-1], name_map.leg[1:]))
+    neutral1 = arkit.approximate_neutral_local()
+    n_pos1 = model_from_local(parents, neutral1[None])[0][:, :3, 3]
+    leg_ark = sum(np.linalg.norm(n_pos1[a_idx[f"left_{b}_joint"]] - n_pos1[a_idx[f"left_{a}_joint"]])
+                  for a, b in (("upLeg", "leg"), ("leg", "foot")))
+    scale = float(leg_ref / leg_ark)
+    neutral = arkit.approximate_neutral_local(scale)
+    n_pos = model_from_local(parents, neutral[None])[0][:, :3, 3]
+
+    n_frames = ref.n_frames
+    world = np.zeros((n_frames, len(names), 4))
+    has_world = np.zeros(len(names), bool)
+    # root: pelvis frame from positions (x to the left hip, y up the spine, z forward)
+    p = name_map.pelvis
+    x = r_pos[:, r_idx[p["left"]]] - r_pos[:, r_idx[p["right"]]]
+    up = r_pos[:, r_idx[p["up"]]] - 0.5 * (r_pos[:, r_idx[p["left"]]] + r_pos[:, r_idx[p["right"]]])
+    x /= np.linalg.norm(x, axis=-1, keepdims=True)
+    y = up - np.sum(up * x, axis=-1, keepdims=True) * x
+    y /= np.linalg.norm(y, axis=-1, keepdims=True)
+    frame = np.stack([x, y, np.cross(x, y)], axis=-1)  # columns
+    world[:, 0] = quat_from_matrix(frame)
+    world[:, a_idx["hips_joint"]] = world[:, 0]
+    has_world[[0, a_idx["hips_joint"]]] = True
+
+    bone_err: dict[str, float] = {}
+    chain_err: dict[str, float] = {}
+    ark_children = {j: [c for c in range(len(names)) if parents[c] == j] for j in range(len(names))}
+    for chain in name_map.chains:
+        ark = [a_idx[n] for n in chain["arkit"]]
+        segs = _ref_segments(chain["ref"], ref, r_idx, r_rest, path)
+        # ARKit bone of each chain joint: to the next chain joint, or to its main child
+        tips = [ark[i + 1] if i + 1 < len(ark) else _tip(names, ark_children, j) for i, j in enumerate(ark)]
+        a_len = np.array([np.linalg.norm(n_pos[t] - n_pos[j]) for j, t in zip(ark, tips)])
+        a_mid = (np.cumsum(a_len) - 0.5 * a_len) / a_len.sum()
+        r_len = np.array([np.linalg.norm(v) for _, _, v in segs])
+        r_edges = np.cumsum(r_len) / r_len.sum()
+        for j, t, s in zip(ark, tips, a_mid):
+            i = int(min(np.searchsorted(r_edges, s), len(segs) - 1))
+            start, _, v_rest = segs[i]
+            u = n_pos[t] - n_pos[j]
+            align = _min_arc(u, v_rest)  # ARKit rest bone onto the reference rest segment
+            world[:, j] = quat_multiply(r_q[:, start], align[None])
+            has_world[j] = True
+        # errors, measured on the reference's own positions
+        for j, t, s in zip(ark, tips, a_mid):
+            i = int(min(np.searchsorted(r_edges, s), len(segs) - 1))
+            start, end, v_rest = segs[i]
+            d_ref = (r_pos[:, end] - r_pos[:, start]) if end is not None else quat_apply(r_q[:, start], v_rest)
+            d_ark = quat_apply(world[:, j], n_pos[t] - n_pos[j])
+            bone_err[names[j]] = _mean_angle_deg(d_ark, d_ref)
+        if len(ark) > 1:
+            first_start, last = segs[0][0], segs[-1]
+            d_ref = (r_pos[:, last[1]] if last[1] is not None else r_pos[:, last[0]]) - r_pos[:, first_start]
+            tip_pos = sum(quat_apply(world[:, j], n_pos[t] - n_pos[j]) for j, t in zip(ark, tips))
+            chain_err["-".join([chain["arkit"][0], chain["arkit"][-1]])] = _mean_angle_deg(tip_pos, d_ref)
+
+    # unmapped joints keep their neutral pose relative to the parent (Q = identity)
+    for j in range(1, len(names)):
+        if not has_world[j]:
+            world[:, j] = world[:, parents[j]]
+    rotations = np.empty_like(world)
+    rotations[:, 0] = world[:, 0]
+    rotations[:, 1:] = quat_multiply(quat_inverse(world[:, parents[1:]]), world[:, 1:])
+    root = r_pos[:, r_idx[p["left"]]] * 0.5 + r_pos[:, r_idx[p["right"]]] * 0.5
+    # ARKit's root sits between its hip joints' parent; put its hips where the reference's are
+    hip_mid = 0.5 * (n_pos[a_idx["left_upLeg_joint"]] + n_pos[a_idx["right_upLeg_joint"]])
+    root = root - quat_apply(world[:, 0], hip_mid)
+    times = np.arange(n_frames) / fps
+    truth = take_from_rotations(names, parents, neutral, rotations, root, times, fps)
+    truth.source = {"app": "armocap retarget-reference", "reference": ref.info.get("source"), "map": name_map.name,
+                    "scale": scale}
+    return Retargeted(truth, bone_err, chain_err, scale, name_map.name)
+
+
+def _ref_segments(chain_ref: list[str], ref: Motion, r_idx: dict, r_rest: np.ndarray, path):
+    """[(start joint, end joint or None for an End Site, (3,) rest direction)].
+
+    A segment of zero length (CMU's LeftHand -> LeftFingerBase) continues from its end
+    joint to that joint's first child, so every segment has a direction."""
+    sk = ref.skeleton
+    segs = []
+    for a, b in zip(chain_ref[:-1], chain_ref[1:]):
+        ia = r_idx[a]
+        ib = None if b == "end" else r_idx[b]
+        if ib is not None and sk.parents[ib] != ia:
+            raise ArmocapError(f"name map: {b} is not a child of {a}", path)
+        for _ in range(len(sk.names)):
+            if ib is None:
+                end = sk.end_sites.get(ia)
+                kids = sk.children(ia)
+                if end is None or np.linalg.norm(end) < 1e-9:
+                    end = sk.offsets[kids[0]] if kids else sk.offsets[ia]
+                vec = np.asarray(end, float)
+            else:
+                vec = r_rest[ib] - r_rest[ia]
+            if np.linalg.norm(vec) > 1e-6:
+                break
+            ia = ib if ib is not None else ia
+            kids = sk.children(ia)
+            ib = kids[0] if kids else None
+        segs.append((ia, ib, vec))
+    return segs
+
+
+def _tip(names, children, j):
+    kids = children[j]
+    if not kids:
+        return j
+    main = arkit.BODY_END_SITES.get(names[j])
+    if main is not None:
+        return names.index(main)
+    if names[j] == "head_joint":
+        return names.index("nose_joint")
+    return kids[0]
+
+
+def _min_arc(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The smallest rotation (quat) taking direction u onto direction v."""
+    u = u / np.linalg.norm(u)
+    v = v / np.linalg.norm(v)
+    c = float(np.dot(u, v))
+    if c < -1 + 1e-9:  # opposite: half a turn about any perpendicular axis
+        axis = np.cross(u, [1.0, 0.0, 0.0])
+        if np.linalg.norm(axis) < 1e-6:
+            axis = np.cross(u, [0.0, 1.0, 0.0])
+        axis /= np.linalg.norm(axis)
+        return np.array([*axis, 0.0])
+    q = np.array([*np.cross(u, v), 1.0 + c])
+    return q / np.linalg.norm(q)
+
+
+def _mean_angle_deg(a: np.ndarray, b: np.ndarray) -> float:
+    cos = np.sum(a * b, axis=-1) / (np.linalg.norm(a, axis=-1) * np.linalg.norm(b, axis=-1) + 1e-300)
+    return float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))).mean())

@@ -1,0 +1,381 @@
+"""An ARKit-like capture of a ground-truth take, with ARKit's failures, labelled.
+
+Every failure mode is a parameter of ``SimParams`` with a default, drawn from one
+seeded generator, and every frame and joint it touched is labelled (``Labels``),
+so detectors can be scored. The failures follow what the seed report and ARKit
+users describe (docs/accuracy-lab.md has the sources):
+
+- bias: a slowly varying per-joint rotation error (ARKit's body model is not the
+  performer's; this is most of the published joint-angle error);
+- jitter: white rotation noise on the solved joints, stronger down the chain, and
+  on the root position;
+- frozen: wrists, ankles, toes, fingers and head fixed relative to their parent;
+- depth: a limb pointing along the camera's ray is mirrored in depth;
+- occlusion: a limb behind the torso (seen from the camera) jumps to a wrong pose
+  for several frames;
+- heading flips (facing sideways for a few frames) and sudden 20-30 degree body
+  rotations;
+- root drift backwards while the hips drop or the torso bends, and root jumps;
+- lost tracking (tracked false, the data frozen or garbage);
+- lag: fast motions arrive 2-4 frames late;
+- the camera: distance, height and azimuth decide what is occluded or ambiguous.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+
+from .. import arkit
+from ..convert import ConvertOptions, take_to_motion
+from ..skeleton import forward_kinematics
+from ..synth import take_from_rotations
+from ..take import Take
+from ..transforms import quat_apply, quat_from_rotvec, quat_inverse, quat_multiply
+
+GLITCH_KINDS = ("depth", "occlusion", "heading_flip", "body_jump", "root_jump", "lost")
+ALL_KINDS = GLITCH_KINDS + ("lag", "root_drift", "frozen")
+
+LIMBS = [f"{s}_{j}_joint" for s in ("left", "right") for j in ("arm", "forearm", "upLeg", "leg")]
+# the joint whose rotation carries an occluded limb's wrong pose, and the tip that hides
+OCCLUDERS = {f"{s}_{a}_joint": f"{s}_{t}_joint" for s in ("left", "right")
+             for a, t in (("arm", "hand"), ("upLeg", "foot"))}
+FROZEN = [n for n in arkit.joint_names() if n not in arkit.SOLVED_JOINTS and n != "hips_joint"]
+
+
+@dataclass
+class SimParams:
+    """Failure strengths. Angles in degrees, distances in metres, rates per minute,
+    durations in frames at the take's rate. Set a rate or a strength to 0 to turn
+    a failure off."""
+
+    bias_deg: float = 8.5  # per-axis sd of each solved joint's slow rotation error
+    bias_hz: float = 0.3  # how fast the bias wanders
+    jitter_deg: float = 1.2  # per-axis sd of white rotation noise at the chain's root ...
+    jitter_distal: float = 0.35  # ... growing by this fraction per joint down the chain
+    root_jitter_m: float = 0.006
+    depth_cos: float = 0.9  # a limb within acos(0.9) = 26 degrees of the camera ray is ambiguous
+    depth_prob: float = 0.6  # chance an ambiguous stretch is mirrored
+    occlusion_prob: float = 0.5  # chance an occluded stretch gets a jump
+    occlusion_deg: tuple[float, float] = (35.0, 80.0)
+    occlusion_frames: tuple[int, int] = (4, 12)
+    heading_flip_rate: float = 1.0
+    heading_flip_frames: tuple[int, int] = (3, 9)
+    body_jump_rate: float = 2.0
+    body_jump_deg: tuple[float, float] = (20.0, 30.0)
+    body_jump_frames: tuple[int, int] = (6, 20)
+    root_drift_m: float = 0.35  # backwards per metre the hips drop, and per radian of bend
+    root_jump_rate: float = 1.0
+    root_jump_m: tuple[float, float] = (0.10, 0.25)
+    root_jump_frames: tuple[int, int] = (3, 10)
+    lost_rate: float = 0.6
+    lost_frames: tuple[int, int] = (10, 45)
+    lag_speed: float = 5.0  # rad/s above which a joint's motion lags ...
+    lag_frames: tuple[int, int] = (2, 4)  # ... by this many frames
+    freeze: bool = True
+    camera_distance: float = 3.0
+    camera_height: float = 1.0
+    camera_azimuth_deg: float = 0.0  # 0: in front of the performer's first-frame facing
+    time_jitter_s: float = 0.001
+
+    def scaled(self, strength: float) -> "SimParams":
+        """All failure strengths and rates times ``strength`` (camera unchanged)."""
+        d = asdict(self)
+        for k in ("bias_deg", "jitter_deg", "root_jitter_m", "depth_prob", "occlusion_prob", "heading_flip_rate",
+                  "body_jump_rate", "root_drift_m", "root_jump_rate", "lost_rate"):
+            d[k] = d[k] * strength
+        d["depth_prob"] = min(d["depth_prob"], 1.0)
+        d["occlusion_prob"] = min(d["occlusion_prob"], 1.0)
+        return SimParams(**d)
+
+
+@dataclass
+class Labels:
+    """What the simulator did: ``masks[kind]`` is an (F, J) bool array over the
+    capture's frames and joints (joint order of the take)."""
+
+    joints: list[str]
+    masks: dict[str, np.ndarray]
+    params: dict = field(default_factory=dict)
+    seed: int = 0
+
+    def glitch_frames(self) -> np.ndarray:
+        """(F,) frames touched by any glitch (GLITCH_KINDS)."""
+        return np.any([self.masks[k].any(axis=1) for k in GLITCH_KINDS], axis=0)
+
+    def to_json(self) -> dict:
+        """Runs of frames per kind and joint: {"kind": [[joint, first, last], ...]}."""
+        out = {"format": "armocap.labels", "version": 1, "seed": self.seed, "params": self.params,
+               "frames": int(next(iter(self.masks.values())).shape[0]), "joints": self.joints, "events": {}}
+        for kind, mask in self.masks.items():
+            events = []
+            for j in np.flatnonzero(mask.any(axis=0)):
+                col = np.concatenate([[False], mask[:, j], [False]]).astype(np.int8)
+                edges = np.flatnonzero(np.diff(col))
+                events += [[self.joints[j], int(a), int(b - 1)] for a, b in zip(edges[::2], edges[1::2])]
+            out["events"][kind] = events
+        return out
+
+    @classmethod
+    def from_json(cls, doc: dict) -> "Labels":
+        n, joints = doc["frames"], doc["joints"]
+        masks = {}
+        for kind, events in doc["events"].items():
+            m = np.zeros((n, len(joints)), bool)
+            for name, a, b in events:
+                m[a : b + 1, joints.index(name)] = True
+            masks[kind] = m
+        return cls(joints, masks, doc.get("params", {}), doc.get("seed", 0))
+
+
+def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tuple[Take, Labels]:
+    """An ARKit-like capture of ``truth`` (a take on ARKit's skeleton) and its labels.
+
+    The capture keeps the truth's skeleton, neutral pose and frame times (jittered by
+    ``time_jitter_s``), in ARKit's world frame: the origin at the phone, which
+    looks along -Z. Deterministic for a given seed.
+    """
+    p = params or SimParams()
+    rng = np.random.default_rng(seed)
+    motion = take_to_motion(truth, ConvertOptions(root="world", floor="none", joints="all"))
+    if motion.n_frames != truth.n_frames:
+        raise ValueError("simulate needs a truth take on a constant frame grid")
+    names, parents = motion.skeleton.names, motion.skeleton.parents
+    j_of = {n: k for k, n in enumerate(names)}
+    fps = motion.fps
+    n_frames, n_joints = motion.n_frames, len(names)
+    q = motion.rotations.copy()
+    root = motion.translations[:, 0].copy()
+    masks = {k: np.zeros((n_frames, n_joints), bool) for k in ALL_KINDS}
+    solved = np.array([j_of[n] for n in arkit.SOLVED_JOINTS if n in j_of and n != "root"])
+
+    world_q, pos = forward_kinematics(parents, q, motion.translations)
+    cam = _camera(p, root, world_q[:, 0])
+    speed = _angular_speed(q, fps)
+
+    # --- geometry-driven failures, decided on the truth's pose ---------------------
+    for name in LIMBS:  # depth ambiguity: mirror along the camera ray
+        j = j_of[name]
+        tip = j_of[_child(names, parents, name)]
+        d = pos[:, tip] - pos[:, j]
+        d /= np.linalg.norm(d, axis=-1, keepdims=True)
+        ray = pos[:, j] - cam
+        ray /= np.linalg.norm(ray, axis=-1, keepdims=True)
+        along = np.sum(d * ray, axis=-1)
+        for a, b in _runs(np.abs(along) > p.depth_cos):
+            if b - a >= 5 and rng.random() < p.depth_prob:
+                mirrored = d[a:b] - 2 * along[a:b, None] * ray[a:b]
+                _rotate_world(q, world_q, parents, j, slice(a, b), _arc(d[a:b], mirrored))
+                masks["depth"][a:b, j] = True
+    hidden = _occluded(pos, cam, j_of)
+    for name, tip_name in OCCLUDERS.items():
+        j = j_of[name]
+        for a, b in _runs(hidden[:, j_of[tip_name]]):
+            if b - a >= 3 and rng.random() < p.occlusion_prob:
+                n = int(rng.integers(*p.occlusion_frames, endpoint=True))
+                s = int(rng.integers(a, max(a + 1, b - n + 1)))
+                e = min(n_frames, s + n)
+                angle = np.radians(rng.uniform(*p.occlusion_deg))
+                delta = quat_from_rotvec(_unit(rng.normal(size=3)) * angle)
+                _rotate_world(q, world_q, parents, j, slice(s, e), delta[None])
+                masks["occlusion"][s:e, j] = True
+    # root drift backwards while the hips drop or the torso bends
+    hip_h = pos[:, 0, 1]
+    drop = np.clip(np.percentile(hip_h, 90) - hip_h, 0, None)
+    torso = pos[:, j_of["neck_1_joint"]] - pos[:, j_of["hips_joint"]]
+    tilt = np.arccos(np.clip(torso[:, 1] / np.linalg.norm(torso, axis=-1), -1, 1))
+    bend = tilt - np.percentile(tilt, 10)  # relative to the performer's upright posture
+    facing = quat_apply(world_q[:, 0], [0.0, 0.0, 1.0]) * [1, 0, 1]
+    facing /= np.linalg.norm(facing, axis=-1, keepdims=True) + 1e-12
+    drift = p.root_drift_m * (drop + np.clip(bend - 0.35, 0, None))
+    root -= facing * drift[:, None]
+    masks["root_drift"][drift > 0.02, 0] = True
+
+    # --- ARKit's systematic and random errors --------------------------------------
+    if p.freeze:
+        frozen = np.array([j_of[n] for n in FROZEN if n in j_of])
+        q[:, frozen] = [0.0, 0.0, 0.0, 1.0]
+        masks["frozen"][:, frozen] = True
+    depth = np.zeros(n_joints)
+    for j in range(1, n_joints):
+        depth[j] = depth[parents[j]] + 1
+    bias = _slow_noise(rng, n_frames, len(solved), fps, p.bias_hz) * np.radians(p.bias_deg)
+    bias += rng.normal(0, np.radians(p.bias_deg) * 0.5, (1, len(solved), 3))
+    # the spine and neck bend as one: their joints share one error, split between them
+    for chain in ("spine_", "neck_"):
+        cols = [i for i, j in enumerate(solved) if names[j].startswith(chain)]
+        if cols:
+            bias[:, cols] = bias[:, cols[:1]] / len(cols)
+    jit_scale = np.radians(p.jitter_deg) * (1 + p.jitter_distal * np.clip(depth[solved] - 2, 0, None))
+    jitter = _colored_noise(rng, n_frames, len(solved)) * jit_scale[None, :, None]
+    q[:, solved] = quat_multiply(q[:, solved], quat_from_rotvec(bias + jitter))
+    root += _colored_noise(rng, n_frames, 1)[:, 0] * p.root_jitter_m
+
+    # lag of fast motions (decided on the truth's speed): a fast joint shows the
+    # rotation of k frames before
+    for j in solved:
+        for a, b in _runs(speed[:, j] > p.lag_speed):
+            k = int(rng.integers(*p.lag_frames, endpoint=True))
+            rows = np.arange(a, min(n_frames, b + k))
+            q[rows, j] = q[np.maximum(rows - k, 0), j]
+            masks["lag"][rows, j] = True
+
+    # --- whole-body events ----------------------------------------------------------
+    for s, e in _events(rng, n_frames, fps, p.heading_flip_rate, p.heading_flip_frames):
+        yaw = np.radians(90.0) * rng.choice([-1.0, 1.0])
+        q[s:e, 0] = quat_multiply(quat_from_rotvec(np.array([0.0, yaw, 0.0]))[None], q[s:e, 0])
+        masks["heading_flip"][s:e, 0] = True
+    for s, e in _events(rng, n_frames, fps, p.body_jump_rate, p.body_jump_frames):
+        angle = np.radians(rng.uniform(*p.body_jump_deg)) * rng.choice([-1.0, 1.0])
+        axis = _unit(np.array([rng.normal(0, 0.3), 1.0, rng.normal(0, 0.3)]))
+        q[s:e, 0] = quat_multiply(quat_from_rotvec(axis * angle)[None], q[s:e, 0])
+        masks["body_jump"][s:e, 0] = True
+    for s, e in _events(rng, n_frames, fps, p.root_jump_rate, p.root_jump_frames):
+        offset = _unit(np.array([rng.normal(), 0.2 * rng.normal(), rng.normal()])) * rng.uniform(*p.root_jump_m)
+        root[s:e] += offset
+        masks["root_jump"][s:e, 0] = True
+
+    capture = take_from_rotations(names, parents, truth.neutral_local, q, root, truth.times.copy(), truth.fps)
+    # ARKit's world: the phone at the origin, looking along -Z at the session's start
+    to_phone = _phone_frame(cam, pos[0, 0])
+    capture.anchors = to_phone[None] @ capture.anchors
+    tracked = np.ones(n_frames, bool)
+    for s, e in _events(rng, n_frames, fps, p.lost_rate, p.lost_frames):
+        tracked[s:e] = False
+        masks["lost"][s:e, :] = True
+        if rng.random() < 0.5:  # ARKit keeps stale data ...
+            capture.anchors[s:e] = capture.anchors[max(s - 1, 0)]
+            capture.transforms[s:e] = capture.transforms[max(s - 1, 0)]
+        else:  # ... or sends garbage
+            capture.anchors[s:e, :3, 3] += rng.normal(0, 0.5, (e - s, 3))
+    capture.tracked = tracked
+    capture.times = truth.times + rng.uniform(-p.time_jitter_s, p.time_jitter_s, n_frames)
+    capture.times[0] = truth.times[0]
+    capture.times = np.maximum.accumulate(capture.times + np.arange(n_frames) * 1e-9)
+    capture.source = {"app": "armocap simulate", "seed": seed, "truth": truth.source}
+    labels = Labels(names, masks, _jsonable(asdict(p)), seed)
+    return capture, labels
+
+
+def _camera(p: SimParams, root: np.ndarray, root_q: np.ndarray) -> np.ndarray:
+    """(3,) camera position: ``distance`` from the performer's mean position, in the
+    direction of their first facing turned by the azimuth, at ``height``."""
+    fwd = quat_apply(root_q[0], [0.0, 0.0, 1.0]) * [1, 0, 1]
+    fwd /= np.linalg.norm(fwd)
+    az = np.radians(p.camera_azimuth_deg)
+    c, s = np.cos(az), np.sin(az)
+    direction = np.array([c * fwd[0] + s * fwd[2], 0.0, -s * fwd[0] + c * fwd[2]])
+    centre = root.mean(axis=0) * [1, 0, 1]
+    floor = 0.0
+    return centre + direction * p.camera_distance + [0.0, floor + p.camera_height, 0.0]
+
+
+def _phone_frame(cam: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """(4, 4) world -> ARKit world whose origin is the camera, looking along -Z."""
+    look = (target - cam) * [1, 0, 1]
+    look /= np.linalg.norm(look)
+    yaw = np.arctan2(-look[0], -look[2])  # the yaw that turns -Z onto look
+    c, s = np.cos(yaw), np.sin(yaw)
+    r = np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])  # rotation about Y by yaw
+    m = np.eye(4)
+    m[:3, :3] = r.T
+    m[:3, 3] = -r.T @ cam
+    return m
+
+
+def _occluded(pos: np.ndarray, cam: np.ndarray, j_of: dict) -> np.ndarray:
+    """(F, J) True where a joint is behind the torso as seen from the camera: farther
+    than the torso and within its silhouette (a 0.2 m wide band along hips-neck)."""
+    hips, neck = pos[:, j_of["hips_joint"]], pos[:, j_of["neck_1_joint"]]
+    mid = 0.5 * (hips + neck)
+    to_mid = mid - cam
+    dist_mid = np.linalg.norm(to_mid, axis=-1)
+    ray = to_mid / dist_mid[:, None]
+    rel = pos - cam
+    depth = np.sum(rel * ray[:, None], axis=-1)
+    # the joint's projection onto the torso's plane, relative to the torso's axis
+    scale = dist_mid[:, None] / np.maximum(depth, 1e-6)
+    proj = cam + rel * scale[..., None]
+    axis = neck - hips
+    axis_len = np.linalg.norm(axis, axis=-1, keepdims=True)
+    axis_u = axis / axis_len
+    off = proj - hips[:, None]
+    t = np.sum(off * axis_u[:, None], axis=-1)
+    lateral = np.linalg.norm(off - t[..., None] * axis_u[:, None], axis=-1)
+    return (depth > dist_mid[:, None] + 0.05) & (lateral < 0.2) & (t > -0.1) & (t < axis_len + 0.1)
+
+
+def _rotate_world(q, world_q, parents, j, rows, delta) -> None:
+    """Turn joint j (and so its subtree) by world rotation ``delta`` (n, 4) on ``rows``:
+    Q_j' = G_p^-1 delta G_p Q_j."""
+    gp = world_q[rows, parents[j]]
+    q[rows, j] = quat_multiply(quat_multiply(quat_inverse(gp), quat_multiply(delta, gp)), q[rows, j])
+
+
+def _arc(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(n, 4) smallest rotations taking unit directions u onto v (not opposite)."""
+    c = np.sum(u * v, axis=-1, keepdims=True)
+    qv = np.concatenate([np.cross(u, v), 1.0 + c], axis=-1)
+    bad = c[:, 0] < -1 + 1e-6
+    if bad.any():  # opposite: half a turn about a perpendicular axis
+        perp = np.cross(u[bad], [0.0, 1.0, 0.0])
+        perp /= np.linalg.norm(perp, axis=-1, keepdims=True) + 1e-12
+        qv[bad] = np.concatenate([perp, np.zeros((bad.sum(), 1))], axis=-1)
+    return qv / np.linalg.norm(qv, axis=-1, keepdims=True)
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Half-open (start, end) runs of True."""
+    m = np.concatenate([[False], mask, [False]]).astype(np.int8)
+    edges = np.flatnonzero(np.diff(m))
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist()))
+
+
+def _events(rng, n_frames: int, fps: float, rate_per_min: float, frames: tuple[int, int]):
+    """Poisson-timed events: half-open (start, end) frame ranges."""
+    count = rng.poisson(rate_per_min * n_frames / fps / 60.0) if rate_per_min > 0 else 0
+    out = []
+    for _ in range(count):
+        n = int(rng.integers(frames[0], frames[1], endpoint=True))
+        s = int(rng.integers(0, max(1, n_frames - n)))
+        out.append((s, min(n_frames, s + n)))
+    return out
+
+
+def _slow_noise(rng, n_frames: int, n: int, fps: float, hz: float) -> np.ndarray:
+    """(F, n, 3) zero-mean noise of unit sd varying at about ``hz``."""
+    from scipy.ndimage import gaussian_filter1d
+
+    sigma = max(1.0, fps / (2 * np.pi * max(hz, 1e-3)))
+    x = gaussian_filter1d(rng.normal(size=(n_frames, n, 3)), sigma, axis=0, mode="reflect")
+    return x / (x.std() + 1e-12)
+
+
+def _colored_noise(rng, n_frames: int, n: int) -> np.ndarray:
+    """(F, n, 3) noise of unit sd, correlated over about two frames: a tracker's noise
+    is not white (white noise would make the jerk hundreds of times the motion's)."""
+    from scipy.ndimage import gaussian_filter1d
+
+    x = gaussian_filter1d(rng.normal(size=(n_frames, n, 3)), 1.5, axis=0, mode="reflect")
+    return x / (x.std() + 1e-12)
+
+
+def _angular_speed(q: np.ndarray, fps: float) -> np.ndarray:
+    """(F, J) rad/s between consecutive frames (0 on the first)."""
+    d = np.abs(np.sum(q[1:] * q[:-1], axis=-1))
+    speed = 2 * np.arccos(np.clip(d, 0, 1)) * fps
+    return np.concatenate([np.zeros((1, q.shape[1])), speed])
+
+
+def _child(names, parents, name) -> str:
+    j = names.index(name)
+    return names[int(np.flatnonzero(parents == j)[0])]
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.linalg.norm(v)
+
+
+def _jsonable(d: dict) -> dict:
+    return {k: list(v) if isinstance(v, tuple) else v for k, v in d.items()}
