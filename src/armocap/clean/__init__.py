@@ -1,0 +1,1 @@
+"""Cleaning: detect misdetections, fill gaps, smooth in rotation space, lock the feet."""

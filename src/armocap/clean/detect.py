@@ -1,0 +1,159 @@
+"""Detecting ARKit's misdetections in a motion: per frame and joint, how far to trust it.
+
+Tests, each on rotations (sign-continuous quaternions) or root positions, never on
+Euler channels:
+- Hampel: a joint's rotation strays from the median rotation of a window around it
+  by more than ``k`` robust deviations (and more than a floor angle);
+- speed: angular speed beyond what a human joint reaches;
+- root: the root's position strays from its windowed median (jumps);
+- whole body: the root's heading strays from its windowed median (heading flips,
+  sudden body turns) - the root's Hampel test;
+- limits: a knee or elbow bent about the wrong axis or backwards;
+- swaps: the left and right knees (or hands) on the wrong sides of the body.
+Lost tracking (from the take) counts as untrusted too.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+
+from ..motion import Motion
+from ..transforms import quat_apply, quat_continuous, quat_inverse, quat_multiply, quat_to_rotvec
+
+
+@dataclass
+class DetectParams:
+    window_s: float = 0.3  # Hampel window (whole width)
+    k: float = 4.0  # robust deviations
+    floor_deg: float = 10.0  # never flag a deviation smaller than this
+    root_floor_m: float = 0.06
+    max_speed: float = 25.0  # rad/s; fast human limbs reach about 15-20
+    hinge_off_axis_deg: float = 50.0
+    chunk: int = 4096
+
+
+@dataclass
+class Detection:
+    """confidence (F, J) in [0, 1] (1: trusted); glitch (F, J) bools (any test failed);
+    reasons: test name -> (F, J) bools."""
+
+    confidence: np.ndarray
+    glitch: np.ndarray
+    reasons: dict
+
+    def glitch_frames(self) -> np.ndarray:
+        return self.glitch.any(axis=1)
+
+
+HINGES = ("left_leg_joint", "right_leg_joint", "left_forearm_joint", "right_forearm_joint")
+
+
+def detect(motion: Motion, lost: np.ndarray | None = None, params: DetectParams | None = None) -> Detection:
+    """Detect glitches in ``motion`` (BVH-space rotations, metres).
+
+    Args:
+        motion: the motion, F frames, J joints.
+        lost: (F,) bools, frames without tracking (from the take), or None.
+    """
+    p = params or DetectParams()
+    q = quat_continuous(motion.rotations, axis=0)
+    n_frames, n_joints = q.shape[:2]
+    half = max(2, int(round(p.window_s * motion.fps / 2)))
+    reasons = {}
+    dev = _deviation_from_median(q, half, p.chunk)  # (F, J) radians
+    reasons["hampel"] = _hampel(dev, half, p.k, np.radians(p.floor_deg))
+    speed = np.zeros((n_frames, n_joints))
+    if n_frames > 1:
+        d = np.abs(np.sum(q[1:] * q[:-1], axis=-1))
+        speed[1:] = 2 * np.arccos(np.clip(d, 0, 1)) * motion.fps
+    fast = speed > p.max_speed
+    fast[:-1] |= fast[1:]  # a spike is fast going in and coming out
+    reasons["speed"] = fast
+    root = motion.translations[:, 0]
+    root_dev = np.linalg.norm(root - _windowed_median(root[:, None], half, p.chunk)[:, 0], axis=-1)
+    reasons["root"] = np.zeros((n_frames, n_joints), bool)
+    reasons["root"][:, 0] = _hampel(root_dev[:, None], half, p.k, p.root_floor_m)[:, 0]
+    reasons["limits"] = _hinge_violations(motion, q, np.radians(p.hinge_off_axis_deg))
+    reasons["swap"] = _swaps(motion)
+    if lost is not None:
+        reasons["lost"] = np.broadcast_to(np.asarray(lost, bool)[:, None], (n_frames, n_joints)).copy()
+    glitch = np.any(list(reasons.values()), axis=0)
+    # confidence: falls off with the robust deviation, zero where a test failed
+    scale = np.radians(p.floor_deg)
+    confidence = np.exp(-0.5 * (dev / scale) ** 2) * ~glitch
+    return Detection(confidence, glitch, reasons)
+
+
+def _windowed_median(x: np.ndarray, half: int, chunk: int) -> np.ndarray:
+    """(F, J, C) -> (F, J, C) component-wise median over frames t-half .. t+half
+    (edges padded by reflection), computed in chunks of frames."""
+    pad = np.concatenate([x[half:0:-1], x, x[-2 : -half - 2 : -1]]) if len(x) > half + 1 else np.pad(
+        x, ((half, half), (0, 0), (0, 0)), mode="edge")
+    out = np.empty_like(x)
+    for f0 in range(0, len(x), chunk):
+        win = sliding_window_view(pad[f0 : f0 + chunk + 2 * half], 2 * half + 1, axis=0)
+        out[f0 : f0 + chunk] = np.median(win, axis=-1)
+    return out
+
+
+def _deviation_from_median(q: np.ndarray, half: int, chunk: int) -> np.ndarray:
+    """(F, J) geodesic angle between each rotation and its window's median rotation
+    (the normalized component-wise median of sign-continuous quats: robust to the
+    outliers it is meant to find)."""
+    med = _windowed_median(q, half, chunk)
+    med /= np.linalg.norm(med, axis=-1, keepdims=True)
+    return 2 * np.arccos(np.clip(np.abs(np.sum(q * med, axis=-1)), 0, 1))
+
+
+def _hampel(dev: np.ndarray, half: int, k: float, floor: float) -> np.ndarray:
+    """(F, J) deviations -> (F, J) outliers: above k robust sds of the window and above floor."""
+    mad = _windowed_median(dev[..., None], half, 4096)[..., 0]
+    return dev > np.maximum(k * 1.4826 * mad + np.median(dev, axis=0, keepdims=True), floor)
+
+
+def _hinge_violations(motion: Motion, q: np.ndarray, off_axis: float) -> np.ndarray:
+    """Knees and elbows bent about another axis than their hinge, or backwards. The
+    hinge is fitted to the take (the main axis of the joint's rotation vectors), so
+    the test holds for any rest convention."""
+    out = np.zeros(q.shape[:2], bool)
+    for name in HINGES:
+        if name not in motion.skeleton.names:
+            continue
+        j = motion.skeleton.names.index(name)
+        v = quat_to_rotvec(q[:, j])
+        angle = np.linalg.norm(v, axis=-1)
+        if len(v) < 10 or np.median(angle) < np.radians(5):
+            continue  # barely moves: no hinge to fit
+        w, vecs = np.linalg.eigh(v.T @ v)
+        axis = vecs[:, -1]
+        along = v @ axis
+        if np.median(along) < 0:
+            axis, along = -axis, -along
+        off = np.linalg.norm(v - along[:, None] * axis, axis=-1)
+        typical_off = np.median(off)
+        backwards = along < np.percentile(along, 2) - np.radians(30)
+        out[:, j] = (off > typical_off + off_axis) | backwards
+    return out
+
+
+def _swaps(motion: Motion) -> np.ndarray:
+    """Left and right knees (and hands) on the wrong side of the body's midline for a
+    frame: their order along the hips' left axis reversed by more than 5 cm."""
+    names = motion.skeleton.names
+    out = np.zeros((motion.n_frames, len(names)), bool)
+    pairs = [("left_leg_joint", "right_leg_joint"), ("left_forearm_joint", "right_forearm_joint")]
+    if not all(a in names and b in names for a, b in pairs):
+        return out
+    world_q, pos = motion.world()
+    left_axis = quat_apply(world_q[:, 0], [1.0, 0.0, 0.0])
+    for a, b in pairs:
+        ia, ib = names.index(a), names.index(b)
+        side = np.sum((pos[:, ia] - pos[:, ib]) * left_axis, axis=-1)
+        out[:, ia] = out[:, ib] = side < -0.05
+    return out
+
+
+__all__ = ["DetectParams", "Detection", "detect", "quat_inverse", "quat_multiply"]
