@@ -96,6 +96,96 @@ def sample(output):
     click.echo(f"wrote {output}")
 
 
+@cli.command("retarget-reference")
+@click.argument("reference")
+@click.option("-o", "--output", required=True, help="The truth take (.take.json, .take.jsonl, .take.bin).")
+@click.option("--fps", type=float, default=60.0, show_default=True, help="Rate of the truth take (ARKit: about 60).")
+@click.option("--input-units", default=None, help="Unit of the reference BVH [default: guessed].")
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
+def retarget_reference(reference, output, fps, input_units, as_json):
+    """Map a reference BVH (CMU, Bandai Namco) onto ARKit's skeleton as ground truth."""
+    s = api.retarget_reference_file(reference, output, fps=fps, input_units=_units(input_units))
+    if as_json:
+        click.echo(json.dumps(s, default=str))
+        return
+    click.echo(f"map: {s['map']}   skeleton scale: {s['scale']:.3f}   frames: {s['frames']} at {s['fps']:g} fps")
+    click.echo(f"bone-direction error of the mapping: max {s['bone_error_deg_max']:.3f} deg over {len(s['bone_error_deg'])} bones")
+    for chain, err in s["chain_error_deg"].items():
+        click.echo(f"  chain {chain}: {err:.2f} deg between the whole ARKit and reference chains")
+    click.echo(f"wrote {output}")
+
+
+@cli.command()
+@click.argument("reference")
+@click.option("-o", "--output", required=True, help="The simulated capture (a take file).")
+@click.option("--truth", "truth_output", default=None, help="Also write the truth on ARKit's skeleton here.")
+@click.option("--labels", "labels_output", default=None, help="Labels file [default: beside OUTPUT, .labels.json].")
+@click.option("--seed", type=int, default=0, show_default=True)
+@click.option("--strength", type=float, default=1.0, show_default=True, help="Scale every failure's strength and rate.")
+@click.option("--camera-distance", type=float, default=None, help="Metres from the performer [default 3].")
+@click.option("--camera-height", type=float, default=None, help="Metres above the floor [default 1].")
+@click.option("--camera-azimuth", type=float, default=None, help="Degrees round the performer [default 0: in front].")
+@click.option("--input-units", default=None, help="Unit of the reference BVH [default: guessed].")
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
+def simulate(reference, output, truth_output, labels_output, seed, strength, camera_distance, camera_height,
+             camera_azimuth, input_units, as_json):
+    """An ARKit-like capture of a reference BVH, with labelled failures."""
+    from .lab.simulate import SimParams
+
+    params = SimParams().scaled(strength)
+    for attr, value in (("camera_distance", camera_distance), ("camera_height", camera_height),
+                        ("camera_azimuth_deg", camera_azimuth)):
+        if value is not None:
+            setattr(params, attr, value)
+    s = api.simulate_file(reference, output, truth_output, labels_output, seed, params, _units(input_units))
+    if as_json:
+        click.echo(json.dumps(s, default=str))
+        return
+    for line in format_summary(s):
+        click.echo(line)
+    click.echo("labelled frames: " + ", ".join(f"{k} {v}" for k, v in s["labelled_frames"].items()))
+    click.echo(f"wrote {output} and {s['labels']}" + (f" and {truth_output}" if truth_output else ""))
+
+
+@cli.command()
+@click.argument("candidate")
+@click.option("--reference", required=True, help="The truth (take or BVH) on the same skeleton.")
+@click.option("--json", "as_json", is_flag=True, help="One JSON object on stdout, per-joint and per-frame values too.")
+@click.option("--input-units", default=None, help="Unit of input BVH files [default: guessed].")
+def evaluate(candidate, reference, as_json, input_units):
+    """Compare a motion with a reference: MPJPE, PA-MPJPE, MPJAE, jitter, foot skate ..."""
+    m = api.evaluate_files(candidate, reference, _units(input_units))
+    if as_json:
+        click.echo(json.dumps(m))
+        return
+    rows = [("frames", "frames", "{:.0f}"), ("MPJPE (root-aligned)", "mpjpe_mm", "{:.1f} mm"),
+            ("PA-MPJPE", "pa_mpjpe_mm", "{:.1f} mm"), ("MPJAE, solved joints", "mpjae_deg", "{:.1f} deg"),
+            ("MPJAE, hips knees shoulders elbows", "mpjae_limbs_deg", "{:.1f} deg"),
+            ("root error", "root_error_mm", "{:.1f} mm"), ("acceleration error", "accel_error", "{:.2f} m/s^2"),
+            ("jitter (mean jerk)", "jitter", "{:.1f} m/s^3"), ("  the reference's", "jitter_reference", "{:.1f} m/s^3"),
+            ("foot skate", "foot_skate_mm", "{:.2f} mm/frame"), ("  the reference's", "foot_skate_reference_mm", "{:.2f} mm/frame"),
+            ("bone length sd", "bone_length_sd_mm", "{:.2f} mm")]
+    for label, key, fmt in rows:
+        click.echo(f"{label:<36}{fmt.format(m[key])}")
+
+
+@cli.command()
+@click.argument("input")
+@click.option("-o", "--output", required=True, help="The HTML page (self-contained, opens offline).")
+@click.option("--reference", default=None, help="The truth, for metrics and side-by-side playback.")
+@click.option("--cleaned", default=None, help="A cleaned version, shown beside the raw capture.")
+@click.option("--png", default=None, help="Also write the plots as PNG files into this folder.")
+@click.option("--input-units", default=None, help="Unit of input BVH files [default: guessed].")
+def report(input, output, reference, cleaned, png, input_units):
+    """A report a user reads at a glance: playback, timeline of problems, angles, metrics."""
+    s = api.report_file(input, output, reference, cleaned, png, _units(input_units))
+    click.echo(f"{s['frames']} frames shown; {s['lost_gaps']} lost-tracking gap(s), {s['glitch_stretches']} glitch stretch(es)")
+    if s["metrics"]:
+        for name, m in s["metrics"].items():
+            click.echo(f"{name}: MPJPE {m['mpjpe_mm']:.1f} mm, MPJAE {m['mpjae_deg']:.1f} deg, jitter {m['jitter']:.0f} m/s^3")
+    click.echo(f"wrote {output}" + (f" and {len(s['png'])} PNG files in {png}" if png else ""))
+
+
 def _units(value: str | None):
     if value is None:
         return None

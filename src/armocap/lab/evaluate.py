@@ -30,7 +30,7 @@ from ..errors import ArmocapError
 from ..motion import Motion
 from ..resample import resample
 from ..take import Take
-from ..transforms import quat_apply, quat_from_rotvec, quat_multiply
+from ..transforms import quat_angle, quat_apply, quat_from_rotvec, quat_multiply
 
 FOOT_NAMES = ("left_toes_joint", "right_toes_joint", "left_foot_joint", "right_foot_joint",
               "LeftToeBase", "RightToeBase", "LeftFoot", "RightFoot", "Toes_L", "Toes_R")
@@ -57,17 +57,22 @@ class Metrics:
         return {**self.values, "per_joint": self.per_joint, "per_frame": self.per_frame}
 
 
-def evaluate(candidate: Take | Motion, reference: Take | Motion, align: bool = True) -> Metrics:
+def evaluate(candidate: Take | Motion, reference: Take | Motion, align: bool = True, joints: str = "body") -> Metrics:
     """Compare ``candidate`` with ``reference`` (see the module doc).
 
     Frames are matched by time at the reference's rate (the candidate is resampled
-    if its rate differs) over their common length; joints by name.
+    if its rate differs) over their common length; joints by name: with
+    ``joints="body"`` (default) the ARKit body set (arkit.BODY_JOINTS) when both
+    have it - fingers and face, which ARKit never solves, would drown the rest -
+    with "all" every common joint.
     """
     ref = as_motion(reference)
     cand = as_motion(candidate)
     if cand.fps != ref.fps:
         cand = resample(cand, np.arange(cand.n_frames) / cand.fps, ref.fps)
     common = [n for n in ref.skeleton.names if n in cand.skeleton.names]
+    if joints == "body" and set(arkit.BODY_JOINTS) <= set(common):
+        common = [n for n in common if n in arkit.BODY_JOINTS]
     if len(common) < 2:
         raise ArmocapError("the two motions share fewer than two joint names")
     n = min(ref.n_frames, cand.n_frames)
@@ -89,8 +94,7 @@ def evaluate(candidate: Take | Motion, reference: Take | Motion, align: bool = T
     solved = [k for k, name in enumerate(common) if name in arkit.SOLVED_JOINTS and name != "root"]
     if not solved:
         solved = list(range(1, len(common)))
-    dots = np.abs(np.sum(r_loc[:, solved] * c_loc[:, solved], axis=-1))
-    ang = np.degrees(2 * np.arccos(np.clip(dots, 0, 1)))  # (n, S)
+    ang = np.degrees(quat_angle(r_loc[:, solved], c_loc[:, solved]))  # (n, S), exact near 0
     limbs = [i for i, k in enumerate(solved) if common[k] in LIMB_JOINTS]
     root_err = np.linalg.norm(c_p[:, 0] - r_p[:, 0], axis=-1)
     acc_r = np.diff(rel_r, 2, axis=0) / dt**2

@@ -40,7 +40,7 @@ ALL_KINDS = GLITCH_KINDS + ("lag", "root_drift", "frozen")
 LIMBS = [f"{s}_{j}_joint" for s in ("left", "right") for j in ("arm", "forearm", "upLeg", "leg")]
 # the joint whose rotation carries an occluded limb's wrong pose, and the tip that hides
 OCCLUDERS = {f"{s}_{a}_joint": f"{s}_{t}_joint" for s in ("left", "right")
-             for a, t in (("arm", "hand"), ("upLeg", "foot"))}
+             for a, t in (("arm", "forearm"), ("forearm", "hand"), ("upLeg", "leg"), ("leg", "foot"))}
 FROZEN = [n for n in arkit.joint_names() if n not in arkit.SOLVED_JOINTS and n != "hips_joint"]
 
 
@@ -50,26 +50,26 @@ class SimParams:
     durations in frames at the take's rate. Set a rate or a strength to 0 to turn
     a failure off."""
 
-    bias_deg: float = 8.5  # per-axis sd of each solved joint's slow rotation error
+    bias_deg: float = 4.0  # per-axis sd of each solved joint's slow rotation error
     bias_hz: float = 0.3  # how fast the bias wanders
-    jitter_deg: float = 1.2  # per-axis sd of white rotation noise at the chain's root ...
+    jitter_deg: float = 2.0  # per-axis sd of white rotation noise at the chain's root ...
     jitter_distal: float = 0.35  # ... growing by this fraction per joint down the chain
     root_jitter_m: float = 0.006
-    depth_cos: float = 0.9  # a limb within acos(0.9) = 26 degrees of the camera ray is ambiguous
-    depth_prob: float = 0.6  # chance an ambiguous stretch is mirrored
-    occlusion_prob: float = 0.5  # chance an occluded stretch gets a jump
-    occlusion_deg: tuple[float, float] = (35.0, 80.0)
-    occlusion_frames: tuple[int, int] = (4, 12)
-    heading_flip_rate: float = 1.0
+    depth_cos: float = 0.8  # a limb within acos(0.8) = 37 degrees of the camera ray is ambiguous
+    depth_prob: float = 0.9  # chance an ambiguous stretch is mirrored
+    occlusion_prob: float = 0.9  # chance an occluded stretch gets a jump
+    occlusion_deg: tuple[float, float] = (40.0, 90.0)
+    occlusion_frames: tuple[int, int] = (6, 20)
+    heading_flip_rate: float = 2.0
     heading_flip_frames: tuple[int, int] = (3, 9)
-    body_jump_rate: float = 2.0
+    body_jump_rate: float = 4.0
     body_jump_deg: tuple[float, float] = (20.0, 30.0)
     body_jump_frames: tuple[int, int] = (6, 20)
     root_drift_m: float = 0.35  # backwards per metre the hips drop, and per radian of bend
-    root_jump_rate: float = 1.0
+    root_jump_rate: float = 2.0
     root_jump_m: tuple[float, float] = (0.10, 0.25)
     root_jump_frames: tuple[int, int] = (3, 10)
-    lost_rate: float = 0.6
+    lost_rate: float = 1.0
     lost_frames: tuple[int, int] = (10, 45)
     lag_speed: float = 5.0  # rad/s above which a joint's motion lags ...
     lag_frames: tuple[int, int] = (2, 4)  # ... by this many frames
@@ -164,7 +164,7 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
         ray /= np.linalg.norm(ray, axis=-1, keepdims=True)
         along = np.sum(d * ray, axis=-1)
         for a, b in _runs(np.abs(along) > p.depth_cos):
-            if b - a >= 5 and rng.random() < p.depth_prob:
+            if b - a >= 3 and rng.random() < p.depth_prob:
                 mirrored = d[a:b] - 2 * along[a:b, None] * ray[a:b]
                 _rotate_world(q, world_q, parents, j, slice(a, b), _arc(d[a:b], mirrored))
                 masks["depth"][a:b, j] = True
@@ -209,6 +209,10 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
             bias[:, cols] = bias[:, cols[:1]] / len(cols)
     jit_scale = np.radians(p.jitter_deg) * (1 + p.jitter_distal * np.clip(depth[solved] - 2, 0, None))
     jitter = _colored_noise(rng, n_frames, len(solved)) * jit_scale[None, :, None]
+    for chain in ("spine_", "neck_"):  # as for the bias: one noise, split along the chain
+        cols = [i for i, j in enumerate(solved) if names[j].startswith(chain)]
+        if cols:
+            jitter[:, cols] = jitter[:, cols[:1]] / np.sqrt(len(cols))
     q[:, solved] = quat_multiply(q[:, solved], quat_from_rotvec(bias + jitter))
     root += _colored_noise(rng, n_frames, 1)[:, 0] * p.root_jitter_m
 
@@ -357,7 +361,7 @@ def _colored_noise(rng, n_frames: int, n: int) -> np.ndarray:
     is not white (white noise would make the jerk hundreds of times the motion's)."""
     from scipy.ndimage import gaussian_filter1d
 
-    x = gaussian_filter1d(rng.normal(size=(n_frames, n, 3)), 1.5, axis=0, mode="reflect")
+    x = gaussian_filter1d(rng.normal(size=(n_frames, n, 3)), 1.0, axis=0, mode="reflect")
     return x / (x.std() + 1e-12)
 
 

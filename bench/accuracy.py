@@ -1,0 +1,82 @@
+"""The yardstick: raw ARKit-like captures and filters against ground truth.
+
+    python bench/accuracy.py [--seeds 3] [--clips PATTERN]
+
+For every clip in ../shared/mocap (CMU, Bandai Namco): retarget it onto ARKit's
+skeleton (the truth), simulate ARKit-like captures with a few seeds, convert, and
+evaluate against the truth: the raw capture, the seed report's centred moving
+average, a zero-phase Butterworth low-pass at 6 Hz and a One Euro filter (each on
+rotations, not Euler channels), and armocap's cleaner when it is there. Prints one
+table of means over clips and seeds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import fnmatch
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from armocap import ConvertOptions, read_bvh, take_to_motion
+from armocap.clean import smooth
+from armocap.lab.evaluate import evaluate
+from armocap.lab.reference import retarget_reference
+from armocap.lab.simulate import simulate
+
+SHARED = Path(os.environ.get("ARMOCAP_SHARED", Path(__file__).resolve().parents[1].parent / "shared"))
+COLUMNS = [("MPJPE mm", "mpjpe_mm"), ("PA-MPJPE mm", "pa_mpjpe_mm"), ("MPJAE deg", "mpjae_deg"),
+           ("limbs deg", "mpjae_limbs_deg"), ("jitter x truth", "jitter_ratio"), ("foot skate mm", "foot_skate_mm")]
+
+
+def methods():
+    out = {
+        "raw capture": lambda m, cap: m,
+        "moving average (5)": lambda m, cap: smooth.moving_average(m, 5),
+        "Butterworth 6 Hz": lambda m, cap: smooth.butterworth(m, 6.0),
+        "One Euro": lambda m, cap: smooth.one_euro(m),
+    }
+    try:
+        from armocap.clean.pipeline import clean_take
+
+        out["armocap clean"] = lambda m, cap: clean_take(cap)
+    except ImportError:
+        pass
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--clips", default="*.bvh")
+    args = ap.parse_args()
+    folder = SHARED / "mocap"
+    if not folder.is_dir():
+        print(f"skipped: shared mocap folder not found at {folder}")
+        return 0
+    clips = [p for p in sorted(folder.glob("*.bvh")) if fnmatch.fnmatch(p.name, args.clips) and "bvhio" not in p.name]
+    table = {name: [] for name in methods()}
+    t0 = time.perf_counter()
+    for clip in clips:
+        truth = retarget_reference(read_bvh(clip)).truth
+        for seed in range(1, args.seeds + 1):
+            capture, _ = simulate(truth, seed=seed)
+            raw = take_to_motion(capture, ConvertOptions(root="world", floor="none", joints="all"))
+            for name, method in methods().items():
+                v = evaluate(method(raw, capture), truth).values
+                v["jitter_ratio"] = v["jitter"] / max(v["jitter_reference"], 1e-9)
+                table[name].append([v[k] for _, k in COLUMNS])
+        print(f"  {clip.name}: done", file=sys.stderr)
+    print(f"\n{len(clips)} clips x {args.seeds} seeds, {time.perf_counter() - t0:.0f} s\n")
+    print(f"{'method':<22}" + "".join(f"{c:>15}" for c, _ in COLUMNS))
+    for name, rows in table.items():
+        mean = np.mean(rows, axis=0)
+        print(f"{name:<22}" + "".join(f"{v:>15.1f}" for v in mean))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

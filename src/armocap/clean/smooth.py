@@ -1,0 +1,124 @@
+"""Smoothing motions on rotations (never Euler channels) and root positions.
+
+- ``moving_average``: the seed report's centred moving average, on sign-continuous
+  quaternions (renormalised) - a baseline;
+- ``butterworth``: zero-phase Butterworth low-pass in the tangent space: each
+  joint's rotation is taken relative to a slowly moving base rotation (a one-second
+  mean), the log map of the remainder is filtered forwards and backwards, and mapped
+  back; positions are filtered directly;
+- ``OneEuro``: the causal One Euro filter (Casiez et al., CHI 2012) on rotations and
+  positions, fed a frame at a time (for live use), and ``one_euro`` over a motion.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.ndimage import uniform_filter1d
+from scipy.signal import butter, sosfiltfilt
+
+from ..motion import Motion
+from ..transforms import (quat_continuous, quat_from_rotvec, quat_inverse, quat_multiply, quat_slerp,
+                          quat_to_rotvec)
+
+
+def _with(motion: Motion, rotations: np.ndarray, root: np.ndarray) -> Motion:
+    translations = motion.translations.copy()
+    translations[:, 0] = root
+    return Motion(motion.skeleton, motion.fps, rotations, translations, motion.position_channels,
+                  motion.rotation_order, dict(motion.info))
+
+
+def moving_average(motion: Motion, window: int = 5) -> Motion:
+    """Centred moving average over ``window`` frames of (F, J, 4) rotations (as
+    sign-continuous quaternions, renormalised) and root positions."""
+    q = quat_continuous(motion.rotations, axis=0)
+    q = uniform_filter1d(q, window, axis=0, mode="nearest")
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    root = uniform_filter1d(motion.translations[:, 0], window, axis=0, mode="nearest")
+    return _with(motion, q, root)
+
+
+def smooth_rotations_zero_phase(q: np.ndarray, fps: float, cutoff_hz: np.ndarray | float, order: int = 2) -> np.ndarray:
+    """(F, J, 4) quats low-passed at ``cutoff_hz`` (a number, or (J,) per joint) with a
+    zero-phase Butterworth filter in the tangent space of a slowly moving base."""
+    q = quat_continuous(q, axis=0)
+    n = len(q)
+    if n < 3 * (order + 1) * 2:
+        return q
+    base = uniform_filter1d(q, max(3, int(fps)), axis=0, mode="nearest")  # ~1 s mean: far below any cutoff
+    base /= np.linalg.norm(base, axis=-1, keepdims=True)
+    residual = quat_to_rotvec(quat_multiply(quat_inverse(base), q))  # (F, J, 3), small
+    cut = np.broadcast_to(np.asarray(cutoff_hz, dtype=np.float64), (q.shape[1],))
+    out = np.empty_like(residual)
+    for c in np.unique(cut):  # one filter per cut-off group
+        cols = np.flatnonzero(cut == c)
+        sos = butter(order, min(c / (fps / 2), 0.99), output="sos")
+        out[:, cols] = sosfiltfilt(sos, residual[:, cols], axis=0, padtype="odd", padlen=min(3 * 2 * (order + 1), n - 1))
+    return quat_multiply(base, quat_from_rotvec(out))
+
+
+def smooth_positions_zero_phase(x: np.ndarray, fps: float, cutoff_hz: float, order: int = 2) -> np.ndarray:
+    """(F, ...) positions low-passed with a zero-phase Butterworth filter."""
+    if len(x) < 3 * (order + 1) * 2:
+        return x.copy()
+    sos = butter(order, min(cutoff_hz / (fps / 2), 0.99), output="sos")
+    return sosfiltfilt(sos, x, axis=0, padtype="odd", padlen=min(3 * 2 * (order + 1), len(x) - 1))
+
+
+def butterworth(motion: Motion, cutoff_hz: float = 6.0, order: int = 2) -> Motion:
+    """Zero-phase Butterworth low-pass of every joint's rotation (tangent space) and of
+    the root position."""
+    q = smooth_rotations_zero_phase(motion.rotations, motion.fps, cutoff_hz, order)
+    root = smooth_positions_zero_phase(motion.translations[:, 0], motion.fps, cutoff_hz, order)
+    return _with(motion, q, root)
+
+
+class OneEuro:
+    """One Euro filter on J rotations and P positions, one frame at a time.
+
+    Its cut-off rises with speed: ``min_cutoff`` Hz at rest (removes jitter),
+    plus ``beta`` Hz per rad/s (or per m/s) so fast motion is not lagged.
+    ``step(q (J, 4), p (P, 3))`` returns the filtered frame.
+    """
+
+    def __init__(self, fps: float, min_cutoff: float = 1.5, beta: float = 0.3, d_cutoff: float = 1.0,
+                 beta_position: float = 3.0):
+        self.dt = 1.0 / fps
+        self.min_cutoff, self.beta, self.d_cutoff, self.beta_p = min_cutoff, beta, d_cutoff, beta_position
+        self.q = self.p = self.dq = self.dp = None
+
+    def _alpha(self, cutoff):
+        tau = 1.0 / (2 * np.pi * cutoff)
+        return 1.0 / (1.0 + tau / self.dt)
+
+    def step(self, q: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q = np.asarray(q, dtype=np.float64)
+        p = np.asarray(p, dtype=np.float64)
+        if self.q is None:
+            self.q, self.p = q.copy(), p.copy()
+            self.dq = np.zeros(q.shape[:-1])
+            self.dp = np.zeros(p.shape[:-1])
+            return self.q.copy(), self.p.copy()
+        q = np.where(np.sum(q * self.q, axis=-1, keepdims=True) < 0, -q, q)
+        speed = np.linalg.norm(quat_to_rotvec(quat_multiply(quat_inverse(self.q), q)), axis=-1) / self.dt
+        a_d = self._alpha(self.d_cutoff)
+        self.dq = self.dq + a_d * (speed - self.dq)
+        alpha = self._alpha(self.min_cutoff + self.beta * self.dq)
+        self.q = quat_slerp(self.q, q, alpha)
+        v = np.linalg.norm(p - self.p, axis=-1) / self.dt
+        self.dp = self.dp + a_d * (v - self.dp)
+        alpha_p = self._alpha(self.min_cutoff + self.beta_p * self.dp)[..., None]
+        self.p = self.p + alpha_p * (p - self.p)
+        return self.q.copy(), self.p.copy()
+
+
+def one_euro(motion: Motion, min_cutoff: float = 1.5, beta: float = 0.3) -> Motion:
+    """The causal One Euro filter run over a motion (rotations and root position)."""
+    f = OneEuro(motion.fps, min_cutoff, beta)
+    q_out = np.empty_like(motion.rotations)
+    p_out = np.empty((motion.n_frames, 3))
+    rot, root = motion.rotations, motion.translations[:, 0]
+    for t in range(motion.n_frames):  # causal by nature: the live path runs it the same way
+        q_out[t], p = f.step(rot[t], root[t][None])
+        p_out[t] = p[0]
+    return _with(motion, q_out, p_out)

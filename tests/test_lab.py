@@ -1,0 +1,171 @@
+"""The accuracy lab: reference retargeting, the simulator and its labels, the metrics."""
+
+import json
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from armocap import ConvertOptions, read_bvh, sample_take, take_to_motion
+from armocap.lab.evaluate import evaluate, foot_skate_mm, jitter
+from armocap.lab.reference import retarget_reference
+from armocap.lab.simulate import GLITCH_KINDS, Labels, SimParams, simulate
+from armocap.motion import Motion
+from armocap.skeleton import Skeleton
+from conftest import MOCAP, mocap_files
+
+OFF = dict(bias_deg=0, jitter_deg=0, root_jitter_m=0, depth_prob=0, occlusion_prob=0, heading_flip_rate=0,
+           body_jump_rate=0, root_drift_m=0, root_jump_rate=0, lost_rate=0, lag_speed=1e9, freeze=False, time_jitter_s=0)
+
+
+@pytest.fixture(scope="module")
+def truth():
+    path = MOCAP / "bandai1_kick_normal_001.bvh"
+    if not path.exists():
+        pytest.skip(f"shared mocap folder not found at {MOCAP}")
+    return retarget_reference(read_bvh(path)).truth
+
+
+@pytest.mark.parametrize("path", mocap_files())
+def test_retarget_follows_reference_bones(path):
+    if path.name.startswith("bvhio"):
+        pytest.skip("a parser fixture, not a body")
+    r = retarget_reference(read_bvh(path))
+    assert max(r.bone_error_deg.values()) < 0.1
+    assert max(r.chain_error_deg.values()) < 3.0
+    assert len(r.bone_error_deg) >= 24
+    # the feet reach the reference's floor
+    world = (r.truth.anchors[:, None] @ r.truth.model_transforms())[..., :3, 3]
+    ref_floor = read_bvh(path).positions()[..., 1].min()
+    toes = [r.truth.names.index(n) for n in ("left_toesEnd_joint", "right_toesEnd_joint")]
+    assert abs(world[:, toes, 1].min() - ref_floor) < 0.06
+
+
+def test_simulator_is_deterministic(truth):
+    a, la = simulate(truth, seed=5)
+    b, lb = simulate(truth, seed=5)
+    c, _ = simulate(truth, seed=6)
+    assert np.array_equal(a.transforms, b.transforms) and np.array_equal(a.anchors, b.anchors)
+    assert all(np.array_equal(la.masks[k], lb.masks[k]) for k in la.masks)
+    assert not np.array_equal(a.transforms, c.transforms)
+
+
+def test_nothing_on_means_the_truth(truth):
+    cap, labels = simulate(truth, SimParams(**OFF), seed=1)
+    m = evaluate(cap, truth)
+    assert m.values["mpjpe_mm"] < 1e-6 and m.values["mpjae_deg"] < 1e-4
+    assert not labels.glitch_frames().any()
+
+
+def test_heading_flip_labels_match_injection(truth):
+    cap, labels = simulate(truth, SimParams(**{**OFF, "heading_flip_rate": 30.0}), seed=2)
+    t = take_to_motion(truth, ConvertOptions(root="world", floor="none", joints="all"))
+    c = take_to_motion(cap, ConvertOptions(root="world", floor="none", joints="all"))
+    # undo the phone's frame with the first frame (not flipped in this seed, checked below)
+    flipped = labels.masks["heading_flip"][:, 0]
+    assert flipped.any() and not flipped[0]
+    rel = Rotation.from_quat(c.rotations[:, 0]) * Rotation.from_quat(t.rotations[:, 0]).inv()
+    base = rel[0]
+    angle = np.degrees((base.inv() * rel).magnitude())
+    assert np.all(np.abs(angle[flipped] - 90) < 1e-6)
+    assert np.all(angle[~flipped] < 1e-6)
+
+
+def test_lost_and_frozen_labels(truth):
+    cap, labels = simulate(truth, SimParams(**{**OFF, "lost_rate": 20.0, "freeze": True}), seed=3)
+    lost = labels.masks["lost"].all(axis=1)
+    assert lost.any() and np.array_equal(lost, ~cap.tracked)
+    frozen = labels.masks["frozen"].all(axis=0)
+    assert "left_hand_joint" in np.array(labels.joints)[frozen]
+    assert "left_forearm_joint" not in np.array(labels.joints)[frozen]
+
+
+def test_default_strength_is_calibrated(truth):
+    """Raw joint-angle error near ARKit-versus-Vicon's 18.8 degrees (Reimer et al. 2022)."""
+    cap, _ = simulate(truth, seed=1)
+    v = evaluate(cap, truth).values
+    assert 12.0 < v["mpjae_limbs_deg"] < 28.0
+
+
+def test_labels_round_trip(truth):
+    _, labels = simulate(truth, seed=4)
+    back = Labels.from_json(json.loads(json.dumps(labels.to_json())))
+    assert all(np.array_equal(back.masks[k], labels.masks[k]) for k in labels.masks)
+    assert set(GLITCH_KINDS) <= set(back.masks)
+
+
+# --- metrics on hand-computed cases ---------------------------------------------------
+
+def _chain(positions_root, angles_deg, fps=10.0):
+    """A two-bone chain along +X: root at positions_root (F, 3), joint 1 rotated about
+    +Z by angles_deg (F,)."""
+    sk = Skeleton(["root", "a", "b"], [-1, 0, 1], np.array([[0, 0, 0], [1.0, 0, 0], [1.0, 0, 0]]))
+    f = len(angles_deg)
+    rot = np.zeros((f, 3, 4))
+    rot[..., 3] = 1
+    rot[:, 1] = Rotation.from_euler("z", np.asarray(angles_deg, float)[:, None], degrees=True).as_quat()
+    tr = np.broadcast_to(sk.offsets, (f, 3, 3)).copy()
+    tr[:, 0] = positions_root
+    return Motion(sk, fps, rot, tr)
+
+
+def test_metrics_against_itself_are_zero():
+    m = take_to_motion(sample_take(seconds=1.0))
+    v = evaluate(m, m).values
+    for key in ("mpjpe_mm", "pa_mpjpe_mm", "mpjae_deg", "root_error_mm", "accel_error"):
+        assert v[key] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_metrics_known_offsets():
+    zeros = np.zeros((5, 3))
+    ref = _chain(zeros, np.zeros(5))
+    moved = _chain(zeros + [0.1, 0, 0], np.zeros(5))
+    v = evaluate(moved, ref, align=False).values
+    assert v["mpjpe_mm"] == pytest.approx(0.0, abs=1e-9)  # root-aligned
+    assert v["root_error_mm"] == pytest.approx(100.0)
+    bent = _chain(zeros, np.full(5, 90.0))
+    v = evaluate(bent, ref, align=False).values
+    # joint b swings from (2,0,0) to (1,1,0): error sqrt(2) m on one of 3 joints
+    assert v["mpjpe_mm"] == pytest.approx(np.sqrt(2) * 1000 / 3)
+    assert v["pa_mpjpe_mm"] > 1.0  # a bend is no similarity transform
+    assert v["mpjae_deg"] == pytest.approx(45.0)  # 90 degrees on one of the two non-root joints
+
+
+def test_jitter_and_skate_by_hand():
+    fps = 10.0
+    t = np.arange(8)
+    pos = np.zeros((8, 1, 3))
+    pos[:, 0, 0] = 0.001 * t**3  # jerk = 6 * 0.001 m per frame^3
+    assert jitter(pos, fps) == pytest.approx(0.006 * fps**3)
+    feet = np.zeros((8, 1, 3))
+    feet[:, 0, 0] = 0.002 * t  # on the floor, sliding 2 mm a frame (0.02 m/s)
+    assert foot_skate_mm(feet, fps) == pytest.approx(2.0)
+
+
+def test_pa_mpjpe_removes_a_similarity():
+    ref = _chain(np.zeros((5, 3)), np.linspace(0, 60, 5))
+    other = _chain(np.zeros((5, 3)), np.linspace(0, 60, 5))
+    turn = Rotation.from_euler("y", 40, degrees=True)
+    other.rotations[:, 0] = (turn * Rotation.from_quat(other.rotations[:, 0])).as_quat()
+    other.skeleton.offsets *= 1.0
+    v = evaluate(other, ref, align=False).values
+    assert v["mpjpe_mm"] > 100  # root-aligned, the turn remains
+    assert v["pa_mpjpe_mm"] == pytest.approx(0.0, abs=1e-6)
+
+
+def test_evaluate_cli_json_keys(tmp_path):
+    import subprocess
+    import sys
+
+    from armocap import save_take
+
+    a, b = tmp_path / "a.take.json", tmp_path / "b.take.json"
+    save_take(sample_take(seconds=1.0), a)
+    save_take(sample_take(seconds=1.0, seed=9), b)
+    r = subprocess.run([sys.executable, "-m", "armocap", "evaluate", str(a), "--reference", str(b), "--json"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout)
+    for key in ("mpjpe_mm", "pa_mpjpe_mm", "mpjae_deg", "accel_error", "jitter", "foot_skate_mm", "frames"):
+        assert key in doc
+    assert len(doc["per_frame"]["mpjpe_mm"]) == doc["frames"]
