@@ -147,7 +147,6 @@ def test_pa_mpjpe_removes_a_similarity():
     other = _chain(np.zeros((5, 3)), np.linspace(0, 60, 5))
     turn = Rotation.from_euler("y", 40, degrees=True)
     other.rotations[:, 0] = (turn * Rotation.from_quat(other.rotations[:, 0])).as_quat()
-    other.skeleton.offsets *= 1.0
     v = evaluate(other, ref, align=False).values
     assert v["mpjpe_mm"] > 100  # root-aligned, the turn remains
     assert v["pa_mpjpe_mm"] == pytest.approx(0.0, abs=1e-6)
