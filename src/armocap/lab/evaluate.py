@@ -11,7 +11,8 @@ Definitions (docs/accuracy-lab.md gives them in full):
 - acceleration error: mean |a_candidate - a_reference| of root-relative joint
   positions, m/s^2;
 - jitter: mean magnitude of the third derivative (jerk) of joint positions, m/s^3;
-- foot skate: mean horizontal slide per frame of a foot in ground contact, mm;
+- foot skate: mean horizontal slide per frame of a foot in ground contact (contact
+  judged on the reference), mm;
 - bone-length consistency: mean standard deviation of bone lengths over time, mm.
 Before comparing, the candidate's world frame is aligned to the reference's by
 one yaw rotation and translation (two captures of one performance differ by
@@ -115,7 +116,8 @@ def evaluate(candidate: Take | Motion, reference: Take | Motion, align: bool = T
         "accel_error": float(acc_err.mean()) if acc_err.size else 0.0,
         "jitter": jitter(c_p, fps),
         "jitter_reference": jitter(r_p, fps),
-        "foot_skate_mm": foot_skate_mm(c_p[:, feet], fps) if feet else 0.0,
+        # contact is the reference's (a noisy candidate would seldom look planted)
+        "foot_skate_mm": foot_skate_mm(c_p[:, feet], fps, foot_contacts(r_p[:, feet], fps)) if feet else 0.0,
         "foot_skate_reference_mm": foot_skate_mm(r_p[:, feet], fps) if feet else 0.0,
         "bone_length_sd_mm": float(bones_c.std(axis=0).mean() * 1000) if bones_c.size else 0.0,
     }
@@ -148,12 +150,14 @@ def foot_contacts(feet: np.ndarray, fps: float) -> np.ndarray:
     return (height < CONTACT_HEIGHT_M) & (speed < CONTACT_SPEED_MS)
 
 
-def foot_skate_mm(feet: np.ndarray, fps: float) -> float:
+def foot_skate_mm(feet: np.ndarray, fps: float, contact: np.ndarray | None = None) -> float:
     """Mean horizontal slide (mm per frame) of (F, K, 3) foot joints while in contact
-    on two consecutive frames."""
+    on two consecutive frames; contact (F, K) from ``foot_contacts`` of these feet
+    unless given."""
     if len(feet) < 2:
         return 0.0
-    contact = foot_contacts(feet, fps)
+    if contact is None:
+        contact = foot_contacts(feet, fps)
     both = contact[1:] & contact[:-1]
     slide = np.linalg.norm(np.diff(feet[..., [0, 2]], axis=0), axis=-1)
     return float(slide[both].mean() * 1000) if both.any() else 0.0

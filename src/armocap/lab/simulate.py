@@ -50,14 +50,15 @@ class SimParams:
     durations in frames at the take's rate. Set a rate or a strength to 0 to turn
     a failure off."""
 
-    bias_deg: float = 4.0  # per-axis sd of each solved joint's slow rotation error
+    bias_deg: float = 3.5  # per-axis sd of each solved joint's slow rotation error
     bias_hz: float = 0.3  # how fast the bias wanders
     jitter_deg: float = 2.0  # per-axis sd of white rotation noise at the chain's root ...
-    jitter_distal: float = 0.35  # ... growing by this fraction per joint down the chain
+    jitter_distal: float = 0.15  # ... growing by this fraction per joint down the chain
     root_jitter_m: float = 0.006
-    depth_cos: float = 0.8  # a limb within acos(0.8) = 37 degrees of the camera ray is ambiguous
+    jitter_frames: float = 0.5  # correlation time of the noise (ARKit solves each frame anew: nearly white)
+    depth_cos: float = 0.75  # a limb within acos(0.75) = 41 degrees of the camera ray is ambiguous
     depth_prob: float = 0.9  # chance an ambiguous stretch is mirrored
-    occlusion_prob: float = 0.9  # chance an occluded stretch gets a jump
+    occlusion_prob: float = 1.0  # chance an occluded stretch gets a jump
     occlusion_deg: tuple[float, float] = (40.0, 90.0)
     occlusion_frames: tuple[int, int] = (6, 20)
     heading_flip_rate: float = 2.0
@@ -208,13 +209,13 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
         if cols:
             bias[:, cols] = bias[:, cols[:1]] / len(cols)
     jit_scale = np.radians(p.jitter_deg) * (1 + p.jitter_distal * np.clip(depth[solved] - 2, 0, None))
-    jitter = _colored_noise(rng, n_frames, len(solved)) * jit_scale[None, :, None]
+    jitter = _colored_noise(rng, n_frames, len(solved), p.jitter_frames) * jit_scale[None, :, None]
     for chain in ("spine_", "neck_"):  # as for the bias: one noise, split along the chain
         cols = [i for i, j in enumerate(solved) if names[j].startswith(chain)]
         if cols:
             jitter[:, cols] = jitter[:, cols[:1]] / np.sqrt(len(cols))
     q[:, solved] = quat_multiply(q[:, solved], quat_from_rotvec(bias + jitter))
-    root += _colored_noise(rng, n_frames, 1)[:, 0] * p.root_jitter_m
+    root += _colored_noise(rng, n_frames, 1, p.jitter_frames)[:, 0] * p.root_jitter_m
 
     # lag of fast motions (decided on the truth's speed): a fast joint shows the
     # rotation of k frames before
@@ -356,12 +357,13 @@ def _slow_noise(rng, n_frames: int, n: int, fps: float, hz: float) -> np.ndarray
     return x / (x.std() + 1e-12)
 
 
-def _colored_noise(rng, n_frames: int, n: int) -> np.ndarray:
-    """(F, n, 3) noise of unit sd, correlated over about two frames: a tracker's noise
-    is not white (white noise would make the jerk hundreds of times the motion's)."""
+def _colored_noise(rng, n_frames: int, n: int, frames: float) -> np.ndarray:
+    """(F, n, 3) noise of unit sd, correlated over about ``frames`` frames."""
     from scipy.ndimage import gaussian_filter1d
 
-    x = gaussian_filter1d(rng.normal(size=(n_frames, n, 3)), 1.0, axis=0, mode="reflect")
+    x = rng.normal(size=(n_frames, n, 3))
+    if frames > 0:
+        x = gaussian_filter1d(x, frames, axis=0, mode="reflect")
     return x / (x.std() + 1e-12)
 
 
