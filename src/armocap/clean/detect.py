@@ -21,7 +21,7 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 from ..motion import Motion
-from ..transforms import quat_apply, quat_continuous, quat_inverse, quat_multiply, quat_to_rotvec
+from ..transforms import quat_apply, quat_continuous, quat_inverse, quat_multiply, quat_slerp, quat_to_rotvec
 
 
 @dataclass
@@ -32,6 +32,12 @@ class DetectParams:
     root_floor_m: float = 0.06
     max_speed: float = 25.0  # rad/s; fast human limbs reach about 15-20
     hinge_off_axis_deg: float = 50.0
+    jump_deg: float = 14.0  # a step between frames this large (and well above the noise) is a jump ...
+    jump_noise_k: float = 6.0
+    return_ratio: float = 0.6  # ... and a glitch if a later jump brings it back this close
+    max_glitch_s: float = 1.0
+    path_ratio: float = 0.4  # inside a glitch, frames this close to the path across it are right
+    jump_m: float = 0.06  # the same for root position
     chunk: int = 4096
 
 
@@ -70,12 +76,17 @@ def detect(motion: Motion, lost: np.ndarray | None = None, params: DetectParams 
         d = np.abs(np.sum(q[1:] * q[:-1], axis=-1))
         speed[1:] = 2 * np.arccos(np.clip(d, 0, 1)) * motion.fps
     fast = speed > p.max_speed
-    fast[:-1] |= fast[1:]  # a spike is fast going in and coming out
-    reasons["speed"] = fast
+    # a one-frame spike is fast going in and coming out; longer stretches are the
+    # jump test's
+    spike = np.zeros_like(fast)
+    spike[:-1] = fast[:-1] & fast[1:]
+    reasons["speed"] = spike
     root = motion.translations[:, 0]
     root_dev = np.linalg.norm(root - _windowed_median(root[:, None], half, p.chunk)[:, 0], axis=-1)
     reasons["root"] = np.zeros((n_frames, n_joints), bool)
     reasons["root"][:, 0] = _hampel(root_dev[:, None], half, p.k, p.root_floor_m)[:, 0]
+    reasons["jump"] = _jump_segments(q, motion.fps, p)
+    reasons["root"][:, 0] |= _position_jump_segments(root, motion.fps, p)
     reasons["limits"] = _hinge_violations(motion, q, np.radians(p.hinge_off_axis_deg))
     reasons["swap"] = _swaps(motion)
     if lost is not None:
@@ -112,6 +123,99 @@ def _hampel(dev: np.ndarray, half: int, k: float, floor: float) -> np.ndarray:
     """(F, J) deviations -> (F, J) outliers: above k robust sds of the window and above floor."""
     mad = _windowed_median(dev[..., None], half, 4096)[..., 0]
     return dev > np.maximum(k * 1.4826 * mad + np.median(dev, axis=0, keepdims=True), floor)
+
+
+def _steps(q: np.ndarray) -> np.ndarray:
+    """(F, J) angle between consecutive frames (0 for the first), radians."""
+    out = np.zeros(q.shape[:2])
+    d = np.abs(np.sum(q[1:] * q[:-1], axis=-1))
+    out[1:] = 2 * np.arccos(np.clip(d, 0, 1))
+    return out
+
+
+def _jump_segments(q: np.ndarray, fps: float, p: DetectParams) -> np.ndarray:
+    """(F, J) frames between a jump away and a jump back (a misdetection that lasted a
+    while: a mirrored limb, a wrong pose behind the torso, a flipped heading).
+
+    A jump is a step between frames larger than ``jump_deg`` and than ``jump_noise_k``
+    robust deviations of the joint's steps. It is a glitch when, within
+    ``max_glitch_s``, a later jump lands the joint back near where it was before:
+    closer than ``return_ratio`` of the first jump's size."""
+    steps = _steps(q)
+    n_frames, n_joints = steps.shape
+    mad = np.median(np.abs(steps - np.median(steps, axis=0)), axis=0) * 1.4826
+    thresh = np.maximum(np.radians(p.jump_deg), np.median(steps, axis=0) + p.jump_noise_k * mad)
+    # a jump stands out from the steps around it; fast but smooth motion does not
+    half = max(2, int(round(0.08 * fps)))
+    around = _windowed_median(steps[..., None], half, p.chunk)[..., 0]
+    isolated = (steps > thresh[None]) & (steps > 3.0 * around)
+    out = np.zeros((n_frames, n_joints), bool)
+    max_len = int(p.max_glitch_s * fps)
+    for j in range(n_joints):  # a loop over joints and their few jumps, not over frames
+        jumps = np.flatnonzero(isolated[:, j])
+        i = 0
+        while i < len(jumps):
+            s = jumps[i]
+            size = steps[s, j]
+            before = q[s - 1, j]
+            out_step = quat_multiply(quat_inverse(before), q[s, j])
+            end = None
+            for e in jumps[i + 1 :]:
+                if e - s > max_len:
+                    break
+                # back near where it was (allowing for the motion meanwhile), or a step
+                # that undoes the jump away
+                back = 2 * np.arccos(min(1.0, abs(float(np.dot(before, q[e, j])))))
+                undo = quat_multiply(out_step, quat_multiply(quat_inverse(q[e - 1, j]), q[e, j]))
+                undo_angle = 2 * np.arccos(min(1.0, abs(float(undo[3]))))
+                similar = 0.6 * size < steps[e, j] < 1.6 * size
+                if (similar and undo_angle < 0.8 * size) or back < p.return_ratio * size:
+                    end = e
+                    break
+            if end is None:
+                i += 1
+                continue
+            # a glitch that came and went more than once: the jumps inside toggle
+            # between wrong and right; frames that follow the path from before to
+            # after are right either way
+            inner = jumps[(jumps > s) & (jumps < end)]
+            inside = np.arange(s, end)
+            wrong = np.ones(len(inside), bool)
+            if len(inner) % 2 == 0 and len(inner):
+                edges = np.concatenate([[s], inner, [end]])
+                wrong[:] = False
+                for a, b in zip(edges[0::2], edges[1::2]):
+                    wrong[a - s : b - s] = True
+            alpha = (inside - (s - 1)) / (end - (s - 1))
+            path = quat_slerp(np.broadcast_to(before, (len(inside), 4)),
+                              np.broadcast_to(q[end, j], (len(inside), 4)), alpha)
+            off = 2 * np.arccos(np.clip(np.abs(np.sum(path * q[inside, j], axis=-1)), 0, 1))
+            out[inside, j] = wrong & (off > p.path_ratio * size)
+            i = int(np.searchsorted(jumps, end))
+    return out
+
+
+def _position_jump_segments(x: np.ndarray, fps: float, p: DetectParams) -> np.ndarray:
+    """(F,) root frames between a jump of its position and a jump back (as above)."""
+    steps = np.zeros(len(x))
+    steps[1:] = np.linalg.norm(np.diff(x, axis=0), axis=-1)
+    mad = np.median(np.abs(steps - np.median(steps))) * 1.4826
+    thresh = max(p.jump_m, np.median(steps) + p.jump_noise_k * mad)
+    jumps = np.flatnonzero(steps > thresh)
+    out = np.zeros(len(x), bool)
+    max_len = int(p.max_glitch_s * fps)
+    i = 0
+    while i < len(jumps):
+        s = jumps[i]
+        size = steps[s]
+        end = next((e for e in jumps[i + 1 :] if e - s <= max_len
+                    and np.linalg.norm(x[e] - x[s - 1]) < p.return_ratio * size), None)
+        if end is None:
+            i += 1
+            continue
+        out[s:end] = True
+        i = int(np.searchsorted(jumps, end))
+    return out
 
 
 def _hinge_violations(motion: Motion, q: np.ndarray, off_axis: float) -> np.ndarray:

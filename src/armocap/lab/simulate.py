@@ -155,6 +155,17 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
     cam = _camera(p, root, world_q[:, 0])
     speed = _angular_speed(q, fps)
 
+    # lag of fast motions (first, on the truth: later glitches are
+    # not smeared by it): a fast joint shows the
+    # rotation of k frames before
+    for j in solved:
+        for a, b in _runs(speed[:, j] > p.lag_speed):
+            k = int(rng.integers(*p.lag_frames, endpoint=True))
+            rows = np.arange(a, min(n_frames, b + k))
+            q[rows, j] = q[np.maximum(rows - k, 0), j]
+            masks["lag"][rows, j] = True
+
+
     # --- geometry-driven failures, decided on the truth's pose ---------------------
     for name in LIMBS:  # depth ambiguity: mirror along the camera ray
         j = j_of[name]
@@ -216,15 +227,6 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
             jitter[:, cols] = jitter[:, cols[:1]] / np.sqrt(len(cols))
     q[:, solved] = quat_multiply(q[:, solved], quat_from_rotvec(bias + jitter))
     root += _colored_noise(rng, n_frames, 1, p.jitter_frames)[:, 0] * p.root_jitter_m
-
-    # lag of fast motions (decided on the truth's speed): a fast joint shows the
-    # rotation of k frames before
-    for j in solved:
-        for a, b in _runs(speed[:, j] > p.lag_speed):
-            k = int(rng.integers(*p.lag_frames, endpoint=True))
-            rows = np.arange(a, min(n_frames, b + k))
-            q[rows, j] = q[np.maximum(rows - k, 0), j]
-            masks["lag"][rows, j] = True
 
     # --- whole-body events ----------------------------------------------------------
     for s, e in _events(rng, n_frames, fps, p.heading_flip_rate, p.heading_flip_frames):
