@@ -15,7 +15,7 @@ Lost tracking (from the take) counts as untrusted too.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
@@ -32,12 +32,14 @@ class DetectParams:
     root_floor_m: float = 0.06
     max_speed: float = 25.0  # rad/s; fast human limbs reach about 15-20
     hinge_off_axis_deg: float = 50.0
-    jump_deg: float = 14.0  # a step between frames this large (and well above the noise) is a jump ...
+    jump_deg: float = 20.0  # a step between frames this large (and well above the noise) is a jump ...
     jump_noise_k: float = 6.0
     return_ratio: float = 0.6  # ... and a glitch if a later jump brings it back this close
     max_glitch_s: float = 1.0
     path_ratio: float = 0.4  # inside a glitch, frames this close to the path across it are right
     jump_m: float = 0.06  # the same for root position
+    depth_cos: float = 0.5  # a limb within 60 degrees of the camera ray may be reflected
+    depth_prior: float = 0.005  # radians a frame: the cost of believing a reflection
     chunk: int = 4096
 
 
@@ -49,6 +51,8 @@ class Detection:
     confidence: np.ndarray
     glitch: np.ndarray
     reasons: dict
+    segments: list = field(default_factory=list)  # (joint, first, end) of paired-jump glitches
+    root_segments: list = field(default_factory=list)  # (first, end) of root position jumps
 
     def glitch_frames(self) -> np.ndarray:
         return self.glitch.any(axis=1)
@@ -57,12 +61,15 @@ class Detection:
 HINGES = ("left_leg_joint", "right_leg_joint", "left_forearm_joint", "right_forearm_joint")
 
 
-def detect(motion: Motion, lost: np.ndarray | None = None, params: DetectParams | None = None) -> Detection:
+def detect(motion: Motion, lost: np.ndarray | None = None, params: DetectParams | None = None,
+           camera: np.ndarray | None = None) -> Detection:
     """Detect glitches in ``motion`` (BVH-space rotations, metres).
 
     Args:
         motion: the motion, F frames, J joints.
         lost: (F,) bools, frames without tracking (from the take), or None.
+        camera: (3,) the camera's position in the motion's world, if known: enables
+            the depth test (limbs reflected along the camera's ray).
     """
     p = params or DetectParams()
     q = quat_continuous(motion.rotations, axis=0)
@@ -85,8 +92,14 @@ def detect(motion: Motion, lost: np.ndarray | None = None, params: DetectParams 
     root_dev = np.linalg.norm(root - _windowed_median(root[:, None], half, p.chunk)[:, 0], axis=-1)
     reasons["root"] = np.zeros((n_frames, n_joints), bool)
     reasons["root"][:, 0] = _hampel(root_dev[:, None], half, p.k, p.root_floor_m)[:, 0]
-    reasons["jump"] = _jump_segments(q, motion.fps, p)
-    reasons["root"][:, 0] |= _position_jump_segments(root, motion.fps, p)
+    segments: list = []
+    root_segments: list = []
+    reasons["jump"] = _jump_segments(q, motion.fps, p, segments)
+    reasons["root"][:, 0] |= _position_jump_segments(root, motion.fps, p, root_segments)
+    if camera is not None:
+        from .depth import resolve_depth
+
+        reasons["depth"] = resolve_depth(motion, np.asarray(camera, float), p.depth_cos, p.depth_prior)[1]
     reasons["limits"] = _hinge_violations(motion, q, np.radians(p.hinge_off_axis_deg))
     reasons["swap"] = _swaps(motion)
     if lost is not None:
@@ -95,7 +108,7 @@ def detect(motion: Motion, lost: np.ndarray | None = None, params: DetectParams 
     # confidence: falls off with the robust deviation, zero where a test failed
     scale = np.radians(p.floor_deg)
     confidence = np.exp(-0.5 * (dev / scale) ** 2) * ~glitch
-    return Detection(confidence, glitch, reasons)
+    return Detection(confidence, glitch, reasons, segments, root_segments)
 
 
 def _windowed_median(x: np.ndarray, half: int, chunk: int) -> np.ndarray:
@@ -133,7 +146,7 @@ def _steps(q: np.ndarray) -> np.ndarray:
     return out
 
 
-def _jump_segments(q: np.ndarray, fps: float, p: DetectParams) -> np.ndarray:
+def _jump_segments(q: np.ndarray, fps: float, p: DetectParams, segments: list) -> np.ndarray:
     """(F, J) frames between a jump away and a jump back (a misdetection that lasted a
     while: a mirrored limb, a wrong pose behind the torso, a flipped heading).
 
@@ -191,11 +204,15 @@ def _jump_segments(q: np.ndarray, fps: float, p: DetectParams) -> np.ndarray:
                               np.broadcast_to(q[end, j], (len(inside), 4)), alpha)
             off = 2 * np.arccos(np.clip(np.abs(np.sum(path * q[inside, j], axis=-1)), 0, 1))
             out[inside, j] = wrong & (off > p.path_ratio * size)
+            if len(inner) % 2 == 0 and len(inner):
+                segments += [(j, int(a), int(b)) for a, b in zip(edges[0::2], edges[1::2])]
+            else:
+                segments.append((j, int(s), int(end)))
             i = int(np.searchsorted(jumps, end))
     return out
 
 
-def _position_jump_segments(x: np.ndarray, fps: float, p: DetectParams) -> np.ndarray:
+def _position_jump_segments(x: np.ndarray, fps: float, p: DetectParams, segments: list) -> np.ndarray:
     """(F,) root frames between a jump of its position and a jump back (as above)."""
     steps = np.zeros(len(x))
     steps[1:] = np.linalg.norm(np.diff(x, axis=0), axis=-1)
@@ -214,6 +231,7 @@ def _position_jump_segments(x: np.ndarray, fps: float, p: DetectParams) -> np.nd
             i += 1
             continue
         out[s:end] = True
+        segments.append((int(s), int(end)))
         i = int(np.searchsorted(jumps, end))
     return out
 

@@ -167,19 +167,29 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
 
 
     # --- geometry-driven failures, decided on the truth's pose ---------------------
-    for name in LIMBS:  # depth ambiguity: mirror along the camera ray
+    # depth ambiguity: a bone along the camera's ray comes out reflected in depth,
+    # d' = d - 2 (d . v) v; parents first, each aimed at the reflection of its true
+    # direction (a whole arm along the ray has both bones reflected)
+    true_pos = pos
+    for name in LIMBS:
         j = j_of[name]
         tip = j_of[_child(names, parents, name)]
-        d = pos[:, tip] - pos[:, j]
+        d = true_pos[:, tip] - true_pos[:, j]
         d /= np.linalg.norm(d, axis=-1, keepdims=True)
-        ray = pos[:, j] - cam
+        ray = true_pos[:, j] - cam
         ray /= np.linalg.norm(ray, axis=-1, keepdims=True)
         along = np.sum(d * ray, axis=-1)
-        for a, b in _runs(np.abs(along) > p.depth_cos):
-            if b - a >= 3 and rng.random() < p.depth_prob:
-                mirrored = d[a:b] - 2 * along[a:b, None] * ray[a:b]
-                _rotate_world(q, world_q, parents, j, slice(a, b), _arc(d[a:b], mirrored))
-                masks["depth"][a:b, j] = True
+        runs = [(a, b) for a, b in _runs(np.abs(along) > p.depth_cos) if b - a >= 3 and rng.random() < p.depth_prob]
+        if not runs:
+            continue
+        now_q, now_pos = forward_kinematics(parents, q, motion.translations)
+        for a, b in runs:
+            mirrored = d[a:b] - 2 * along[a:b, None] * ray[a:b]
+            current = now_pos[a:b, tip] - now_pos[a:b, j]
+            current /= np.linalg.norm(current, axis=-1, keepdims=True)
+            _rotate_world(q, now_q, parents, j, slice(a, b), _arc(current, mirrored))
+            masks["depth"][a:b, j] = True
+    world_q, pos = forward_kinematics(parents, q, motion.translations)
     hidden = _occluded(pos, cam, j_of)
     for name, tip_name in OCCLUDERS.items():
         j = j_of[name]

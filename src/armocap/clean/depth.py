@@ -1,0 +1,92 @@
+"""Limbs reflected in depth: the solver's classic error for a bone along the camera's ray.
+
+Seen from the camera, a bone pointing at it (or away) looks the same reflected in
+depth: d' = d - 2 (d . v) v, v the unit ray from the camera to the joint. For each
+limb bone, parents first, every frame has two hypotheses - the bone as it is, and
+reflected back - and the most continuous sequence wins (Viterbi: the cost of a step
+is the angle the bone turns, plus a small prior a frame for each reflection); the
+reflection is only open where the bone is near the ray. Needs the camera's position
+in the motion's world (ARKit's world origin is the phone).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..motion import Motion
+from ..skeleton import forward_kinematics
+from ..transforms import quat_inverse, quat_multiply
+
+DEPTH_LIMBS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("arm", "forearm", "upLeg", "leg"))
+
+
+def resolve_depth(motion: Motion, camera: np.ndarray, near_cos: float = 0.5, prior: float = 0.005
+                  ) -> tuple[Motion, np.ndarray]:
+    """The motion with reflected limb bones reflected back, and the (F, J) mask of the
+    frames and joints that were (``near_cos``: the bone within acos of the ray;
+    ``prior``: radians a frame that believing a reflection costs)."""
+    names, parents = motion.skeleton.names, motion.skeleton.parents
+    mask = np.zeros((motion.n_frames, len(names)), bool)
+    limbs = [names.index(n) for n in DEPTH_LIMBS if n in names]
+    if not limbs or motion.n_frames < 3:
+        return motion, mask
+    depth = np.zeros(len(names), int)
+    for k in range(1, len(names)):
+        depth[k] = depth[parents[k]] + 1
+    q = motion.rotations.copy()
+    _, pos0 = forward_kinematics(parents, q, motion.translations)
+    for j in sorted(limbs, key=lambda k: depth[k]):
+        kids = np.flatnonzero(parents == j)
+        if not len(kids):
+            continue
+        tip = kids[0]
+        now_q, now_pos = forward_kinematics(parents, q, motion.translations)
+        current = _unit(now_pos[:, tip] - now_pos[:, j])
+        # the reflection of the bone as captured (a reflected bone's true direction)
+        d0 = _unit(pos0[:, tip] - pos0[:, j])
+        v = _unit(pos0[:, j] - camera)
+        along = np.sum(d0 * v, axis=-1)
+        back = d0 - 2 * along[:, None] * v
+        hyp = np.stack([current, back], axis=1)  # (F, 2, 3)
+        step = np.arccos(np.clip(np.einsum("fai,fbi->fab", hyp[:-1], hyp[1:]), -1, 1))
+        flipped = _viterbi(step, np.abs(along) > near_cos, prior)
+        if not flipped.any():
+            continue
+        rows = np.flatnonzero(flipped)
+        delta = _arc(current[rows], back[rows])
+        gp = now_q[rows, parents[j]]
+        q[rows, j] = quat_multiply(quat_multiply(quat_inverse(gp), quat_multiply(delta, gp)), q[rows, j])
+        mask[rows, j] = True
+    out = Motion(motion.skeleton, motion.fps, q, motion.translations, motion.position_channels,
+                 motion.rotation_order, dict(motion.info))
+    return out, mask
+
+
+def _viterbi(step: np.ndarray, allowed: np.ndarray, prior: float) -> np.ndarray:
+    """The cheapest sequence of two states (0 as it is, 1 reflected back) given (F-1, 2, 2)
+    transition costs; state 1 costs ``prior`` a frame and is only open where allowed."""
+    n = len(allowed)
+    big = 1e9
+    add = np.where(allowed, prior, big)
+    cost = np.array([0.0, add[0]])
+    back = np.zeros((n, 2), np.int8)
+    for t in range(1, n):  # two states: a short loop over frames, no per-value work
+        total = cost[:, None] + step[t - 1]
+        back[t] = np.argmin(total, axis=0)
+        cost = total[back[t], [0, 1]] + [0.0, add[t]]
+    state = np.zeros(n, bool)
+    s = int(np.argmin(cost))
+    for t in range(n - 1, -1, -1):
+        state[t] = s == 1
+        s = back[t, s]
+    return state
+
+
+def _unit(x: np.ndarray) -> np.ndarray:
+    return x / (np.linalg.norm(x, axis=-1, keepdims=True) + 1e-12)
+
+
+def _arc(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    c = np.sum(u * v, axis=-1, keepdims=True)
+    qv = np.concatenate([np.cross(u, v), 1.0 + c], axis=-1)
+    return qv / np.linalg.norm(qv, axis=-1, keepdims=True)

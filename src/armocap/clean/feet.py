@@ -1,0 +1,192 @@
+"""Feet that stay planted: ground contacts, a fitted floor, foot locking by two-bone IK
+on the legs, and a root height that agrees with the feet.
+
+Works on motions with ARKit's leg names (upLeg, leg, foot, toes); others are
+returned unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.ndimage import binary_closing, binary_opening
+
+from ..motion import Motion
+from ..transforms import quat_apply, quat_from_rotvec, quat_inverse, quat_multiply, quat_to_rotvec
+from .smooth import smooth_positions_zero_phase
+
+
+@dataclass
+class FeetParams:
+    contact_height_m: float = 0.05  # ankle within this of its resting height above the floor
+    contact_speed_ms: float = 0.5
+    min_contact_s: float = 0.1
+    blend_frames: int = 4
+    correction_hz: float = 3.0
+
+
+def leg_joints(names: list[str], side: str) -> list[int] | None:
+    want = [f"{side}_{j}_joint" for j in ("upLeg", "leg", "foot", "toes")]
+    return [names.index(w) for w in want] if all(w in names for w in want) else None
+
+
+def foot_contacts(ankle: np.ndarray, toes: np.ndarray, fps: float, floor: float, rest_ankle: float,
+                  p: FeetParams) -> np.ndarray:
+    """(F,) bools: the foot is on the ground (ankle near its resting height or toes near
+    the floor, and slow), cleaned of contacts shorter than ``min_contact_s``."""
+    speed = np.zeros(len(ankle))
+    speed[1:] = np.linalg.norm(np.diff(ankle, axis=0), axis=-1) * fps
+    speed = np.maximum(speed, np.concatenate([speed[1:], speed[-1:]]))
+    low = (ankle[:, 1] - floor < rest_ankle + p.contact_height_m) | (toes[:, 1] - floor < p.contact_height_m)
+    contact = low & (speed < p.contact_speed_ms)
+    k = max(1, int(p.min_contact_s * fps))
+    contact = binary_closing(contact, np.ones(3, bool))
+    return binary_opening(contact, np.ones(k, bool))
+
+
+def fit_floor(toes: np.ndarray) -> float:
+    """The floor height: the median of the lowest toe heights of each second-long
+    stretch (robust to a few frames below the floor)."""
+    y = toes[..., 1].min(axis=-1) if toes.ndim == 3 else toes[:, 1]
+    n = max(1, len(y) // 60)
+    lows = [s.min() for s in np.array_split(y, n)]
+    return float(np.percentile(lows, 25))
+
+
+def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None = None) -> tuple[Motion, dict]:
+    """Plant the feet during ground contacts.
+
+    For each contact, the ankle's target is its median position over the contact at
+    the fitted floor's resting height; the leg's hip-knee-ankle chain is solved
+    analytically (two-bone IK) keeping the knee's bending plane, the foot keeps its
+    world orientation, and targets are blended in and out over a few frames. Where
+    a target is out of the leg's reach, the root comes down by the difference.
+
+    Returns the motion and a report: contact frames per foot, the floor height.
+    """
+    p = p or FeetParams()
+    names = motion.skeleton.names
+    legs = {s: leg_joints(names, s) for s in ("left", "right")}
+    if not all(legs.values()):
+        return motion, {"feet": "no ARKit leg names: left unchanged"}
+    q = motion.rotations.copy()
+    tr = motion.translations.copy()
+    parents = motion.skeleton.parents
+    world_q, pos = _fk(motion, q, tr)
+    toes_idx = [legs["left"][3], legs["right"][3]]
+    floor = fit_floor(pos[:, toes_idx]) if floor is None else floor
+    rest = motion.skeleton.rest_positions()
+    report = {"floor_m": floor, "contact_frames": {}}
+    targets, weights = {}, {}
+    for side, (hip, knee, ankle, toe) in legs.items():
+        rest_ankle = rest[ankle, 1] - rest[toe, 1] if rest[ankle, 1] > rest[toe, 1] else 0.08
+        contact = foot_contacts(pos[:, ankle], pos[:, toe], motion.fps, floor, rest_ankle, p)
+        report["contact_frames"][side] = int(contact.sum())
+        target = pos[:, ankle].copy()
+        for a, b in _runs(contact):
+            t = np.median(pos[a:b, ankle], axis=0)
+            t[1] = max(floor + rest_ankle, min(t[1], floor + rest_ankle + p.contact_height_m))
+            target[a:b] = t
+        w = _blend(contact, p.blend_frames)
+        targets[side], weights[side] = target, w
+    # the root comes down where a locked foot is out of reach
+    deficit = np.zeros(motion.n_frames)
+    for side, (hip, knee, ankle, toe) in legs.items():
+        a = np.linalg.norm(rest[knee] - rest[hip])
+        b = np.linalg.norm(rest[ankle] - rest[knee])
+        want = pos[:, ankle] + weights[side][:, None] * (targets[side] - pos[:, ankle])
+        reach = np.linalg.norm(want - pos[:, hip], axis=-1)
+        deficit = np.maximum(deficit, (reach - 0.995 * (a + b)) * (weights[side] > 0))
+    if deficit.max() > 0:
+        from scipy.ndimage import gaussian_filter1d
+
+        drop = gaussian_filter1d(np.maximum(deficit, 0), 3.0)
+        tr[:, 0, 1] -= drop
+        world_q, pos = _fk(motion, q, tr)
+    before = q.copy()
+    for side, (hip, knee, ankle, toe) in legs.items():
+        w = weights[side]
+        rows = np.flatnonzero(w > 0)
+        if not len(rows):
+            continue
+        want = pos[rows, ankle] + w[rows, None] * (targets[side][rows] - pos[rows, ankle])
+        _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, want)
+    # the IK follows every tremor of the hips; its corrections are smoothed (zero-phase)
+    # so planted legs do not jitter: the feet then hold to within millimetres
+    joints = sorted({k for leg in legs.values() for k in leg[:3]})
+    corr = quat_to_rotvec(quat_multiply(quat_inverse(before[:, joints]), q[:, joints]))
+    corr = smooth_positions_zero_phase(corr, motion.fps, p.correction_hz)
+    q[:, joints] = quat_multiply(before[:, joints], quat_from_rotvec(corr))
+    report["root_lowered_max_m"] = float(deficit.max())
+    out = Motion(motion.skeleton, motion.fps, q, tr, motion.position_channels, motion.rotation_order, dict(motion.info))
+    return out, report
+
+
+def _fk(motion, q, tr):
+    from ..skeleton import forward_kinematics
+
+    return forward_kinematics(motion.skeleton.parents, q, tr)
+
+
+def _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, target) -> None:
+    """Solve hip and knee rotations on ``rows`` so the ankle reaches ``target`` (n, 3),
+    in place; the ankle (foot) keeps its world orientation."""
+    h, k, a = pos[rows, hip], pos[rows, knee], pos[rows, ankle]
+    l1 = np.linalg.norm(k - h, axis=-1)
+    l2 = np.linalg.norm(a - k, axis=-1)
+    to_t = target - h
+    d = np.clip(np.linalg.norm(to_t, axis=-1), np.abs(l1 - l2) + 1e-6, l1 + l2 - 1e-6)
+    u = to_t / np.linalg.norm(to_t, axis=-1, keepdims=True)
+    # the knee stays in its bending plane: the component of the knee off the hip-target line
+    kh = k - h
+    perp = kh - np.sum(kh * u, axis=-1, keepdims=True) * u
+    pn = np.linalg.norm(perp, axis=-1, keepdims=True)
+    fallback = np.cross(u, [1.0, 0.0, 0.0])
+    perp = np.where(pn > 1e-6, perp / np.maximum(pn, 1e-12), fallback / (np.linalg.norm(fallback, axis=-1, keepdims=True) + 1e-12))
+    cos_a = np.clip((l1**2 + d**2 - l2**2) / (2 * l1 * d), -1, 1)
+    sin_a = np.sqrt(1 - cos_a**2)
+    k_new = h + l1[:, None] * (cos_a[:, None] * u + sin_a[:, None] * perp)
+    a_new = h + u * d[:, None]
+    foot_world = world_q[rows, ankle].copy()
+    # hip: turn the thigh onto the new knee
+    d1 = _arc(k - h, k_new - h)
+    g_hip_parent = world_q[rows, parents[hip]]
+    q[rows, hip] = quat_multiply(quat_multiply(quat_inverse(g_hip_parent), quat_multiply(d1, g_hip_parent)), q[rows, hip])
+    g_hip = quat_multiply(g_hip_parent, q[rows, hip])
+    # knee: turn the (moved) shin onto the new ankle
+    shin_now = quat_apply(d1, a - k)
+    d2 = _arc(shin_now, a_new - k_new)
+    g_knee_old = quat_multiply(g_hip, q[rows, knee])
+    g_knee = quat_multiply(d2, g_knee_old)
+    q[rows, knee] = quat_multiply(quat_inverse(g_hip), g_knee)
+    # the foot keeps its orientation in the world
+    q[rows, ankle] = quat_multiply(quat_inverse(g_knee), foot_world)
+
+
+def _arc(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    u = u / np.linalg.norm(u, axis=-1, keepdims=True)
+    v = v / np.linalg.norm(v, axis=-1, keepdims=True)
+    c = np.sum(u * v, axis=-1, keepdims=True)
+    qv = np.concatenate([np.cross(u, v), 1.0 + c], axis=-1)
+    return qv / np.linalg.norm(qv, axis=-1, keepdims=True)
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    m = np.concatenate([[False], mask, [False]]).astype(np.int8)
+    e = np.flatnonzero(np.diff(m))
+    return list(zip(e[::2].tolist(), e[1::2].tolist()))
+
+
+def _blend(contact: np.ndarray, frames: int) -> np.ndarray:
+    """(F,) weights: 1 in contact, ramping to 0 over ``frames`` before and after."""
+    w = contact.astype(float)
+    if frames <= 0:
+        return w
+    from scipy.ndimage import maximum_filter1d
+
+    out = w.copy()
+    for k in range(1, frames + 1):
+        near = maximum_filter1d(w, 2 * k + 1) > 0
+        out = np.maximum(out, near * (1 - k / (frames + 1)))
+    return out

@@ -1,0 +1,174 @@
+"""The cleaning pipeline: detect -> fill -> smooth -> feet, with presets.
+
+``offline`` (default for files) looks at the whole take: zero-phase smoothing,
+paired-jump glitch detection, gap filling, foot locking. ``live`` works a frame at a
+time (what a streaming server needs): a causal glitch gate and the One Euro filter.
+``none`` changes nothing. Every stage has its own switch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..convert import ConvertOptions, take_to_motion
+from ..errors import ArmocapError
+from ..motion import Motion
+from ..take import Take
+from .detect import DetectParams, detect
+from .feet import FeetParams, lock_feet
+from .depth import resolve_depth
+from .fill import fill_positions, fill_rotations
+from .smooth import OneEuro, smooth_positions_zero_phase, smooth_rotations_zero_phase
+
+PRESETS = ("offline", "live", "none")
+
+# zero-phase cut-offs (Hz) by joint group: the trunk moves slowest, hands fastest
+CUTOFFS = {"root": 3.0, "spine": 3.0, "neck": 3.0, "leg": 4.0, "arm": 4.0, "other": 4.0}
+
+
+def cutoff_group(name: str) -> str:
+    if name == "root" or name == "hips_joint":
+        return "root"
+    for key, group in (("spine", "spine"), ("neck", "neck"), ("head", "neck"), ("Leg", "leg"), ("foot", "leg"),
+                       ("toes", "leg"), ("shoulder", "arm"), ("arm", "arm"), ("hand", "arm")):
+        if key in name:
+            return group
+    return "other"
+
+
+@dataclass
+class CleanOptions:
+    preset: str = "offline"
+    detect: bool = True
+    fill: bool = True
+    smooth: bool = True
+    feet: bool = True
+    max_gap_s: float = 1.0
+    cutoffs: dict = field(default_factory=lambda: dict(CUTOFFS))
+    detect_params: DetectParams = field(default_factory=DetectParams)
+    feet_params: FeetParams = field(default_factory=FeetParams)
+
+    def check(self) -> None:
+        if self.preset not in PRESETS:
+            raise ArmocapError(f"--preset must be one of {', '.join(PRESETS)}, not {self.preset!r}")
+        if not (self.max_gap_s >= 0):
+            raise ArmocapError("--max-gap must be zero or more seconds")
+
+
+def clean(motion: Motion, lost: np.ndarray | None = None, options: CleanOptions | None = None,
+          camera: np.ndarray | None = None) -> Motion:
+    """Clean a motion (BVH-space rotations, metres). ``lost``: (F,) frames without
+    tracking; ``camera``: (3,) the camera's position in the motion's world, when known
+    (ARKit's world origin is the phone), which lets limbs mirrored in depth be
+    mirrored back. The result's ``info["cleaning"]`` says what each stage did."""
+    o = options or CleanOptions()
+    o.check()
+    if o.preset == "none":
+        return motion
+    if o.preset == "live":
+        return clean_live(motion, lost)
+    report: dict = {"preset": "offline"}
+    q = motion.rotations.copy()
+    tr = motion.translations.copy()
+    n_frames, n_joints = q.shape[:2]
+    bad = np.zeros((n_frames, n_joints), bool)
+    root_bad = np.zeros(n_frames, bool)
+    if o.detect and camera is not None:
+        # limbs reflected in depth are reflected back first: that keeps their motion
+        motion, depth_mask = resolve_depth(motion, np.asarray(camera, float), o.detect_params.depth_cos,
+                                           o.detect_params.depth_prior)
+        q = motion.rotations.copy()
+        report["depth_reflected"] = int(depth_mask.any(axis=1).sum())
+    if o.detect:
+        det = detect(motion, lost=lost, params=o.detect_params)
+        bad = det.glitch.copy()
+        root_bad = det.reasons["root"][:, 0] | (det.reasons["lost"][:, 0] if "lost" in det.reasons else False)
+        # a whole-body misdetection (lost frames, a flipped heading) moves the root too
+        root_bad |= bad[:, 0]
+        report["glitch_frames"] = int(det.glitch_frames().sum())
+        report["confidence"] = det.confidence
+    elif lost is not None:
+        bad[np.asarray(lost, bool)] = True
+        root_bad = np.asarray(lost, bool).copy()
+    if o.fill and (bad.any() or root_bad.any()):
+        max_gap = int(round(o.max_gap_s * motion.fps))
+        q, held = fill_rotations(q, bad, max_gap)
+        tr[:, 0], held_root = fill_positions(tr[:, 0], root_bad, max_gap)
+        report["filled"] = int((bad & ~held).sum())
+        report["held_frames"] = int((held.any(axis=1) | held_root).sum())
+    if o.smooth:
+        groups = np.array([o.cutoffs.get(cutoff_group(n), o.cutoffs["other"]) for n in motion.skeleton.names])
+        q = smooth_rotations_zero_phase(q, motion.fps, groups)
+        tr[:, 0] = smooth_positions_zero_phase(tr[:, 0], motion.fps, o.cutoffs["root"])
+    out = Motion(motion.skeleton, motion.fps, q, tr, motion.position_channels, motion.rotation_order, dict(motion.info))
+    if o.feet:
+        out, feet_report = lock_feet(out, o.feet_params)
+        report["feet"] = feet_report
+    out.info["cleaning"] = report
+    return out
+
+
+def clean_live(motion: Motion, lost: np.ndarray | None = None, gate_deg: float = 30.0, max_hold: int = 6) -> Motion:
+    """The live preset over a whole motion, a frame at a time (see ``LiveCleaner``)."""
+    cleaner = LiveCleaner(motion.fps, gate_deg, max_hold)
+    q = np.empty_like(motion.rotations)
+    root = np.empty((motion.n_frames, 3))
+    lost = np.zeros(motion.n_frames, bool) if lost is None else np.asarray(lost, bool)
+    for t in range(motion.n_frames):
+        q[t], root[t] = cleaner.step(motion.rotations[t], motion.translations[t, 0], bool(lost[t]))
+    tr = motion.translations.copy()
+    tr[:, 0] = root
+    out = Motion(motion.skeleton, motion.fps, q, tr, motion.position_channels, motion.rotation_order, dict(motion.info))
+    out.info["cleaning"] = {"preset": "live", "gated": cleaner.gated}
+    return out
+
+
+class LiveCleaner:
+    """Frame-by-frame cleaning for live use: a glitch gate, then the One Euro filter.
+
+    A joint whose rotation jumps more than ``gate_deg`` from the last output in one
+    frame is held for up to ``max_hold`` frames; if the new pose persists that long
+    it is accepted (it was real motion). Lost frames hold everything.
+    ``step(q (J, 4), root (3,), lost)`` returns the cleaned (q, root).
+    """
+
+    def __init__(self, fps: float, gate_deg: float = 30.0, max_hold: int = 6):
+        self.filter = OneEuro(fps)
+        self.gate = np.radians(gate_deg)
+        self.max_hold = max_hold
+        self.last_q = self.last_root = None
+        self.held = None
+        self.gated = 0
+
+    def step(self, q: np.ndarray, root: np.ndarray, lost: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        q = np.asarray(q, dtype=np.float64)
+        root = np.asarray(root, dtype=np.float64)
+        if self.last_q is None:
+            self.held = np.zeros(len(q), int)
+        elif lost:
+            q, root = self.last_q.copy(), self.last_root.copy()
+        else:
+            d = np.abs(np.sum(q * self.last_q, axis=-1))
+            jump = 2 * np.arccos(np.clip(d, 0, 1)) > self.gate
+            hold = jump & (self.held < self.max_hold)
+            self.held = np.where(hold, self.held + 1, 0)
+            self.gated += int(hold.sum())
+            q = np.where(hold[:, None], self.last_q, q)
+        self.last_q, self.last_root = q.copy(), root.copy()
+        fq, fp = self.filter.step(q, root[None])
+        return fq, fp[0]
+
+
+def clean_take(take: Take, options: CleanOptions | None = None, convert: ConvertOptions | None = None) -> Motion:
+    """Convert a take and clean it; lost tracking comes from the take's flags."""
+    convert = convert or ConvertOptions(root="world", floor="none", joints="all")
+    motion = take_to_motion(take, convert)
+    grid = take.times[0] + np.arange(motion.n_frames) / motion.fps
+    idx = np.clip(np.searchsorted(take.times, grid - 0.5 / motion.fps), 0, take.n_frames - 1)
+    idx2 = np.clip(idx + 1, 0, take.n_frames - 1)
+    lost = ~take.tracked[idx] | ~take.tracked[idx2]
+    # with the root as captured, the world is ARKit's: the phone stood at the origin
+    camera = np.zeros(3) if convert.root == "world" else None
+    return clean(motion, lost=lost, options=options, camera=camera)
