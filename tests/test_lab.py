@@ -61,11 +61,11 @@ def test_heading_flip_labels_match_injection(truth):
     cap, labels = simulate(truth, SimParams(**{**OFF, "heading_flip_rate": 30.0}), seed=2)
     t = take_to_motion(truth, ConvertOptions(root="world", floor="none", joints="all"))
     c = take_to_motion(cap, ConvertOptions(root="world", floor="none", joints="all"))
-    # undo the phone's frame with the first frame (not flipped in this seed, checked below)
+    # the phone's frame, read on a frame without a flip, is the same on every frame
     flipped = labels.masks["heading_flip"][:, 0]
-    assert flipped.any() and not flipped[0]
+    assert flipped.any() and not flipped.all()
     rel = Rotation.from_quat(c.rotations[:, 0]) * Rotation.from_quat(t.rotations[:, 0]).inv()
-    base = rel[0]
+    base = rel[int(np.argmin(flipped))]
     angle = np.degrees((base.inv() * rel).magnitude())
     assert np.all(np.abs(angle[flipped] - 90) < 1e-6)
     assert np.all(angle[~flipped] < 1e-6)

@@ -184,3 +184,33 @@ def report_file(input, output, reference=None, cleaned=None, png=None, input_uni
     pngs = write_pngs(data, png) if png else []
     return {"output": os.fspath(output), "png": pngs, "metrics": data["metrics"], "frames": data["frames"],
             "glitch_stretches": len(data["glitches"]), "lost_gaps": len(data["lost"])}
+
+
+def clean_file(input, output, clean_options=None, options: ConvertOptions | None = None, rotation_order=None,
+               units: str = "m", input_units=None, progress=None) -> dict:
+    """Clean a take (or a BVH) and write the result (BVH), atomically.
+
+    Returns the summary with what cleaning did (``cleaning``)."""
+    from .clean.pipeline import CleanOptions, clean, clean_take
+
+    clean_options = clean_options or CleanOptions()
+    clean_options.check()
+    options = options or ConvertOptions()
+    options.check()
+    if kind_of(output) not in MOTION_KINDS:
+        raise ArmocapError("cleaned motion is written as BVH (.bvh)", os.fspath(output))
+    data = input if isinstance(input, (Take, Motion)) else load(input, units=input_units)
+    if isinstance(data, Take):
+        motion = clean_take(data, clean_options, options)
+        info_from = take_to_motion(data, ConvertOptions(root="world", floor="none", joints=options.joints))
+        motion.info = {**info_from.info, **motion.info}
+    else:
+        motion = clean(data, options=clean_options)
+    _write_motion(motion, output, rotation_order, units, progress)
+    summary = motion_summary(motion)
+    report = dict(motion.info.get("cleaning", {}))
+    report.pop("confidence", None)
+    summary["cleaning"] = report
+    summary["warnings"] = list(motion.info.get("warnings", []))
+    summary["output"] = os.fspath(output)
+    return summary

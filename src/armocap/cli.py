@@ -65,16 +65,65 @@ def cli() -> None:
 @click.option("--fps", type=float, default=None, help="Output frame rate [default: the take's].")
 @click.option("--input-units", default=None, help="Unit of an input BVH: m, cm, mm, in, cmu or metres per unit [default: guessed].")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
-def convert(input, output, sample, root, floor, units, rotation_order, joints, freeze_untracked, fps, input_units, as_json):
+@click.option("--clean", "do_clean", is_flag=True, help="Clean the motion too (see `armocap clean`), default preset offline.")
+@click.option("--preset", type=click.Choice(["offline", "live", "none"]), default="offline", show_default=True,
+              help="With --clean: the cleaning preset.")
+def convert(input, output, sample, root, floor, units, rotation_order, joints, freeze_untracked, fps, input_units, as_json,
+            do_clean, preset):
     """Convert INPUT (a take or a BVH) to OUTPUT, and print a short summary."""
     if sample == (input is not None):
         raise ArmocapError("give either INPUT or --sample")
     source = api.sample_take() if sample else input
     options = ConvertOptions(root=root, floor=floor, joints=joints, freeze_untracked=freeze_untracked, fps=fps)
-    summary = api.convert_file(source, output, options, rotation_order=rotation_order, units=units,
-                               input_units=_units(input_units), progress=_progress_bar("writing"))
+    if do_clean:
+        from .clean.pipeline import CleanOptions
+
+        summary = api.clean_file(source, output, CleanOptions(preset=preset), options, rotation_order, units,
+                                 _units(input_units), progress=_progress_bar("writing"))
+    else:
+        summary = api.convert_file(source, output, options, rotation_order=rotation_order, units=units,
+                                   input_units=_units(input_units), progress=_progress_bar("writing"))
     _report(summary, as_json)
     if not as_json:
+        click.echo(f"wrote {output}")
+
+
+@cli.command()
+@click.argument("input")
+@click.option("-o", "--output", required=True, help="The cleaned motion (.bvh).")
+@click.option("--preset", type=click.Choice(["offline", "live", "none"]), default="offline", show_default=True,
+              help="offline: whole-take, zero-phase; live: frame by frame (causal); none: unchanged.")
+@click.option("--no-detect", is_flag=True, help="Skip glitch detection.")
+@click.option("--no-fill", is_flag=True, help="Do not bridge lost frames and glitches.")
+@click.option("--no-smooth", is_flag=True, help="Do not smooth.")
+@click.option("--no-feet", is_flag=True, help="Do not lock the feet.")
+@click.option("--max-gap", type=float, default=1.0, show_default=True, help="Longest gap (s) bridged; longer ones are held.")
+@click.option("--root", type=click.Choice(ROOT_MODES), default="start", show_default=True)
+@click.option("--floor", type=click.Choice(FLOOR_MODES), default="auto", show_default=True)
+@click.option("--units", type=click.Choice(["m", "cm"]), default="m", show_default=True)
+@click.option("--rotation-order", type=click.Choice(ROTATION_ORDERS, case_sensitive=False), default=None)
+@click.option("--joints", type=click.Choice(JOINT_SETS), default="body", show_default=True)
+@click.option("--fps", type=float, default=None)
+@click.option("--input-units", default=None, help="Unit of an input BVH [default: guessed].")
+@click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
+def clean(input, output, preset, no_detect, no_fill, no_smooth, no_feet, max_gap, root, floor, units, rotation_order,
+          joints, fps, input_units, as_json):
+    """Clean a take or BVH: reject misdetections, fill gaps, smooth, plant the feet."""
+    from .clean.pipeline import CleanOptions
+
+    co = CleanOptions(preset=preset, detect=not no_detect, fill=not no_fill, smooth=not no_smooth, feet=not no_feet,
+                      max_gap_s=max_gap)
+    options = ConvertOptions(root=root, floor=floor, joints=joints, fps=fps)
+    summary = api.clean_file(input, output, co, options, rotation_order, units, _units(input_units),
+                             progress=_progress_bar("writing"))
+    _report(summary, as_json)
+    if not as_json:
+        c = summary["cleaning"]
+        parts = [f"{k.replace('_', ' ')}: {v}" for k, v in c.items() if not isinstance(v, dict)]
+        click.echo("cleaning: " + ", ".join(parts))
+        feet = c.get("feet", {})
+        if "contact_frames" in feet:
+            click.echo(f"feet: floor at {feet['floor_m']:.3f} m, contact frames {feet['contact_frames']}")
         click.echo(f"wrote {output}")
 
 

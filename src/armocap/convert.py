@@ -156,15 +156,7 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
         frozen = [names[keep[k]] for k in np.flatnonzero(untracked)]
 
     # Root motion relative to the first tracked frame.
-    first = int(np.argmax(valid_frame))
-    if options.root in ("start", "in-place"):
-        forward = Rotation.from_quat(rotations[first, 0]).apply([0.0, 0.0, 1.0])
-        heading = Rotation.from_euler("y", np.arctan2(forward[0], forward[2]))
-        start = root_pos[first] * [1.0, 0.0, 1.0]
-        root_pos = heading.inv().apply(root_pos - start)
-        rotations[:, 0] = quat_multiply(heading.inv().as_quat(), rotations[:, 0])
-        if options.root == "in-place":
-            root_pos[:, [0, 2]] = 0.0
+    rotations[:, 0], root_pos = place_root(rotations[:, 0], root_pos, options.root, int(np.argmax(valid_frame)))
 
     floor_shift = 0.0
     if options.floor == "auto":
@@ -190,6 +182,22 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
         "warnings": warnings,
     }
     return motion
+
+
+def place_root(root_q: np.ndarray, root_pos: np.ndarray, mode: str, first: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Root rotations (F, 4) and positions (F, 3) for a root mode: "world" as they are;
+    "start" with horizontal position and heading relative to frame ``first``;
+    "in-place" as start without horizontal translation."""
+    if mode not in ("start", "in-place"):
+        return root_q, root_pos
+    forward = Rotation.from_quat(root_q[first]).apply([0.0, 0.0, 1.0])
+    heading = Rotation.from_euler("y", np.arctan2(forward[0], forward[2]))
+    start = root_pos[first] * [1.0, 0.0, 1.0]
+    root_pos = heading.inv().apply(root_pos - start)
+    root_q = quat_multiply(heading.inv().as_quat(), root_q)
+    if mode == "in-place":
+        root_pos[:, [0, 2]] = 0.0
+    return root_q, root_pos
 
 
 def _bvh_rotations(take: Take, keep: np.ndarray, kp_local: np.ndarray, q_neutral: np.ndarray,

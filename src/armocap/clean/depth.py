@@ -87,6 +87,15 @@ def _unit(x: np.ndarray) -> np.ndarray:
 
 
 def _arc(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(n, 4) smallest rotations taking unit u onto unit v; half a turn about a
+    perpendicular axis where they are opposite."""
     c = np.sum(u * v, axis=-1, keepdims=True)
     qv = np.concatenate([np.cross(u, v), 1.0 + c], axis=-1)
+    opposite = c[:, 0] < -1 + 1e-9
+    if opposite.any():
+        perp = np.cross(u[opposite], [0.0, 1.0, 0.0])
+        weak = np.linalg.norm(perp, axis=-1) < 1e-6
+        perp[weak] = np.cross(u[opposite][weak], [1.0, 0.0, 0.0])
+        perp /= np.linalg.norm(perp, axis=-1, keepdims=True)
+        qv[opposite] = np.concatenate([perp, np.zeros((opposite.sum(), 1))], axis=-1)
     return qv / np.linalg.norm(qv, axis=-1, keepdims=True)

@@ -112,10 +112,15 @@ def detect(motion: Motion, lost: np.ndarray | None = None, params: DetectParams 
 
 
 def _windowed_median(x: np.ndarray, half: int, chunk: int) -> np.ndarray:
-    """(F, J, C) -> (F, J, C) component-wise median over frames t-half .. t+half
-    (edges padded by reflection), computed in chunks of frames."""
-    pad = np.concatenate([x[half:0:-1], x, x[-2 : -half - 2 : -1]]) if len(x) > half + 1 else np.pad(
-        x, ((half, half), (0, 0), (0, 0)), mode="edge")
+    """(F, J, C) -> (F, J, C) component-wise median over frames t-half .. t+half,
+    computed in chunks of frames. The ends are extended by point reflection
+    (2 x[0] - x[k]), which continues a trend, so motion at the ends is no outlier."""
+    if len(x) > half + 1:
+        head = 2 * x[:1] - x[half:0:-1]
+        tail = 2 * x[-1:] - x[-2 : -half - 2 : -1]
+        pad = np.concatenate([head, x, tail])
+    else:
+        pad = np.pad(x, ((half, half), (0, 0), (0, 0)), mode="edge")
     out = np.empty_like(x)
     for f0 in range(0, len(x), chunk):
         win = sliding_window_view(pad[f0 : f0 + chunk + 2 * half], 2 * half + 1, axis=0)

@@ -24,6 +24,7 @@ class FeetParams:
     min_contact_s: float = 0.1
     blend_frames: int = 4
     correction_hz: float = 3.0
+    exact: bool = False  # True: exact on contact frames, at the cost of some knee jitter
 
 
 def leg_joints(names: list[str], side: str) -> list[int] | None:
@@ -41,8 +42,11 @@ def foot_contacts(ankle: np.ndarray, toes: np.ndarray, fps: float, floor: float,
     low = (ankle[:, 1] - floor < rest_ankle + p.contact_height_m) | (toes[:, 1] - floor < p.contact_height_m)
     contact = low & (speed < p.contact_speed_ms)
     k = max(1, int(p.min_contact_s * fps))
-    contact = binary_closing(contact, np.ones(3, bool))
-    return binary_opening(contact, np.ones(k, bool))
+    pad = k + 2  # the take's ends continue as they are (morphology would erode them)
+    padded = np.pad(contact, pad, mode="edge")
+    padded = binary_closing(padded, np.ones(3, bool))
+    padded = binary_opening(padded, np.ones(k, bool))
+    return padded[pad:-pad]
 
 
 def fit_floor(toes: np.ndarray) -> float:
@@ -118,6 +122,12 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
     corr = quat_to_rotvec(quat_multiply(quat_inverse(before[:, joints]), q[:, joints]))
     corr = smooth_positions_zero_phase(corr, motion.fps, p.correction_hz)
     q[:, joints] = quat_multiply(before[:, joints], quat_from_rotvec(corr))
+    if p.exact:  # and a last exact pass puts the planted ankle on its target
+        world_q, pos = _fk(motion, q, tr)
+        for side, (hip, knee, ankle, toe) in legs.items():
+            rows = np.flatnonzero(weights[side] >= 1.0)
+            if len(rows):
+                _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, targets[side][rows])
     report["root_lowered_max_m"] = float(deficit.max())
     out = Motion(motion.skeleton, motion.fps, q, tr, motion.position_channels, motion.rotation_order, dict(motion.info))
     return out, report

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..convert import ConvertOptions, take_to_motion
+from ..convert import ConvertOptions, place_root, take_to_motion
 from ..errors import ArmocapError
 from ..motion import Motion
 from ..take import Take
@@ -162,13 +162,32 @@ class LiveCleaner:
 
 
 def clean_take(take: Take, options: CleanOptions | None = None, convert: ConvertOptions | None = None) -> Motion:
-    """Convert a take and clean it; lost tracking comes from the take's flags."""
+    """Convert a take and clean it; lost tracking comes from the take's flags.
+
+    Cleaning runs in ARKit's world (the root as captured: the phone at the origin,
+    which the depth test needs); the root mode and floor of ``convert`` are applied
+    afterwards, with ``floor="auto"`` using the floor fitted to the planted feet."""
     convert = convert or ConvertOptions(root="world", floor="none", joints="all")
-    motion = take_to_motion(take, convert)
+    world = ConvertOptions(root="world", floor="none", joints=convert.joints,
+                           freeze_untracked=convert.freeze_untracked, fps=convert.fps)
+    motion = take_to_motion(take, world)
     grid = take.times[0] + np.arange(motion.n_frames) / motion.fps
     idx = np.clip(np.searchsorted(take.times, grid - 0.5 / motion.fps), 0, take.n_frames - 1)
     idx2 = np.clip(idx + 1, 0, take.n_frames - 1)
     lost = ~take.tracked[idx] | ~take.tracked[idx2]
-    # with the root as captured, the world is ARKit's: the phone stood at the origin
-    camera = np.zeros(3) if convert.root == "world" else None
-    return clean(motion, lost=lost, options=options, camera=camera)
+    out = clean(motion, lost=lost, options=options, camera=np.zeros(3))
+    q, tr = out.rotations, out.translations
+    if convert.floor == "auto":
+        feet = out.info.get("cleaning", {}).get("feet", {})
+        floor = feet.get("floor_m")
+        if floor is None:  # no feet stage: the lowest point of the feet, as convert does
+            from .. import arkit
+
+            names = out.skeleton.names
+            idx_f = [names.index(n) for n in arkit.FOOT_JOINTS if n in names] or list(range(len(names)))
+            floor = float(out.positions()[:, idx_f, 1].min())
+        tr[:, 0, 1] -= floor
+        out.info["floor_shift_m"] = -floor
+    first = int(np.argmax(~lost)) if (~lost).any() else 0
+    q[:, 0], tr[:, 0] = place_root(q[:, 0], tr[:, 0], convert.root, first)
+    return out

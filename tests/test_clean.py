@@ -1,0 +1,168 @@
+"""Cleaning, stage by stage on constructed cases with known answers, and the pipeline."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from armocap import ConvertOptions, arkit, sample_take, take_to_motion
+from armocap.clean.depth import resolve_depth
+from armocap.clean.detect import detect
+from armocap.clean.feet import lock_feet
+from armocap.clean.fill import fill_positions, fill_rotations
+from armocap.clean.pipeline import CleanOptions, LiveCleaner, clean, clean_take
+from armocap.clean.smooth import butterworth, moving_average, one_euro
+from armocap.lab.evaluate import evaluate
+from armocap.motion import Motion
+from armocap.transforms import quat_angle
+
+ONLY_FILL = CleanOptions(smooth=False, feet=False)
+
+
+@pytest.fixture(scope="module")
+def motion():
+    take = sample_take(seconds=4.0)
+    take.times = np.arange(take.n_frames) / take.fps
+    take.tracked[:] = True
+    return take_to_motion(take, ConvertOptions(root="world", floor="none", joints="body"))
+
+
+def _with_rotations(m, q, tr=None):
+    return Motion(m.skeleton, m.fps, q, m.translations if tr is None else tr, m.position_channels)
+
+
+def test_single_frame_spike_is_removed_and_neighbours_untouched(motion):
+    q = motion.rotations.copy()
+    j = motion.skeleton.names.index("left_forearm_joint")
+    f = 100
+    spike = Rotation.from_rotvec([0.0, 0.0, np.radians(60)])
+    q[f, j] = (spike * Rotation.from_quat(q[f, j])).as_quat()
+    out = clean(_with_rotations(motion, q), options=ONLY_FILL)
+    assert np.degrees(quat_angle(out.rotations[f, j], motion.rotations[f, j])) < 1.0
+    others = np.ones(motion.n_frames, bool)
+    others[f] = False
+    assert np.array_equal(out.rotations[others], q[others])
+
+
+def test_gap_is_filled_on_the_great_circle():
+    a = Rotation.from_euler("xyz", [10, 20, 30], degrees=True).as_quat()
+    b = Rotation.from_euler("xyz", [60, -40, 90], degrees=True).as_quat()
+    q = np.tile(a, (12, 1, 1))
+    q[6:] = b
+    bad = np.zeros((12, 1), bool)
+    bad[3:6] = True  # frames 3, 4, 5 lost between a (2) and b (6)
+    out, held = fill_rotations(q, bad, max_gap=10)
+    total = quat_angle(a, b)
+    for f in (3, 4, 5):
+        assert quat_angle(a, out[f, 0]) + quat_angle(out[f, 0], b) == pytest.approx(total, abs=1e-9)
+        assert quat_angle(a, out[f, 0]) == pytest.approx(total * (f - 2) / 4, abs=1e-9)
+    assert not held.any()
+    # longer than max_gap: held at the last good value, and reported
+    out, held = fill_rotations(q, bad, max_gap=2)
+    assert held[3:6, 0].all() and np.allclose(out[3:6, 0], a)
+
+
+def test_root_gap_cubic():
+    t = np.arange(20.0)
+    x = np.stack([t**2 * 0.01, t * 0.0, t**3 * 0.001], axis=1)  # a cubic: the spline is exact
+    bad = np.zeros(20, bool)
+    bad[8:12] = True
+    noisy = x.copy()
+    noisy[bad] = 99.0
+    out, held = fill_positions(noisy, bad, max_gap=10)
+    assert np.abs(out - x).max() < 1e-9 and not held.any()
+
+
+def test_detect_finds_a_flipped_heading(motion):
+    q = motion.rotations.copy()
+    turn = Rotation.from_euler("y", 90, degrees=True)
+    q[50:56, 0] = (turn * Rotation.from_quat(q[50:56, 0])).as_quat()
+    det = detect(_with_rotations(motion, q))
+    found = det.glitch[:, 0]
+    assert found[50:56].all()
+    assert found.sum() <= 8
+
+
+def test_depth_reflection_is_undone(motion):
+    """A forearm reflected along the camera ray for 20 frames comes back."""
+    from armocap.skeleton import forward_kinematics
+
+    names = motion.skeleton.names
+    j = names.index("left_forearm_joint")
+    hand = names.index("left_hand_joint")
+    world_q, pos = forward_kinematics(motion.skeleton.parents, motion.rotations, motion.translations)
+    rows = slice(60, 80)
+    d = pos[rows, hand] - pos[rows, j]
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    side = np.cross(d[10], [0.0, 1.0, 0.0])
+    camera = pos[70, j] + 2.0 * d[10] + 0.3 * side / np.linalg.norm(side)  # the forearm points near the camera
+    v = pos[rows, j] - camera
+    v /= np.linalg.norm(v, axis=-1, keepdims=True)
+    r = d - 2 * np.sum(d * v, axis=-1, keepdims=True) * v
+    c = np.sum(d * r, axis=-1, keepdims=True)
+    delta = np.concatenate([np.cross(d, r), 1 + c], axis=-1)
+    delta /= np.linalg.norm(delta, axis=-1, keepdims=True)
+    gp = Rotation.from_quat(world_q[rows, motion.skeleton.parents[j]])
+    q = motion.rotations.copy()
+    q[rows, j] = (gp.inv() * Rotation.from_quat(delta) * gp * Rotation.from_quat(q[rows, j])).as_quat()
+    fixed, mask = resolve_depth(_with_rotations(motion, q), camera)
+    assert mask[rows, j].all()
+    assert np.degrees(quat_angle(fixed.rotations[:, j], motion.rotations[:, j])).max() < 0.5
+
+
+def test_planted_foot_stays_within_a_millimetre():
+    take = sample_take(seconds=2.0)
+    take.times = np.arange(take.n_frames) / take.fps
+    m = take_to_motion(take, ConvertOptions(root="world", floor="none", joints="body"))
+    names = m.skeleton.names
+    # stand still, then let the planted left foot slide 3 cm while the hips sway smoothly
+    q = np.repeat(m.rotations[:1], m.n_frames, axis=0)
+    tr = np.repeat(m.translations[:1], m.n_frames, axis=0)
+    t = np.arange(m.n_frames) / m.fps
+    tr[:, 0, 0] += 0.03 * np.sin(2 * np.pi * 0.5 * t)
+    still = _with_rotations(m, q, tr)
+    out, report = lock_feet(still)
+    ankle = names.index("left_foot_joint")
+    pos = out.positions()[:, ankle]
+    assert report["contact_frames"]["left"] > 0.9 * m.n_frames
+    assert np.abs(pos - np.median(pos, axis=0)).max() < 0.001
+
+
+def test_clean_input_is_not_harmed(motion):
+    out = clean(motion)
+    assert evaluate(out, motion).values["mpjpe_mm"] < 5.0
+
+
+def test_live_cleaner_gates_a_spike_causally(motion):
+    cleaner = LiveCleaner(motion.fps)
+    j = 5
+    outs = []
+    for f in range(motion.n_frames):
+        q = motion.rotations[f].copy()
+        if f == 40:
+            q[j] = (Rotation.from_rotvec([1.2, 0, 0]) * Rotation.from_quat(q[j])).as_quat()
+        outs.append(cleaner.step(q, motion.translations[f, 0])[0])
+    outs = np.array(outs)
+    assert np.degrees(quat_angle(outs[40, j], motion.rotations[40, j])) < 10.0
+    assert cleaner.gated >= 1
+
+
+def test_presets_and_switches(motion):
+    assert clean(motion, options=CleanOptions(preset="none")) is motion
+    live = clean(motion, options=CleanOptions(preset="live"))
+    assert live.info["cleaning"]["preset"] == "live"
+    with pytest.raises(Exception):
+        clean(motion, options=CleanOptions(preset="bogus"))
+
+
+def test_baseline_filters_keep_shapes(motion):
+    for f in (moving_average(motion), butterworth(motion), one_euro(motion)):
+        assert f.rotations.shape == motion.rotations.shape
+        assert np.allclose(np.linalg.norm(f.rotations, axis=-1), 1.0)
+
+
+def test_clean_take_applies_root_and_floor():
+    take = sample_take(seconds=3.0)
+    out = clean_take(take, convert=ConvertOptions(root="start", floor="auto", joints="body"))
+    assert out.translations[0, 0, [0, 2]] == pytest.approx([0, 0], abs=1e-6)
+    feet = [out.skeleton.names.index(n) for n in ("left_toes_joint", "right_toes_joint")]
+    assert abs(np.percentile(out.positions()[:, feet, 1], 5)) < 0.03
