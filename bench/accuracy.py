@@ -23,6 +23,7 @@ import numpy as np
 
 from armocap import ConvertOptions, read_bvh, take_to_motion
 from armocap.clean import smooth
+from armocap.clean.detect import detect
 from armocap.lab.evaluate import evaluate
 from armocap.lab.reference import retarget_reference
 from armocap.lab.simulate import simulate
@@ -59,23 +60,62 @@ def main() -> int:
         return 0
     clips = [p for p in sorted(folder.glob("*.bvh")) if fnmatch.fnmatch(p.name, args.clips) and "bvhio" not in p.name]
     table = {name: [] for name in methods()}
+    hits = np.zeros(3, int)  # detected glitch frames: true positives, false positives, misses
+    harm = []
     t0 = time.perf_counter()
     for clip in clips:
         truth = retarget_reference(read_bvh(clip)).truth
+        if "armocap clean" in table:  # no harm: cleaning the truth itself
+            from armocap.clean.pipeline import clean_take
+
+            harm.append(evaluate(clean_take(truth), truth).values["mpjpe_mm"])
         for seed in range(1, args.seeds + 1):
-            capture, _ = simulate(truth, seed=seed)
+            capture, labels = simulate(truth, seed=seed)
             raw = take_to_motion(capture, ConvertOptions(root="world", floor="none", joints="all"))
             for name, method in methods().items():
                 v = evaluate(method(raw, capture), truth).values
                 v["jitter_ratio"] = v["jitter"] / max(v["jitter_reference"], 1e-9)
                 table[name].append([v[k] for _, k in COLUMNS])
+            found = detect(raw, lost=_lost(capture, raw), camera=np.zeros(3)).glitch_frames()
+            n = min(len(found), len(labels.glitch_frames()))
+            want = labels.glitch_frames()[:n]
+            found = found[:n]
+            hits += [(found & want).sum(), (found & ~want).sum(), (~found & want).sum()]
         print(f"  {clip.name}: done", file=sys.stderr)
     print(f"\n{len(clips)} clips x {args.seeds} seeds, {time.perf_counter() - t0:.0f} s\n")
     print(f"{'method':<22}" + "".join(f"{c:>15}" for c, _ in COLUMNS))
+    means = {}
     for name, rows in table.items():
-        mean = np.mean(rows, axis=0)
-        print(f"{name:<22}" + "".join(f"{v:>15.1f}" for v in mean))
+        means[name] = np.mean(rows, axis=0)
+        print(f"{name:<22}" + "".join(f"{v:>15.1f}" for v in means[name]))
+    tp, fp, fn = hits
+    recall, precision = tp / max(tp + fn, 1), tp / max(tp + fp, 1)
+    print(f"\nglitch frames found (armocap detect): recall {recall:.3f}, precision {precision:.3f}")
+    if "armocap clean" in means:
+        c, raw = means["armocap clean"], means["raw capture"]
+        best = min(means[k][0] for k in ("moving average (5)", "Butterworth 6 Hz", "One Euro"))
+        checks = [
+            ("MPJPE >= 40% below raw", 1 - c[0] / raw[0], 0.40),
+            ("MPJPE >= 20% below the best filter", 1 - c[0] / best, 0.20),
+            ("jitter <= 1.5 x the truth's", c[4], 1.5),
+            ("foot skate >= 50% below raw", 1 - c[5] / raw[5], 0.50),
+            ("glitch recall >= 0.9", recall, 0.9),
+            ("glitch precision >= 0.8", precision, 0.8),
+            ("no harm: clean(truth) MPJPE < 5 mm", float(np.mean(harm)), 5.0),
+        ]
+        print("\nacceptance (issue: robust cleaning)")
+        for label, value, target in checks:
+            upper = "<=" in label or "<" in label.split(":")[-1]
+            ok = value <= target if upper else value >= target
+            shown = f"{value:.1%}" if target < 1 and "recall" not in label and "precision" not in label else f"{value:.3f}"
+            print(f"  {'ok    ' if ok else 'MISSED'} {label}: {shown}")
     return 0
+
+
+def _lost(capture, motion) -> np.ndarray:
+    grid = capture.times[0] + np.arange(motion.n_frames) / motion.fps
+    idx = np.clip(np.searchsorted(capture.times, grid), 0, capture.n_frames - 1)
+    return ~capture.tracked[idx]
 
 
 if __name__ == "__main__":

@@ -34,22 +34,20 @@ def resolve_depth(motion: Motion, camera: np.ndarray, near_cos: float = 0.5, pri
     for k in range(1, len(names)):
         depth[k] = depth[parents[k]] + 1
     q = motion.rotations.copy()
-    _, pos0 = forward_kinematics(parents, q, motion.translations)
+    world0, pos0 = forward_kinematics(parents, q, motion.translations)
+    now_q, now_pos = world0.copy(), pos0.copy()
     for j in sorted(limbs, key=lambda k: depth[k]):
         kids = np.flatnonzero(parents == j)
         if not len(kids):
             continue
         tip = kids[0]
-        now_q, now_pos = forward_kinematics(parents, q, motion.translations)
         current = _unit(now_pos[:, tip] - now_pos[:, j])
         # the reflection of the bone as captured (a reflected bone's true direction)
         d0 = _unit(pos0[:, tip] - pos0[:, j])
         v = _unit(pos0[:, j] - camera)
         along = np.sum(d0 * v, axis=-1)
         back = d0 - 2 * along[:, None] * v
-        hyp = np.stack([current, back], axis=1)  # (F, 2, 3)
-        step = np.arccos(np.clip(np.einsum("fai,fbi->fab", hyp[:-1], hyp[1:]), -1, 1))
-        flipped = _viterbi(step, np.abs(along) > near_cos, prior)
+        flipped = _best_states(current, back, np.abs(along) > near_cos, prior)
         if not flipped.any():
             continue
         rows = np.flatnonzero(flipped)
@@ -57,28 +55,56 @@ def resolve_depth(motion: Motion, camera: np.ndarray, near_cos: float = 0.5, pri
         gp = now_q[rows, parents[j]]
         q[rows, j] = quat_multiply(quat_multiply(quat_inverse(gp), quat_multiply(delta, gp)), q[rows, j])
         mask[rows, j] = True
+        # the subtree moved on those rows: refresh its pose there for the limbs below
+        now_q[rows], now_pos[rows] = forward_kinematics(parents, q[rows], motion.translations[rows])
     out = Motion(motion.skeleton, motion.fps, q, motion.translations, motion.position_channels,
                  motion.rotation_order, dict(motion.info))
     return out, mask
 
 
+def _best_states(current: np.ndarray, back: np.ndarray, allowed: np.ndarray, prior: float) -> np.ndarray:
+    """(F,) bools: where the bone is better taken reflected back. Each run of frames
+    where reflection is open is decided on its own, from the frame before it to the
+    frame after it (both as they are)."""
+    out = np.zeros(len(allowed), bool)
+    m = np.concatenate([[False], allowed, [False]]).astype(np.int8)
+    edges = np.flatnonzero(np.diff(m))
+    for a, b in zip(edges[::2], edges[1::2]):
+        lo, hi = max(a - 1, 0), min(b + 1, len(allowed))
+        hyp = np.stack([current[lo:hi], back[lo:hi]], axis=1)  # (n, 2, 3)
+        step = np.arccos(np.clip(np.einsum("fai,fbi->fab", hyp[:-1], hyp[1:]), -1, 1))
+        open_ = allowed[lo:hi].copy()
+        if lo < a:
+            open_[0] = False
+        if hi > b:
+            open_[-1] = False
+        out[lo:hi] |= _viterbi(step, open_, prior)
+    return out
+
+
 def _viterbi(step: np.ndarray, allowed: np.ndarray, prior: float) -> np.ndarray:
-    """The cheapest sequence of two states (0 as it is, 1 reflected back) given (F-1, 2, 2)
+    """The cheapest sequence of two states (0 as it is, 1 reflected back) given (n-1, 2, 2)
     transition costs; state 1 costs ``prior`` a frame and is only open where allowed."""
     n = len(allowed)
     big = 1e9
-    add = np.where(allowed, prior, big)
-    cost = np.array([0.0, add[0]])
-    back = np.zeros((n, 2), np.int8)
-    for t in range(1, n):  # two states: a short loop over frames, no per-value work
-        total = cost[:, None] + step[t - 1]
-        back[t] = np.argmin(total, axis=0)
-        cost = total[back[t], [0, 1]] + [0.0, add[t]]
+    add = np.where(allowed, prior, big).tolist()
+    s = step.reshape(-1, 4).tolist()  # plain floats: two states, a short loop
+    c0, c1 = 0.0, add[0]
+    back = [(0, 0)] * n
+    for t in range(1, n):
+        s00, s01, s10, s11 = s[t - 1]
+        a0, b0 = c0 + s00, c1 + s10
+        a1, b1 = c0 + s01, c1 + s11
+        p0 = 0 if a0 <= b0 else 1
+        p1 = 0 if a1 <= b1 else 1
+        c0 = min(a0, b0)
+        c1 = min(a1, b1) + add[t]
+        back[t] = (p0, p1)
     state = np.zeros(n, bool)
-    s = int(np.argmin(cost))
+    k = 0 if c0 <= c1 else 1
     for t in range(n - 1, -1, -1):
-        state[t] = s == 1
-        s = back[t, s]
+        state[t] = k == 1
+        k = back[t][k]
     return state
 
 
