@@ -69,7 +69,8 @@ def format_rows(values: np.ndarray) -> bytes:
         frac_word = tables["frac_a"][frac // 1000] | tables["frac_b"][frac % 1000]
         is_last[:n] = False
         is_last[n_cols - 1 : n : n_cols] = True
-        frac_word[is_last[:n]] += np.uint64((ord("\n") - ord(" ")) << 56)
+        last = is_last[:n]  # the line's last value ends in a newline, not a space
+        frac_word[last] = (frac_word[last] & np.uint64(0x00FFFFFFFFFFFFFF)) | np.uint64(ord("\n") << 56)
         if int_part.max() < 10**4:
             words = np.empty((n, 2), np.uint64)
             words[:, 0] = tables["int"][int_part + negative * 10**4]
