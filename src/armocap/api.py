@@ -8,7 +8,7 @@ from typing import Callable
 from .convert import ConvertOptions, take_to_motion
 from .errors import ArmocapError
 from .io.bvh import write_bvh
-from .io.formats import MOTION_KINDS, TAKE_WRITERS, kind_of, load, save_take
+from .io.formats import MOTION_KINDS, TABLE_KINDS, TAKE_WRITERS, kind_of, load, save_take
 from .motion import Motion
 from .resample import resample
 from .sample import sample_take
@@ -52,7 +52,7 @@ def convert_file(
         if out_kind in TAKE_WRITERS:
             save_take(data, output)
             summary = take_summary(data)
-        elif out_kind in MOTION_KINDS:
+        elif out_kind in MOTION_KINDS + TABLE_KINDS:
             motion = take_to_motion(data, options)
             warnings = motion.info.get("warnings", warnings)
             _write_motion(motion, output, rotation_order, units, progress)
@@ -60,9 +60,9 @@ def convert_file(
         else:
             raise ArmocapError(f"cannot write {out_kind} from a take", os.fspath(output))
     else:
-        if out_kind not in MOTION_KINDS:
+        if out_kind not in MOTION_KINDS + TABLE_KINDS:
             raise ArmocapError(
-                f"a BVH holds a motion, not a take: it can be written as {', '.join(MOTION_KINDS)} only",
+                f"a BVH holds a motion, not a take: it can be written as {', '.join(MOTION_KINDS + TABLE_KINDS)} only",
                 os.fspath(output),
             )
         motion = data
@@ -76,10 +76,19 @@ def convert_file(
 
 
 def _write_motion(motion: Motion, output, rotation_order, units, progress) -> None:
+    """Write a motion in the kind its file name asks for (BVH or a table)."""
+    from .io.tables import write_csv, write_parquet
+
     total = motion.n_frames
     cb = (lambda done: progress(done, total)) if progress else None
+    kind = kind_of(output)
     try:
-        write_bvh(motion, output, rotation_order=rotation_order, units=units, progress=cb)
+        if kind == ".csv":
+            write_csv(motion, output)
+        elif kind == ".parquet":
+            write_parquet(motion, output)
+        else:
+            write_bvh(motion, output, rotation_order=rotation_order, units=units, progress=cb)
     except OSError as e:
         raise ArmocapError(f"cannot write: {e.strerror}", os.fspath(output))
 
@@ -197,8 +206,8 @@ def clean_file(input, output, clean_options=None, options: ConvertOptions | None
     clean_options.check()
     options = options or ConvertOptions()
     options.check()
-    if kind_of(output) not in MOTION_KINDS:
-        raise ArmocapError("cleaned motion is written as BVH (.bvh)", os.fspath(output))
+    if kind_of(output) not in MOTION_KINDS + TABLE_KINDS:
+        raise ArmocapError("cleaned motion is written as BVH (.bvh) or a table (.csv, .parquet)", os.fspath(output))
     data = input if isinstance(input, (Take, Motion)) else load(input, units=input_units)
     if isinstance(data, Take):
         motion = clean_take(data, clean_options, options)
