@@ -8,7 +8,7 @@ from typing import Callable
 from .convert import ConvertOptions, take_to_motion
 from .errors import ArmocapError
 from .io.bvh import write_bvh
-from .io.formats import MOTION_KINDS, TABLE_KINDS, TAKE_WRITERS, kind_of, load, save_take
+from .io.formats import MOTION_KINDS, WRITE_ONLY_KINDS, TAKE_WRITERS, kind_of, load, save_take
 from .motion import Motion
 from .resample import resample
 from .sample import sample_take
@@ -52,7 +52,7 @@ def convert_file(
         if out_kind in TAKE_WRITERS:
             save_take(data, output)
             summary = take_summary(data)
-        elif out_kind in MOTION_KINDS + TABLE_KINDS:
+        elif out_kind in MOTION_KINDS + WRITE_ONLY_KINDS:
             motion = take_to_motion(data, options)
             warnings = motion.info.get("warnings", warnings)
             _write_motion(motion, output, rotation_order, units, progress)
@@ -60,9 +60,9 @@ def convert_file(
         else:
             raise ArmocapError(f"cannot write {out_kind} from a take", os.fspath(output))
     else:
-        if out_kind not in MOTION_KINDS + TABLE_KINDS:
+        if out_kind not in MOTION_KINDS + WRITE_ONLY_KINDS:
             raise ArmocapError(
-                f"a BVH holds a motion, not a take: it can be written as {', '.join(MOTION_KINDS + TABLE_KINDS)} only",
+                f"a BVH holds a motion, not a take: it can be written as {', '.join(MOTION_KINDS + WRITE_ONLY_KINDS)} only",
                 os.fspath(output),
             )
         motion = data
@@ -77,6 +77,7 @@ def convert_file(
 
 def _write_motion(motion: Motion, output, rotation_order, units, progress) -> None:
     """Write a motion in the kind its file name asks for (BVH or a table)."""
+    from .io.gltf import write_gltf
     from .io.tables import write_csv, write_parquet
 
     total = motion.n_frames
@@ -87,6 +88,8 @@ def _write_motion(motion: Motion, output, rotation_order, units, progress) -> No
             write_csv(motion, output)
         elif kind == ".parquet":
             write_parquet(motion, output)
+        elif kind in (".gltf", ".glb"):
+            write_gltf(motion, output)
         else:
             write_bvh(motion, output, rotation_order=rotation_order, units=units, progress=cb)
     except OSError as e:
@@ -206,7 +209,7 @@ def clean_file(input, output, clean_options=None, options: ConvertOptions | None
     clean_options.check()
     options = options or ConvertOptions()
     options.check()
-    if kind_of(output) not in MOTION_KINDS + TABLE_KINDS:
+    if kind_of(output) not in MOTION_KINDS + WRITE_ONLY_KINDS:
         raise ArmocapError("cleaned motion is written as BVH (.bvh) or a table (.csv, .parquet)", os.fspath(output))
     data = input if isinstance(input, (Take, Motion)) else load(input, units=input_units)
     if isinstance(data, Take):

@@ -24,20 +24,20 @@ TAKE_WRITERS = {
     ".take.bin": write_take_bin,
 }
 MOTION_KINDS = (".bvh",)
-TABLE_KINDS = (".csv", ".parquet")
+WRITE_ONLY_KINDS = (".csv", ".parquet", ".gltf", ".glb")  # written from a motion, not read
 
 
 def kind_of(path: str | os.PathLike) -> str:
     """The format key of a path by its ending ('.take.json', '.bvh', ...)."""
     name = os.fspath(path).lower()
-    for ext in sorted(list(TAKE_READERS) + list(MOTION_KINDS) + list(TABLE_KINDS), key=len, reverse=True):
+    for ext in sorted(list(TAKE_READERS) + list(MOTION_KINDS) + list(WRITE_ONLY_KINDS), key=len, reverse=True):
         if name.endswith(ext):
             return ext
     if name.endswith(".json"):
         return ".take.json"
     if name.endswith(".jsonl"):
         return ".take.jsonl"
-    known = ", ".join(sorted(set(TAKE_READERS) | set(MOTION_KINDS) | set(TABLE_KINDS)))
+    known = ", ".join(sorted(set(TAKE_READERS) | set(MOTION_KINDS) | set(WRITE_ONLY_KINDS)))
     raise ArmocapError(f"unknown file kind (known endings: {known})", os.fspath(path))
 
 
@@ -45,8 +45,8 @@ def load(path: str | os.PathLike, units: str | float | None = None) -> Take | Mo
     """Read a take (``.take.json``, ``.take.jsonl``, ``.take.bin``, ``.tmocap``) or a
     motion (``.bvh``; ``units`` as for read_bvh). Missing files raise ArmocapError."""
     kind = kind_of(path)
-    if kind in TABLE_KINDS:
-        raise ArmocapError(f"{kind} tables are written, not read", os.fspath(path))
+    if kind in WRITE_ONLY_KINDS:
+        raise ArmocapError(f"{kind} files are written, not read", os.fspath(path))
     if not os.path.exists(path):
         raise ArmocapError("no such file", os.fspath(path))
     if kind in MOTION_KINDS:
