@@ -90,6 +90,10 @@ def _write_motion(motion: Motion, output, rotation_order, units, progress) -> No
             write_parquet(motion, output)
         elif kind in (".gltf", ".glb"):
             write_gltf(motion, output)
+        elif kind in (".usda", ".usdc", ".usdz"):
+            from .io.usd import write_usd
+
+            write_usd(motion, output)
         else:
             write_bvh(motion, output, rotation_order=rotation_order, units=units, progress=cb)
     except OSError as e:

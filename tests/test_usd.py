@@ -1,0 +1,68 @@
+"""USD export: usd-core's own UsdSkel evaluation places every joint within 0.1 mm of
+the motion's forward kinematics, every registered validator reports no error, and
+the .usdz keeps Apple's rules for Quick Look (usd-core's ARKit compliance checker)."""
+
+import numpy as np
+import pytest
+
+from armocap import ConvertOptions, sample_take, take_to_motion
+from armocap.io.usd import write_usd
+
+pxr = pytest.importorskip("pxr", reason="usd-core is not installed: pip install 'armocap[usd]'")
+from pxr import Usd, UsdSkel, UsdValidation  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def motion():
+    take = sample_take(seconds=1.0)
+    take.times = np.arange(take.n_frames) / take.fps
+    return take_to_motion(take, ConvertOptions(joints="body"))
+
+
+@pytest.mark.parametrize("ext", ["usda", "usdc", "usdz"])
+def test_usdskel_evaluation_matches_fk(tmp_path, motion, ext):
+    path = tmp_path / f"t.{ext}"
+    write_usd(motion, path)
+    stage = Usd.Stage.Open(str(path))
+    assert stage.GetTimeCodesPerSecond() == pytest.approx(motion.fps)
+    cache = UsdSkel.Cache()
+    root = UsdSkel.Root(stage.GetPrimAtPath("/Root"))
+    cache.Populate(root, Usd.PrimDefaultPredicate)
+    query = cache.GetSkelQuery(UsdSkel.Skeleton(stage.GetPrimAtPath("/Root/Skeleton")))
+    pos = motion.positions()
+    worst = 0.0
+    for f in np.linspace(0, motion.n_frames - 1, 8).astype(int):
+        xf = query.ComputeJointSkelTransforms(Usd.TimeCode(int(f)))  # /Root has no transform: skel = world
+        got = np.array([[m[3][0], m[3][1], m[3][2]] for m in xf])  # row-vector matrices: translation in row 3
+        worst = max(worst, np.abs(got - pos[f]).max())
+    assert worst < 1e-4
+
+
+@pytest.mark.parametrize("ext", ["usda", "usdz"])
+def test_every_registered_validator_passes(tmp_path, motion, ext):
+    path = tmp_path / f"t.{ext}"
+    write_usd(motion, path)
+    validators = UsdValidation.ValidationRegistry().GetOrLoadAllValidators()
+    assert len(validators) > 10
+    errors = UsdValidation.ValidationContext(validators).Validate(Usd.Stage.Open(str(path)))
+    assert [e.GetMessage() for e in errors if e.GetType() == UsdValidation.ValidationErrorType.Error] == []
+
+
+def test_usdz_keeps_apples_rules(tmp_path, motion):
+    """usd-core's package validators (the former ARKit compliance checks) pass, the
+    package's first file - its root layer - is binary, and nothing is referenced."""
+    from pxr import Sdf
+
+    path = tmp_path / "t.usdz"
+    write_usd(motion, path)
+    registry = UsdValidation.ValidationRegistry()
+    names = ["usdUtilsValidators:UsdzPackageValidator", "usdUtilsValidators:RootPackageValidator",
+             "usdUtilsValidators:PackageEncapsulationValidator", "usdUtilsValidators:FileExtensionValidator",
+             "usdUtilsValidators:MissingReferenceValidator"]
+    validators = [registry.GetOrLoadValidatorByName(n) for n in names]
+    assert all(validators)
+    assert list(UsdValidation.ValidationContext(validators).Validate(Usd.Stage.Open(str(path)))) == []
+    files = Sdf.ZipFile.Open(str(path)).GetFileNames()
+    assert len(files) == 1 and files[0].endswith(".usdc")
+    stage = Usd.Stage.Open(str(path))
+    assert not stage.GetRootLayer().GetCompositionAssetDependencies()
