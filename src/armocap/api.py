@@ -94,6 +94,10 @@ def _write_motion(motion: Motion, output, rotation_order, units, progress) -> No
             from .io.usd import write_usd
 
             write_usd(motion, output)
+        elif kind == ".fbx":
+            from .io.fbx import write_fbx
+
+            write_fbx(motion, output)
         else:
             write_bvh(motion, output, rotation_order=rotation_order, units=units, progress=cb)
     except OSError as e:
