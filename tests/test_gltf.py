@@ -56,8 +56,13 @@ def test_validator_sees_a_broken_file(tmp_path, motion):
     assert json.loads(r.stdout)["issues"]["numErrors"] > 0
 
 
-def test_blender_gltf_import_matches(tmp_path, motion):
+@pytest.mark.parametrize("rig", [None, "mixamo", "ue5-mannequin", "smpl"])
+def test_blender_gltf_import_matches(tmp_path, motion, rig):
     bpy = pytest.importorskip("bpy", reason="bpy (Blender as a Python module) is not installed")
+    if rig:
+        from armocap.rigs import retarget
+
+        motion = retarget(motion, rig)
     path = tmp_path / "t.glb"
     write_gltf(motion, path)
     bpy.ops.wm.read_factory_settings(use_empty=True)

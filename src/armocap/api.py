@@ -26,6 +26,7 @@ def convert_file(
     units: str = "m",
     input_units: str | float | None = None,
     progress: Callable[[int, int], None] | None = None,
+    rig: str | None = None,
 ) -> dict:
     """Convert ``input`` (a path, or a Take or Motion already loaded) to ``output``.
 
@@ -39,6 +40,8 @@ def convert_file(
         units: BVH output unit, "m" or "cm" (also "mm", "in").
         input_units: unit of an input BVH (default: guessed from its size).
         progress: called with (done, total) frames while writing.
+        rig: retarget onto this rig before writing (a preset name or a rig file; see
+            armocap.rigs); None or "arkit" keeps ARKit's skeleton.
 
     Returns:
         The summary of what was written (see summary.py), with any ``warnings``.
@@ -53,7 +56,7 @@ def convert_file(
             save_take(data, output)
             summary = take_summary(data)
         elif out_kind in MOTION_KINDS + WRITE_ONLY_KINDS:
-            motion = take_to_motion(data, options)
+            motion = _on_rig(take_to_motion(data, options), rig)
             warnings = motion.info.get("warnings", warnings)
             _write_motion(motion, output, rotation_order, units, progress)
             summary = motion_summary(motion)
@@ -65,7 +68,7 @@ def convert_file(
                 f"a BVH holds a motion, not a take: it can be written as {', '.join(MOTION_KINDS + WRITE_ONLY_KINDS)} only",
                 os.fspath(output),
             )
-        motion = data
+        motion = _on_rig(data, rig)
         if options.fps is not None and options.fps != motion.fps:
             motion = resample(motion, np.arange(motion.n_frames) / motion.fps, options.fps)
         _write_motion(motion, output, rotation_order, units, progress)
@@ -73,6 +76,14 @@ def convert_file(
     summary["warnings"] = warnings
     summary["output"] = os.fspath(output)
     return summary
+
+
+def _on_rig(motion: Motion, rig: str | None) -> Motion:
+    if rig in (None, "arkit"):
+        return motion
+    from .rigs import retarget
+
+    return retarget(motion, rig)
 
 
 def _write_motion(motion: Motion, output, rotation_order, units, progress) -> None:
@@ -207,7 +218,7 @@ def report_file(input, output, reference=None, cleaned=None, png=None, input_uni
 
 
 def clean_file(input, output, clean_options=None, options: ConvertOptions | None = None, rotation_order=None,
-               units: str = "m", input_units=None, progress=None) -> dict:
+               units: str = "m", input_units=None, progress=None, rig: str | None = None) -> dict:
     """Clean a take (or a BVH) and write the result (BVH), atomically.
 
     Returns the summary with what cleaning did (``cleaning``)."""
@@ -226,6 +237,7 @@ def clean_file(input, output, clean_options=None, options: ConvertOptions | None
         motion.info = {**info_from.info, **motion.info}
     else:
         motion = clean(data, options=clean_options)
+    motion = _on_rig(motion, rig)
     _write_motion(motion, output, rotation_order, units, progress)
     summary = motion_summary(motion)
     report = dict(motion.info.get("cleaning", {}))

@@ -50,7 +50,9 @@ def cli() -> None:
 
 @cli.command()
 @click.argument("input", required=False)
-@click.option("-o", "--output", required=True, help="Output file; its ending picks the kind (.bvh, .take.json, .take.jsonl, .take.bin).")
+@click.option("-o", "--output", required=True,
+              help="Output file; its ending picks the kind: .bvh, .gltf/.glb, .usda/.usdc/.usdz, .fbx, .csv, .parquet, "
+                   "or a take form (.take.json, .take.jsonl, .take.bin).")
 @click.option("--sample", is_flag=True, help="Use the built-in synthetic sample take as INPUT.")
 @click.option("--root", type=click.Choice(ROOT_MODES), default="start", show_default=True,
               help="Root motion: relative to the first tracked frame, as captured, or without horizontal travel.")
@@ -66,10 +68,12 @@ def cli() -> None:
 @click.option("--input-units", default=None, help="Unit of an input BVH: m, cm, mm, in, cmu or metres per unit [default: guessed].")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
 @click.option("--clean", "do_clean", is_flag=True, help="Clean the motion too (see `armocap clean`), default preset offline.")
+@click.option("--rig", default="arkit", show_default=True,
+              help="Target rig: arkit, mixamo, unity-humanoid, ue5-mannequin, smpl, or a rig file (.json, .bvh).")
 @click.option("--preset", type=click.Choice(["offline", "live", "none"]), default="offline", show_default=True,
               help="With --clean: the cleaning preset.")
 def convert(input, output, sample, root, floor, units, rotation_order, joints, freeze_untracked, fps, input_units, as_json,
-            do_clean, preset):
+            do_clean, rig, preset):
     """Convert INPUT (a take or a BVH) to OUTPUT, and print a short summary."""
     if sample == (input is not None):
         raise ArmocapError("give either INPUT or --sample")
@@ -79,10 +83,10 @@ def convert(input, output, sample, root, floor, units, rotation_order, joints, f
         from .clean.pipeline import CleanOptions
 
         summary = api.clean_file(source, output, CleanOptions(preset=preset), options, rotation_order, units,
-                                 _units(input_units), progress=_progress_bar("writing"))
+                                 _units(input_units), progress=_progress_bar("writing"), rig=rig)
     else:
         summary = api.convert_file(source, output, options, rotation_order=rotation_order, units=units,
-                                   input_units=_units(input_units), progress=_progress_bar("writing"))
+                                   input_units=_units(input_units), progress=_progress_bar("writing"), rig=rig)
     _report(summary, as_json)
     if not as_json:
         click.echo(f"wrote {output}")

@@ -1,0 +1,177 @@
+"""Target rigs and retargeting onto them (``--rig``).
+
+A rig file (``presets/*.json``, format in docs/rigs.md) lists joints with their
+parent, their rest position (metres, +Y up, facing +Z) and the ARKit joint each one
+follows (``source``; none: it moves with its parent). Rotations are transferred
+relative to each rig's own rest pose: a target bone takes the world rotation of
+its source joint times a constant alignment of the rig's rest bone onto ARKit's
+rest (T-pose) bone, so a rig resting in an A-pose gets horizontal arms from a
+T-pose and the same bone directions as the capture in every frame. ARKit joints
+the rig lacks fold into the ones it has; the root's travel is scaled by the ratio
+of leg lengths so feet neither float nor sink.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from importlib import resources
+
+import numpy as np
+
+from ..errors import ArmocapError
+from ..motion import Motion
+from ..skeleton import Skeleton
+from ..transforms import quat_inverse, quat_multiply
+
+PRESETS = ("arkit", "mixamo", "unity-humanoid", "ue5-mannequin", "smpl")
+
+
+@dataclass
+class Rig:
+    """names (J,), parents (J,) (-1 root), rest positions (J, 3) metres, sources (J,)
+    ARKit joint names or None, rest pose name ("T-pose", "A-pose")."""
+
+    name: str
+    names: list[str]
+    parents: np.ndarray
+    positions: np.ndarray
+    sources: list[str | None]
+    rest: str = "T-pose"
+
+    def skeleton(self) -> Skeleton:
+        offsets = self.positions.copy()
+        offsets[1:] = self.positions[1:] - self.positions[self.parents[1:]]
+        offsets[0] = 0.0
+        return Skeleton(self.names, self.parents, offsets)
+
+
+def load_rig(spec: str | os.PathLike) -> Rig:
+    """A preset by name (see PRESETS) or a rig file: ``.json`` (the rig format) or
+    ``.bvh`` (the skeleton in its rest pose; joints named as ARKit's, or as in a
+    preset, find their sources)."""
+    spec = os.fspath(spec)
+    if spec in PRESETS[1:]:
+        return _from_json(json.loads(resources.files(__package__).joinpath("presets", f"{spec}.json").read_text()), spec)
+    if spec.lower().endswith(".json"):
+        try:
+            with open(spec, encoding="utf-8") as f:
+                return _from_json(json.load(f), spec)
+        except OSError as e:
+            raise ArmocapError(f"cannot read: {e.strerror}", spec)
+        except json.JSONDecodeError as e:
+            raise ArmocapError(f"not valid JSON: {e.msg}", spec, f"line {e.lineno}")
+    if spec.lower().endswith(".bvh"):
+        return _from_bvh(spec)
+    raise ArmocapError(f"unknown rig {spec!r}: use one of {', '.join(PRESETS)}, or a .json or .bvh rig file")
+
+
+def _from_json(doc: dict, where: str) -> Rig:
+    if doc.get("format") != "armocap.rig":
+        raise ArmocapError("not an armocap rig file ('format' must be 'armocap.rig')", where, "format")
+    joints = doc.get("joints")
+    if not isinstance(joints, list) or not joints:
+        raise ArmocapError("a rig needs a list of joints", where, "joints")
+    names = [j.get("name") for j in joints]
+    index = {n: k for k, n in enumerate(names)}
+    parents = []
+    for k, j in enumerate(joints):
+        p = j.get("parent")
+        if p is None:
+            parents.append(-1)
+        elif p not in index or index[p] >= k:
+            raise ArmocapError(f"joint {names[k]}'s parent {p!r} must be a joint listed before it", where, f"joints[{k}]")
+        else:
+            parents.append(index[p])
+    try:
+        positions = np.array([j["position"] for j in joints], dtype=float).reshape(len(joints), 3)
+    except (KeyError, ValueError, TypeError):
+        raise ArmocapError("every joint needs a 'position' of 3 numbers", where, "joints")
+    return Rig(doc.get("name", where), names, np.array(parents), positions, [j.get("source") for j in joints],
+               doc.get("rest", "T-pose"))
+
+
+def _from_bvh(path: str) -> Rig:
+    from .. import arkit
+    from ..io.bvh import read_bvh
+
+    m = read_bvh(path)
+    names = m.skeleton.names
+    known = {}
+    for preset in PRESETS[1:]:
+        r = load_rig(preset)
+        known.update({n: s for n, s in zip(r.names, r.sources)})
+    arkit_names = set(arkit.joint_names())
+    sources = [n if n in arkit_names else known.get(n) for n in names]
+    if sum(s is not None for s in sources) < 6:
+        raise ArmocapError("the rig's joint names match neither ARKit's nor a preset's", path)
+    return Rig(os.path.basename(path), names, m.skeleton.parents, m.skeleton.rest_positions(), sources, "BVH rest")
+
+
+def retarget(motion: Motion, rig: Rig | str) -> Motion:
+    """``motion`` (on ARKit's skeleton, world-aligned rest frames) on the rig's skeleton.
+
+    Returns a Motion whose zero rotations are the rig's rest pose."""
+    if isinstance(rig, str):
+        rig = load_rig(rig)
+    src = {n: k for k, n in enumerate(motion.skeleton.names)}
+    missing = sorted({s for s in rig.sources if s and s not in src})
+    if missing:
+        raise ArmocapError(f"the motion lacks joints the rig {rig.name} follows: {', '.join(missing[:4])}"
+                           " (convert with --joints body or all)")
+    world_q, _ = motion.world()
+    s_rest = motion.skeleton.rest_positions()
+    n_frames, n = motion.n_frames, len(rig.names)
+    children = [[c for c in range(n) if rig.parents[c] == j] for j in range(n)]
+    g = np.empty((n_frames, n, 4))
+    aligns = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+    for t in range(n):
+        s = rig.sources[t]
+        if s is None:  # moves with its parent, in its rest relation to it
+            g[:, t] = g[:, rig.parents[t]] if rig.parents[t] >= 0 else [0.0, 0.0, 0.0, 1.0]
+            continue
+        kid = next((c for c in children[t] if rig.sources[c]), None)
+        if kid is not None:
+            u = rig.positions[kid] - rig.positions[t]  # the rig's rest bone
+            v = s_rest[src[rig.sources[kid]]] - s_rest[src[s]]  # the same bone in ARKit's T-pose
+            aligns[t] = _arc(u, v)
+        elif rig.parents[t] >= 0:  # a leaf keeps its parent's alignment
+            aligns[t] = aligns[rig.parents[t]]
+        g[:, t] = quat_multiply(world_q[:, src[s]], aligns[t][None])
+    local = g.copy()
+    local[:, 1:] = quat_multiply(quat_inverse(g[:, rig.parents[1:]]), g[:, 1:])
+    sk = rig.skeleton()
+    translations = np.broadcast_to(sk.offsets, (n_frames, n, 3)).copy()
+    root_src = src[rig.sources[0]] if rig.sources[0] else 0
+    scale = _leg_length(rig.names, rig.parents, rig.positions, rig.sources) / _leg_length(
+        motion.skeleton.names, motion.skeleton.parents, s_rest, motion.skeleton.names)
+    translations[:, 0] = motion.positions()[:, root_src] * scale
+    out = Motion(sk, motion.fps, local, translations, None, motion.rotation_order, dict(motion.info))
+    out.info["rig"] = {"name": rig.name, "rest": rig.rest, "root_scale": scale}
+    return out
+
+
+def _leg_length(names, parents, positions, sources) -> float:
+    """Rest distance hip -> knee -> ankle of the left leg (by ARKit source names)."""
+    want = ["left_upLeg_joint", "left_leg_joint", "left_foot_joint"]
+    idx = []
+    for w in want:
+        k = next((i for i, s in enumerate(sources) if s == w), None)
+        if k is None:
+            raise ArmocapError(f"the rig has no joint following {w}: cannot scale the root")
+        idx.append(k)
+    return float(sum(np.linalg.norm(positions[b] - positions[a]) for a, b in zip(idx[:-1], idx[1:])))
+
+
+def _arc(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    u = u / np.linalg.norm(u)
+    v = v / np.linalg.norm(v)
+    c = float(np.dot(u, v))
+    if c < -1 + 1e-9:
+        axis = np.cross(u, [1.0, 0.0, 0.0])
+        if np.linalg.norm(axis) < 1e-6:
+            axis = np.cross(u, [0.0, 1.0, 0.0])
+        return np.array([*(axis / np.linalg.norm(axis)), 0.0])
+    q = np.array([*np.cross(u, v), 1.0 + c])
+    return q / np.linalg.norm(q)

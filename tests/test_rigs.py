@@ -1,0 +1,103 @@
+"""Retargeting to common rigs: the T-pose lands on each T-pose rig's rest pose, an
+A-pose rig gets horizontal arms, a known arm raise gives the same bone directions,
+the root travel scales with the legs; rig files in JSON and BVH."""
+
+import json
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from armocap import ArmocapError, ConvertOptions, arkit, take_to_motion, write_bvh
+from armocap.rigs import PRESETS, load_rig, retarget
+from armocap.synth import take_from_rotations
+
+NAMES, PARENTS = arkit.joint_names(), arkit.joint_parents()
+
+
+def _motion(bvh_rotations=None, n=4):
+    q = np.zeros((n, len(NAMES), 4))
+    q[..., 3] = 1
+    for name, axis, deg in bvh_rotations or []:
+        q[:, NAMES.index(name)] = Rotation.from_rotvec(np.radians(deg) * np.array(axis, float)).as_quat()
+    root = np.tile([0.0, 0.95, 0.0], (n, 1))
+    root[:, 2] = np.linspace(0, 0.3, n)  # walks 30 cm forward
+    take = take_from_rotations(NAMES, PARENTS, arkit.approximate_neutral_local(), q, root, np.arange(n) / 60, 60.0)
+    return take_to_motion(take, ConvertOptions(root="world", floor="none", joints="body"))
+
+
+def _bone(m, rig, joint):
+    """World direction of the rig bone from ``joint`` to its first child, frame 0."""
+    names = m.skeleton.names
+    j = names.index(joint)
+    kid = m.skeleton.children(j)[0]
+    p = m.positions()[0]
+    d = p[kid] - p[j]
+    return d / np.linalg.norm(d)
+
+
+@pytest.mark.parametrize("preset", [p for p in PRESETS[1:] if load_rig(p).rest == "T-pose"])
+def test_tpose_lands_on_the_rest_pose(preset):
+    rig = load_rig(preset)
+    out = retarget(_motion(), rig)
+    assert out.skeleton.names == rig.names
+    pos = out.positions()[0]
+    assert np.abs((pos - pos[0]) - (rig.positions - rig.positions[0])).max() < 1e-6
+    angles = Rotation.from_quat(out.rotations[0, 1:]).magnitude()
+    assert np.degrees(angles).max() < 0.01
+
+
+def test_a_pose_rig_gets_horizontal_arms():
+    rig = load_rig("ue5-mannequin")
+    assert rig.rest == "A-pose"
+    out = retarget(_motion(), rig)
+    for side, sign in (("l", 1), ("r", -1)):
+        rest = rig.positions[rig.names.index(f"lowerarm_{side}")] - rig.positions[rig.names.index(f"upperarm_{side}")]
+        assert rest[1] < -0.1  # the rig rests with the arms down
+        assert _bone(out, rig, f"upperarm_{side}") == pytest.approx([sign, 0, 0], abs=1e-6)
+
+
+@pytest.mark.parametrize("preset", PRESETS[1:])
+def test_arm_raise_gives_the_same_bone_directions(preset):
+    rig = load_rig(preset)
+    raised = _motion([("left_arm_joint", (0, 0, 1), 90.0), ("right_leg_joint", (1, 0, 0), 60.0)])
+    out = retarget(raised, rig)
+    arm = next(n for n, s in zip(rig.names, rig.sources) if s == "left_arm_joint")
+    shin = next(n for n, s in zip(rig.names, rig.sources) if s == "right_leg_joint")
+    assert _bone(out, rig, arm) == pytest.approx(_bone(raised, None, "left_arm_joint"), abs=1e-6)
+    assert _bone(out, rig, shin) == pytest.approx(_bone(raised, None, "right_leg_joint"), abs=1e-6)
+    assert _bone(out, rig, arm) == pytest.approx([0, 1, 0], abs=1e-6)  # straight up
+
+
+def test_root_travel_scales_with_leg_length(tmp_path):
+    from importlib import resources
+
+    doc = json.loads(resources.files("armocap.rigs").joinpath("presets", "mixamo.json").read_text())
+    for j in doc["joints"]:
+        j["position"] = [2 * v for v in j["position"]]  # a giant: every length doubled
+    path = tmp_path / "giant.json"
+    path.write_text(json.dumps(doc))
+    m = _motion()
+    out = retarget(m, load_rig(path))
+    assert out.info["rig"]["root_scale"] == pytest.approx(2.0, rel=1e-6)
+    assert out.translations[:, 0] == pytest.approx(2 * m.positions()[:, 0], abs=1e-9)
+
+
+def test_rig_from_a_bvh_file(tmp_path):
+    m = _motion()
+    ref = retarget(m, "mixamo")
+    path = tmp_path / "rig.bvh"
+    write_bvh(retarget(_motion(n=1), "mixamo"), path)
+    again = retarget(m, load_rig(path))
+    assert sorted(again.skeleton.names) == sorted(ref.skeleton.names)  # the BVH lists joints depth-first
+    order = [again.skeleton.names.index(n) for n in ref.skeleton.names]
+    assert np.abs(again.positions()[:, order] - ref.positions()).max() < 1e-5
+
+
+def test_bad_rig_file(tmp_path):
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps({"format": "armocap.rig", "joints": [{"name": "a", "parent": "b", "position": [0, 0, 0]}]}))
+    with pytest.raises(ArmocapError, match="parent"):
+        load_rig(path)
+    with pytest.raises(ArmocapError):
+        load_rig("no-such-rig")
