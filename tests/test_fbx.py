@@ -10,12 +10,16 @@ from armocap import ConvertOptions, sample_take, take_to_motion
 bpy = pytest.importorskip("bpy", reason="bpy (Blender as a Python module) is not installed: pip install 'armocap[fbx]'")
 
 
-def test_blender_fbx_import_matches(tmp_path):
+@pytest.mark.parametrize("rig", [None, "mixamo", "ue5-mannequin"])
+def test_blender_fbx_import_matches(tmp_path, rig):
     from armocap.io.fbx import write_fbx
+    from armocap.rigs import retarget
 
     take = sample_take(seconds=1.0)
     take.times = np.arange(take.n_frames) / take.fps
     motion = take_to_motion(take, ConvertOptions(joints="body"))
+    if rig:
+        motion = retarget(motion, rig)
     path = tmp_path / "t.fbx"
     write_fbx(motion, path)
     bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -28,7 +32,7 @@ def test_blender_fbx_import_matches(tmp_path):
     rest = motion.skeleton.rest_positions()
     mw = np.array(arm.matrix_world)
     heads = {b.name: mw @ np.array([*b.head_local, 1.0]) for b in arm.data.bones}
-    root = heads["root"]
+    root = heads[motion.skeleton.names[0]]
     for name, h in heads.items():
         shape = np.array([h[0] - root[0], h[2] - root[2], -(h[1] - root[1])])
         assert np.abs(shape - rest[motion.skeleton.names.index(name)]).max() < 1e-4

@@ -101,3 +101,17 @@ def test_bad_rig_file(tmp_path):
         load_rig(path)
     with pytest.raises(ArmocapError):
         load_rig("no-such-rig")
+
+
+def test_rig_from_a_glb_file(tmp_path):
+    from armocap.io.gltf import write_gltf
+
+    m = _motion()
+    ref = retarget(m, "ue5-mannequin")
+    path = tmp_path / "rig.glb"
+    write_gltf(retarget(_motion(n=1), "ue5-mannequin"), path)  # frame 0 at rest: the nodes hold the rest pose
+    rig = load_rig(path)
+    assert rig.rest == "glTF rest"
+    again = retarget(m, rig)
+    order = [again.skeleton.names.index(n) for n in ref.skeleton.names]
+    assert np.abs(again.positions()[:, order] - ref.positions()).max() < 1e-5

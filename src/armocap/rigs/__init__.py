@@ -64,7 +64,9 @@ def load_rig(spec: str | os.PathLike) -> Rig:
             raise ArmocapError(f"not valid JSON: {e.msg}", spec, f"line {e.lineno}")
     if spec.lower().endswith(".bvh"):
         return _from_bvh(spec)
-    raise ArmocapError(f"unknown rig {spec!r}: use one of {', '.join(PRESETS)}, or a .json or .bvh rig file")
+    if spec.lower().endswith((".glb", ".gltf")):
+        return _from_gltf(spec)
+    raise ArmocapError(f"unknown rig {spec!r}: use one of {', '.join(PRESETS)}, or a .json, .bvh or .glb rig file")
 
 
 def _from_json(doc: dict, where: str) -> Rig:
@@ -92,12 +94,10 @@ def _from_json(doc: dict, where: str) -> Rig:
                doc.get("rest", "T-pose"))
 
 
-def _from_bvh(path: str) -> Rig:
+def _sources_by_name(names: list[str], path: str) -> list[str | None]:
+    """The ARKit joint each named joint follows: ARKit's own names, or a preset's."""
     from .. import arkit
-    from ..io.bvh import read_bvh
 
-    m = read_bvh(path)
-    names = m.skeleton.names
     known = {}
     for preset in PRESETS[1:]:
         r = load_rig(preset)
@@ -106,7 +106,74 @@ def _from_bvh(path: str) -> Rig:
     sources = [n if n in arkit_names else known.get(n) for n in names]
     if sum(s is not None for s in sources) < 6:
         raise ArmocapError("the rig's joint names match neither ARKit's nor a preset's", path)
-    return Rig(os.path.basename(path), names, m.skeleton.parents, m.skeleton.rest_positions(), sources, "BVH rest")
+    return sources
+
+
+def _from_bvh(path: str) -> Rig:
+    from ..io.bvh import read_bvh
+
+    m = read_bvh(path)
+    names = m.skeleton.names
+    return Rig(os.path.basename(path), names, m.skeleton.parents, m.skeleton.rest_positions(),
+               _sources_by_name(names, path), "BVH rest")
+
+
+def _from_gltf(path: str) -> Rig:
+    """The first skin of a glTF/GLB file, in the pose its nodes are in (the rest pose)."""
+    import struct
+
+    from ..io.files import read_bytes
+    from ..transforms import quat_apply
+
+    data = read_bytes(path)
+    try:
+        if data[:4] == b"glTF":
+            (length,) = struct.unpack_from("<I", data, 12)
+            doc = json.loads(data[20 : 20 + length])
+        else:
+            doc = json.loads(data)
+        skin = doc["skins"][0]
+        nodes = doc["nodes"]
+    except (ValueError, KeyError, IndexError, struct.error):
+        raise ArmocapError("not a glTF file with a skin", path)
+    joints = skin["joints"]
+    parent_of = {c: k for k, n in enumerate(nodes) for c in n.get("children", [])}
+    order, seen = [], set()
+
+    def visit(k):  # parents before children
+        if k in seen:
+            return
+        p = parent_of.get(k)
+        if p in joints:
+            visit(p)
+        seen.add(k)
+        order.append(k)
+
+    for k in joints:
+        visit(k)
+    world_q, world_p = {}, {}
+
+    def world(k):
+        if k in world_p:
+            return world_q[k], world_p[k]
+        n = nodes[k]
+        q = np.array(n.get("rotation", [0, 0, 0, 1.0]), float)
+        t = np.array(n.get("translation", [0, 0, 0.0]), float)
+        p = parent_of.get(k)
+        if p is None:
+            world_q[k], world_p[k] = q, t
+        else:
+            pq, pp = world(p)
+            world_q[k], world_p[k] = quat_multiply(pq, q), pp + quat_apply(pq, t)
+        return world_q[k], world_p[k]
+
+    names = [nodes[k].get("name", f"joint{k}") for k in order]
+    parents = np.array([order.index(parent_of[k]) if parent_of.get(k) in order else -1 for k in order])
+    if (parents[1:] < 0).any():
+        raise ArmocapError("the skin's joints do not form one tree", path)
+    positions = np.array([world(k)[1] for k in order])
+    positions -= positions[0]
+    return Rig(os.path.basename(path), names, parents, positions, _sources_by_name(names, path), "glTF rest")
 
 
 def retarget(motion: Motion, rig: Rig | str) -> Motion:
