@@ -31,9 +31,13 @@ def motion():
     return take_to_motion(take, ConvertOptions(joints="body"))
 
 
-@pytest.mark.parametrize("ext", ["glb", "gltf"])
-def test_khronos_validator_reports_no_errors(tmp_path, motion, ext):
+@pytest.mark.parametrize("ext,rig", [("glb", None), ("gltf", None), ("glb", "mixamo"), ("glb", "ue5-mannequin")])
+def test_khronos_validator_reports_no_errors(tmp_path, motion, ext, rig):
     node, modules = _validator_path()
+    if rig:
+        from armocap.rigs import retarget
+
+        motion = retarget(motion, rig)
     path = tmp_path / f"t.{ext}"
     write_gltf(motion, path)
     r = subprocess.run([node, str(REPO / "tests" / "js" / "validate_gltf.js"), str(path)], capture_output=True,

@@ -19,8 +19,12 @@ def motion():
     return take_to_motion(take, ConvertOptions(joints="body"))
 
 
-@pytest.mark.parametrize("ext", ["usda", "usdc", "usdz"])
-def test_usdskel_evaluation_matches_fk(tmp_path, motion, ext):
+@pytest.mark.parametrize("ext,rig", [("usda", None), ("usdc", None), ("usdz", None), ("usdz", "mixamo")])
+def test_usdskel_evaluation_matches_fk(tmp_path, motion, ext, rig):
+    if rig:
+        from armocap.rigs import retarget
+
+        motion = retarget(motion, rig)
     path = tmp_path / f"t.{ext}"
     write_usd(motion, path)
     stage = Usd.Stage.Open(str(path))
