@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import ArmocapError
+from .intervals import true_runs
 from .skeleton import depth_levels, validate_tree
 from .transforms import rigid_inverse
 
@@ -186,7 +187,4 @@ def never_moving(q_local: np.ndarray, valid: np.ndarray) -> np.ndarray:
 
 def lost_gaps(tracked: np.ndarray, times: np.ndarray) -> list[tuple[int, int, float, float]]:
     """Runs of lost frames: (first frame, last frame, start s, end s)."""
-    lost = np.concatenate([[False], ~tracked, [False]])
-    edges = np.flatnonzero(np.diff(lost.astype(np.int8)))
-    starts, ends = edges[::2], edges[1::2] - 1
-    return [(int(a), int(b), float(times[a]), float(times[b])) for a, b in zip(starts, ends)]
+    return [(a, b - 1, float(times[a]), float(times[b - 1])) for a, b in true_runs(~tracked)]

@@ -187,3 +187,25 @@ def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
     angle = 2.0 * np.arctan2(s, q[..., 3:4])
     scale = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0)
     return q[..., :3] * scale
+
+
+def quat_between(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The smallest rotations taking directions u onto v: broadcastable (..., 3) ->
+    (..., 4) unit quats (u and v need not be unit). Where they are opposite, half a
+    turn about an axis perpendicular to u (any: the shortest way is not unique)."""
+    u = np.asarray(u, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    u, v = np.broadcast_arrays(u, v)
+    u = u / np.linalg.norm(u, axis=-1, keepdims=True)
+    v = v / np.linalg.norm(v, axis=-1, keepdims=True)
+    c = np.sum(u * v, axis=-1, keepdims=True)
+    q = np.concatenate([np.cross(u, v), 1.0 + c], axis=-1)
+    opposite = c[..., 0] < -1 + 1e-9
+    if opposite.any():
+        uo = u[opposite]
+        perp = np.cross(uo, [0.0, 1.0, 0.0])
+        weak = np.linalg.norm(perp, axis=-1) < 1e-6
+        perp[weak] = np.cross(uo[weak], [1.0, 0.0, 0.0])
+        perp /= np.linalg.norm(perp, axis=-1, keepdims=True)
+        q[opposite] = np.concatenate([perp, np.zeros(perp.shape[:-1] + (1,))], axis=-1)
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)

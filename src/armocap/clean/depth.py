@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..intervals import true_runs
 from ..motion import Motion
 from ..skeleton import forward_kinematics
-from ..transforms import quat_inverse, quat_multiply
+from ..transforms import quat_between, quat_inverse, quat_multiply
 
 DEPTH_LIMBS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("arm", "forearm", "upLeg", "leg"))
 
@@ -51,7 +52,7 @@ def resolve_depth(motion: Motion, camera: np.ndarray, near_cos: float = 0.5, pri
         if not flipped.any():
             continue
         rows = np.flatnonzero(flipped)
-        delta = _arc(current[rows], back[rows])
+        delta = quat_between(current[rows], back[rows])
         gp = now_q[rows, parents[j]]
         q[rows, j] = quat_multiply(quat_multiply(quat_inverse(gp), quat_multiply(delta, gp)), q[rows, j])
         mask[rows, j] = True
@@ -67,9 +68,7 @@ def _best_states(current: np.ndarray, back: np.ndarray, allowed: np.ndarray, pri
     where reflection is open is decided on its own, from the frame before it to the
     frame after it (both as they are)."""
     out = np.zeros(len(allowed), bool)
-    m = np.concatenate([[False], allowed, [False]]).astype(np.int8)
-    edges = np.flatnonzero(np.diff(m))
-    for a, b in zip(edges[::2], edges[1::2]):
+    for a, b in true_runs(allowed):
         lo, hi = max(a - 1, 0), min(b + 1, len(allowed))
         hyp = np.stack([current[lo:hi], back[lo:hi]], axis=1)  # (n, 2, 3)
         step = np.arccos(np.clip(np.einsum("fai,fbi->fab", hyp[:-1], hyp[1:]), -1, 1))
@@ -110,18 +109,3 @@ def _viterbi(step: np.ndarray, allowed: np.ndarray, prior: float) -> np.ndarray:
 
 def _unit(x: np.ndarray) -> np.ndarray:
     return x / (np.linalg.norm(x, axis=-1, keepdims=True) + 1e-12)
-
-
-def _arc(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(n, 4) smallest rotations taking unit u onto unit v; half a turn about a
-    perpendicular axis where they are opposite."""
-    c = np.sum(u * v, axis=-1, keepdims=True)
-    qv = np.concatenate([np.cross(u, v), 1.0 + c], axis=-1)
-    opposite = c[:, 0] < -1 + 1e-9
-    if opposite.any():
-        perp = np.cross(u[opposite], [0.0, 1.0, 0.0])
-        weak = np.linalg.norm(perp, axis=-1) < 1e-6
-        perp[weak] = np.cross(u[opposite][weak], [1.0, 0.0, 0.0])
-        perp /= np.linalg.norm(perp, axis=-1, keepdims=True)
-        qv[opposite] = np.concatenate([perp, np.zeros((opposite.sum(), 1))], axis=-1)
-    return qv / np.linalg.norm(qv, axis=-1, keepdims=True)

@@ -12,8 +12,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import binary_closing, binary_opening
 
+from ..intervals import true_runs
 from ..motion import Motion
-from ..transforms import quat_apply, quat_from_rotvec, quat_inverse, quat_multiply, quat_to_rotvec
+from ..transforms import quat_apply, quat_between, quat_from_rotvec, quat_inverse, quat_multiply, quat_to_rotvec
 from .smooth import smooth_positions_zero_phase
 
 
@@ -88,7 +89,7 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
         contact = foot_contacts(pos[:, ankle], pos[:, toe], motion.fps, floor, rest_ankle, p)
         report["contact_frames"][side] = int(contact.sum())
         target = pos[:, ankle].copy()
-        for a, b in _runs(contact):
+        for a, b in true_runs(contact):
             t = np.median(pos[a:b, ankle], axis=0)
             t[1] = max(floor + rest_ankle, min(t[1], floor + rest_ankle + p.contact_height_m))
             target[a:b] = t
@@ -160,32 +161,18 @@ def _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, target) -> No
     a_new = h + u * d[:, None]
     foot_world = world_q[rows, ankle].copy()
     # hip: turn the thigh onto the new knee
-    d1 = _arc(k - h, k_new - h)
+    d1 = quat_between(k - h, k_new - h)
     g_hip_parent = world_q[rows, parents[hip]]
     q[rows, hip] = quat_multiply(quat_multiply(quat_inverse(g_hip_parent), quat_multiply(d1, g_hip_parent)), q[rows, hip])
     g_hip = quat_multiply(g_hip_parent, q[rows, hip])
     # knee: turn the (moved) shin onto the new ankle
     shin_now = quat_apply(d1, a - k)
-    d2 = _arc(shin_now, a_new - k_new)
+    d2 = quat_between(shin_now, a_new - k_new)
     g_knee_old = quat_multiply(g_hip, q[rows, knee])
     g_knee = quat_multiply(d2, g_knee_old)
     q[rows, knee] = quat_multiply(quat_inverse(g_hip), g_knee)
     # the foot keeps its orientation in the world
     q[rows, ankle] = quat_multiply(quat_inverse(g_knee), foot_world)
-
-
-def _arc(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    u = u / np.linalg.norm(u, axis=-1, keepdims=True)
-    v = v / np.linalg.norm(v, axis=-1, keepdims=True)
-    c = np.sum(u * v, axis=-1, keepdims=True)
-    qv = np.concatenate([np.cross(u, v), 1.0 + c], axis=-1)
-    return qv / np.linalg.norm(qv, axis=-1, keepdims=True)
-
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    m = np.concatenate([[False], mask, [False]]).astype(np.int8)
-    e = np.flatnonzero(np.diff(m))
-    return list(zip(e[::2].tolist(), e[1::2].tolist()))
 
 
 def _blend(contact: np.ndarray, frames: int) -> np.ndarray:

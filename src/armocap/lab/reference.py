@@ -24,7 +24,7 @@ from ..motion import Motion
 from ..resample import resample
 from ..synth import take_from_rotations
 from ..take import Take, model_from_local
-from ..transforms import quat_apply, quat_from_matrix, quat_inverse, quat_multiply
+from ..transforms import quat_apply, quat_between, quat_from_matrix, quat_inverse, quat_multiply
 
 
 @dataclass
@@ -146,7 +146,7 @@ def retarget_reference(ref: Motion, fps: float = 60.0, name_map: NameMap | None 
             i = int(min(np.searchsorted(r_edges, s), len(segs) - 1))
             start, _, v_rest = segs[i]
             u = n_pos[t] - n_pos[j]
-            align = _min_arc(u, v_rest)  # ARKit rest bone onto the reference rest segment
+            align = quat_between(u, v_rest)  # ARKit rest bone onto the reference rest segment
             world[:, j] = quat_multiply(r_q[:, start], align[None])
             has_world[j] = True
         # errors, measured on the reference's own positions
@@ -220,21 +220,6 @@ def _tip(names, children, j):
     if names[j] == "head_joint":
         return names.index("nose_joint")
     return kids[0]
-
-
-def _min_arc(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """The smallest rotation (quat) taking direction u onto direction v."""
-    u = u / np.linalg.norm(u)
-    v = v / np.linalg.norm(v)
-    c = float(np.dot(u, v))
-    if c < -1 + 1e-9:  # opposite: half a turn about any perpendicular axis
-        axis = np.cross(u, [1.0, 0.0, 0.0])
-        if np.linalg.norm(axis) < 1e-6:
-            axis = np.cross(u, [0.0, 1.0, 0.0])
-        axis /= np.linalg.norm(axis)
-        return np.array([*axis, 0.0])
-    q = np.array([*np.cross(u, v), 1.0 + c])
-    return q / np.linalg.norm(q)
 
 
 def _mean_angle_deg(a: np.ndarray, b: np.ndarray) -> float:

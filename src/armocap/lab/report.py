@@ -19,6 +19,7 @@ from .. import arkit
 from ..clean.detect import detect
 from ..convert import ConvertOptions, take_to_motion
 from ..errors import ArmocapError
+from ..intervals import true_runs
 from ..io.files import atomic_write
 from ..motion import Motion
 from ..resample import resample
@@ -62,8 +63,8 @@ def build_report_data(raw: Take | Motion, reference: Take | Motion | None = None
         "parents": [int(p) for p in base.skeleton.parents],
         "series": {},
         "colours": {k: SERIES_COLOURS[k] for k in motions},
-        "lost": _runs(lost[:n][frames]),
-        "glitches": _runs(detection.glitch_frames()[:n][frames]),
+        "lost": [[a, b - 1] for a, b in true_runs(lost[:n][frames])],
+        "glitches": [[a, b - 1] for a, b in true_runs(detection.glitch_frames()[:n][frames])],
         "glitch_joints": sorted({names[j] for j in np.flatnonzero(detection.glitch.any(axis=0))}),
         "never_moving": never,
         "angles": {},
@@ -88,12 +89,6 @@ def _display_motion(x: Take | Motion) -> Motion:
     if isinstance(x, Take):
         return take_to_motion(x, ConvertOptions(root="start", floor="auto", joints="body"))
     return x
-
-
-def _runs(mask: np.ndarray) -> list[list[int]]:
-    m = np.concatenate([[False], mask, [False]]).astype(np.int8)
-    edges = np.flatnonzero(np.diff(m))
-    return [[int(a), int(b - 1)] for a, b in zip(edges[::2], edges[1::2])]
 
 
 def write_report(data: dict, path: str | os.PathLike) -> None:

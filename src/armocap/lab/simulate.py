@@ -28,11 +28,12 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .. import arkit
+from ..intervals import true_runs
 from ..convert import ConvertOptions, take_to_motion
 from ..skeleton import forward_kinematics
 from ..synth import take_from_rotations
 from ..take import Take
-from ..transforms import quat_apply, quat_from_rotvec, quat_inverse, quat_multiply
+from ..transforms import quat_apply, quat_between, quat_from_rotvec, quat_inverse, quat_multiply
 
 GLITCH_KINDS = ("depth", "occlusion", "heading_flip", "body_jump", "root_jump", "lost")
 ALL_KINDS = GLITCH_KINDS + ("lag", "root_drift", "frozen")
@@ -112,9 +113,7 @@ class Labels:
         for kind, mask in self.masks.items():
             events = []
             for j in np.flatnonzero(mask.any(axis=0)):
-                col = np.concatenate([[False], mask[:, j], [False]]).astype(np.int8)
-                edges = np.flatnonzero(np.diff(col))
-                events += [[self.joints[j], int(a), int(b - 1)] for a, b in zip(edges[::2], edges[1::2])]
+                events += [[self.joints[j], a, b - 1] for a, b in true_runs(mask[:, j])]
             out["events"][kind] = events
         return out
 
@@ -159,7 +158,7 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
     # not smeared by it): a fast joint shows the
     # rotation of k frames before
     for j in solved:
-        for a, b in _runs(speed[:, j] > p.lag_speed):
+        for a, b in true_runs(speed[:, j] > p.lag_speed):
             k = int(rng.integers(*p.lag_frames, endpoint=True))
             rows = np.arange(a, min(n_frames, b + k))
             q[rows, j] = q[np.maximum(rows - k, 0), j]
@@ -179,7 +178,7 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
         ray = true_pos[:, j] - cam
         ray /= np.linalg.norm(ray, axis=-1, keepdims=True)
         along = np.sum(d * ray, axis=-1)
-        runs = [(a, b) for a, b in _runs(np.abs(along) > p.depth_cos) if b - a >= 3 and rng.random() < p.depth_prob]
+        runs = [(a, b) for a, b in true_runs(np.abs(along) > p.depth_cos) if b - a >= 3 and rng.random() < p.depth_prob]
         if not runs:
             continue
         now_q, now_pos = forward_kinematics(parents, q, motion.translations)
@@ -187,13 +186,13 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
             mirrored = d[a:b] - 2 * along[a:b, None] * ray[a:b]
             current = now_pos[a:b, tip] - now_pos[a:b, j]
             current /= np.linalg.norm(current, axis=-1, keepdims=True)
-            _rotate_world(q, now_q, parents, j, slice(a, b), _arc(current, mirrored))
+            _rotate_world(q, now_q, parents, j, slice(a, b), quat_between(current, mirrored))
             masks["depth"][a:b, j] = True
     world_q, pos = forward_kinematics(parents, q, motion.translations)
     hidden = _occluded(pos, cam, j_of)
     for name, tip_name in OCCLUDERS.items():
         j = j_of[name]
-        for a, b in _runs(hidden[:, j_of[tip_name]]):
+        for a, b in true_runs(hidden[:, j_of[tip_name]]):
             if b - a >= 3 and rng.random() < p.occlusion_prob:
                 n = int(rng.integers(*p.occlusion_frames, endpoint=True))
                 s = int(rng.integers(a, max(a + 1, b - n + 1)))
@@ -328,25 +327,6 @@ def _rotate_world(q, world_q, parents, j, rows, delta) -> None:
     Q_j' = G_p^-1 delta G_p Q_j."""
     gp = world_q[rows, parents[j]]
     q[rows, j] = quat_multiply(quat_multiply(quat_inverse(gp), quat_multiply(delta, gp)), q[rows, j])
-
-
-def _arc(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(n, 4) smallest rotations taking unit directions u onto v (not opposite)."""
-    c = np.sum(u * v, axis=-1, keepdims=True)
-    qv = np.concatenate([np.cross(u, v), 1.0 + c], axis=-1)
-    bad = c[:, 0] < -1 + 1e-6
-    if bad.any():  # opposite: half a turn about a perpendicular axis
-        perp = np.cross(u[bad], [0.0, 1.0, 0.0])
-        perp /= np.linalg.norm(perp, axis=-1, keepdims=True) + 1e-12
-        qv[bad] = np.concatenate([perp, np.zeros((bad.sum(), 1))], axis=-1)
-    return qv / np.linalg.norm(qv, axis=-1, keepdims=True)
-
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """Half-open (start, end) runs of True."""
-    m = np.concatenate([[False], mask, [False]]).astype(np.int8)
-    edges = np.flatnonzero(np.diff(m))
-    return list(zip(edges[::2].tolist(), edges[1::2].tolist()))
 
 
 def _events(rng, n_frames: int, fps: float, rate_per_min: float, frames: tuple[int, int]):

@@ -23,7 +23,7 @@ import numpy as np
 from ..errors import ArmocapError
 from ..motion import Motion
 from ..skeleton import Skeleton
-from ..transforms import quat_inverse, quat_multiply
+from ..transforms import quat_between, quat_inverse, quat_multiply
 
 PRESETS = ("arkit", "mixamo", "unity-humanoid", "ue5-mannequin", "smpl")
 
@@ -202,7 +202,7 @@ def retarget(motion: Motion, rig: Rig | str) -> Motion:
         if kid is not None:
             u = rig.positions[kid] - rig.positions[t]  # the rig's rest bone
             v = s_rest[src[rig.sources[kid]]] - s_rest[src[s]]  # the same bone in ARKit's T-pose
-            aligns[t] = _arc(u, v)
+            aligns[t] = quat_between(u, v)
         elif rig.parents[t] >= 0:  # a leaf keeps its parent's alignment
             aligns[t] = aligns[rig.parents[t]]
         g[:, t] = quat_multiply(world_q[:, src[s]], aligns[t][None])
@@ -229,16 +229,3 @@ def _leg_length(names, parents, positions, sources) -> float:
             raise ArmocapError(f"the rig has no joint following {w}: cannot scale the root")
         idx.append(k)
     return float(sum(np.linalg.norm(positions[b] - positions[a]) for a, b in zip(idx[:-1], idx[1:])))
-
-
-def _arc(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    u = u / np.linalg.norm(u)
-    v = v / np.linalg.norm(v)
-    c = float(np.dot(u, v))
-    if c < -1 + 1e-9:
-        axis = np.cross(u, [1.0, 0.0, 0.0])
-        if np.linalg.norm(axis) < 1e-6:
-            axis = np.cross(u, [0.0, 1.0, 0.0])
-        return np.array([*(axis / np.linalg.norm(axis)), 0.0])
-    q = np.array([*np.cross(u, v), 1.0 + c])
-    return q / np.linalg.norm(q)
