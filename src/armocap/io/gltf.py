@@ -51,7 +51,7 @@ class _Buffer:
         return len(self.accessors) - 1
 
 
-def _tube_mesh(rest: np.ndarray, parents: np.ndarray, radius: float = 0.02, sides: int = 6):
+def bone_tube_mesh(rest: np.ndarray, parents: np.ndarray, radius: float = 0.02, sides: int = 6):
     """A tube from each parent to child joint at rest: positions (V, 3), normals,
     joints (V, 4) (the parent drives its bone), triangle indices."""
     pos, nor, jnt, idx = [], [], [], []
@@ -102,7 +102,7 @@ def gltf_document(motion: Motion, name: str = "armocap") -> tuple[dict, bytes]:
     ibm = np.tile(np.eye(4, dtype=np.float32), (n_joints, 1, 1))
     ibm[:, 3, :3] = -rest  # column-major in glTF: translation in the last column's memory slots 12-14
     ibm_acc = buf.add(ibm.reshape(n_joints, 16), _FLOAT, "MAT4")
-    pos, nor, jnt, idx = _tube_mesh(rest, sk.parents)
+    pos, nor, jnt, idx = bone_tube_mesh(rest, sk.parents)
     weights = np.zeros((len(pos), 4), np.float32)
     weights[:, 0] = 1.0
     attrs = {

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..errors import ArmocapError
 from ..motion import Motion
-from .gltf import _tube_mesh
+from .gltf import bone_tube_mesh
 
 
 def _pxr():
@@ -76,7 +76,7 @@ def build_stage(motion: Motion, path: str):
         tr_attr.Set(Vt.Vec3fArray.FromNumpy(trans[k]), Usd.TimeCode(k))
     UsdSkel.BindingAPI.Apply(skel.GetPrim()).CreateAnimationSourceRel().SetTargets([anim.GetPath()])
 
-    pos, nor, jnt, idx = _tube_mesh(rest, sk.parents)
+    pos, nor, jnt, idx = bone_tube_mesh(rest, sk.parents)
     mesh = UsdGeom.Mesh.Define(stage, "/Root/Figure")
     mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(pos))
     mesh.CreateFaceVertexCountsAttr(Vt.IntArray([3] * (len(idx) // 3)))
