@@ -48,10 +48,15 @@ def build_report_data(raw: Take | Motion, reference: Take | Motion | None = None
     frames = np.arange(0, n, step)
 
     lost = np.zeros(base.n_frames, bool)
+    detect_on, camera = base, None
     if isinstance(raw, Take):
         grid = np.arange(base.n_frames) / base.fps + raw.times[0]
         lost = ~raw.tracked[np.clip(np.searchsorted(raw.times, grid), 0, raw.n_frames - 1)]
-    detection = detect(base, lost=lost)
+        # as the cleaner does: in ARKit's world, where the phone (the origin) tells
+        # limbs reflected in depth from real motion
+        detect_on = take_to_motion(raw, ConvertOptions(root="world", floor="none", joints="body"))
+        camera = np.zeros(3)
+    detection = detect(detect_on, lost=lost, camera=camera)
     never = base.info.get("untracked", [])
 
     data = {
