@@ -45,7 +45,7 @@ def _report(summary: dict, as_json: bool) -> None:
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="armocap")
 def cli() -> None:
-    """Turn ARKit body-tracking takes into correct motion data (BVH)."""
+    """Turn ARKit body-tracking takes into correct motion data: BVH, glTF, USD, FBX, tables."""
 
 
 @cli.command()
