@@ -69,9 +69,15 @@ def detect(motion: Motion, lost: np.ndarray | None = None, params: DetectParams 
         motion: the motion, F frames, J joints.
         lost: (F,) bools, frames without tracking (from the take), or None.
         camera: (3,) the camera's position in the motion's world, if known: enables
-            the depth test (limbs reflected along the camera's ray).
+            the depth test (limbs reflected along the camera's ray); the other tests
+            then look at the motion with those reflections undone, as cleaning does.
     """
     p = params or DetectParams()
+    depth_mask = None
+    if camera is not None:
+        from .depth import resolve_depth
+
+        motion, depth_mask = resolve_depth(motion, np.asarray(camera, float), p.depth_cos, p.depth_prior)
     q = quat_continuous(motion.rotations, axis=0)
     n_frames, n_joints = q.shape[:2]
     half = max(2, int(round(p.window_s * motion.fps / 2)))
@@ -96,10 +102,8 @@ def detect(motion: Motion, lost: np.ndarray | None = None, params: DetectParams 
     root_segments: list = []
     reasons["jump"] = _jump_segments(q, motion.fps, p, segments)
     reasons["root"][:, 0] |= _position_jump_segments(root, motion.fps, p, root_segments)
-    if camera is not None:
-        from .depth import resolve_depth
-
-        reasons["depth"] = resolve_depth(motion, np.asarray(camera, float), p.depth_cos, p.depth_prior)[1]
+    if depth_mask is not None:
+        reasons["depth"] = depth_mask
     reasons["limits"] = _hinge_violations(motion, q, np.radians(p.hinge_off_axis_deg))
     reasons["swap"] = _swaps(motion)
     if lost is not None:

@@ -71,6 +71,7 @@ def build_report_data(raw: Take | Motion, reference: Take | Motion | None = None
         "lost": [[a, b - 1] for a, b in true_runs(lost[:n][frames])],
         "glitches": [[a, b - 1] for a, b in true_runs(detection.glitch_frames()[:n][frames])],
         "glitch_joints": sorted({names[j] for j in np.flatnonzero(detection.glitch.any(axis=0))}),
+        "glitch_groups": _group_runs(detection.glitch[:n][frames], detect_on.skeleton.names),
         "never_moving": never,
         "angles": {},
         "angle_joints": [j for j in names if j in arkit.SOLVED_JOINTS and j != "root"] or names[1:],
@@ -88,6 +89,22 @@ def build_report_data(raw: Take | Motion, reference: Take | Motion | None = None
         if cleaned is not None:
             data["metrics"]["cleaned"] = evaluate(cleaned, reference).values
     return data
+
+
+GROUPS = (("body", ("root", "hips", "spine", "neck", "head")), ("left arm", ("left_shoulder", "left_arm", "left_forearm", "left_hand")),
+          ("right arm", ("right_shoulder", "right_arm", "right_forearm", "right_hand")),
+          ("left leg", ("left_upLeg", "left_leg", "left_foot", "left_toes")),
+          ("right leg", ("right_upLeg", "right_leg", "right_foot", "right_toes")))
+
+
+def _group_runs(glitch: np.ndarray, names: list[str]) -> dict:
+    """Glitch runs (first, last frame) per body part, for the timeline's rows."""
+    out = {}
+    for label, prefixes in GROUPS:
+        cols = [k for k, n in enumerate(names) if n.startswith(prefixes)]
+        if cols:
+            out[label] = [[a, b - 1] for a, b in true_runs(glitch[:, cols].any(axis=1))]
+    return out
 
 
 def _display_motion(x: Take | Motion) -> Motion:
@@ -119,12 +136,14 @@ def write_pngs(data: dict, folder: str | os.PathLike) -> list[str]:
     t = np.arange(n) / fps
     out = []
 
-    fig, ax = plt.subplots(figsize=(10, 1.8))
-    for row, (key, colour, label) in enumerate([("lost", "#888888", "lost tracking"),
-                                                ("glitches", "#d9534f", "detected glitches")]):
-        for a, b in data[key]:
+    rows = [("lost tracking", "#888888", data["lost"])] + [
+        (f"glitches: {k}", "#d9534f", v) for k, v in data["glitch_groups"].items()]
+    fig, ax = plt.subplots(figsize=(10, 0.9 + 0.35 * len(rows)))
+    for row, (label, colour, runs) in enumerate(rows):
+        for a, b in runs:
             ax.broken_barh([(a / fps, (b - a + 1) / fps)], (row - 0.4, 0.8), color=colour)
-    ax.set_yticks([0, 1], ["lost tracking", "glitches"])
+    ax.set_yticks(range(len(rows)), [r[0] for r in rows], fontsize=8)
+    ax.invert_yaxis()
     ax.set_xlim(0, max(t[-1], 1e-3) if n else 1)
     ax.set_xlabel("seconds")
     never = data["never_moving"]
@@ -187,7 +206,7 @@ main{padding:12px 20px;max-width:1200px}
 section{background:#fff;border:1px solid #ddd;border-radius:6px;padding:12px;margin-bottom:14px}
 h2{font-size:15px;margin:0 0 8px}
 #view{width:100%;height:420px;display:block;cursor:grab;background:#f4f6f8;border-radius:4px}
-#timeline{width:100%;height:56px;display:block;cursor:pointer}
+#timeline{width:100%;height:150px;display:block;cursor:pointer}
 .controls{display:flex;gap:10px;align-items:center;margin:8px 0}
 .controls input[type=range]{flex:1}
 .legend span{display:inline-block;margin-right:14px}
@@ -205,7 +224,7 @@ table{border-collapse:collapse}td,th{padding:3px 10px;border-bottom:1px solid #e
 <canvas id="view"></canvas>
 <div class="controls"><button id="play">Play</button><input id="slider" type="range" min="0" value="0"><span id="clock"></span></div>
 <canvas id="timeline"></canvas>
-<div class="small">Grey: lost tracking. Red: detected glitches. Drag the view to turn it; click the timeline to seek.</div>
+<div class="small">Grey: lost tracking. Red: detected glitches, by body part. Drag the view to turn it; click the timeline to seek.</div>
 </section>
 <section id="metrics-section"><h2>Metrics against the truth</h2><div id="metrics"></div></section>
 <section><h2>Joints</h2><div id="joints" class="small"></div></section>
@@ -270,8 +289,14 @@ function drawTimeline() {
   ctx.clearRect(0, 0, w, h);
   const x = f => (N > 1 ? f / (N - 1) : 0) * (w - 2) + 1;
   ctx.fillStyle = "#eef1f3"; ctx.fillRect(0, 0, w, h);
-  ctx.fillStyle = "#9e9e9e"; D.lost.forEach(([a, b]) => ctx.fillRect(x(a), 4, Math.max(1, x(b + 1) - x(a)), 20));
-  ctx.fillStyle = "#d9534f"; D.glitches.forEach(([a, b]) => ctx.fillRect(x(a), 30, Math.max(1, x(b + 1) - x(a)), 20));
+  const rows = [["lost tracking", "#9e9e9e", D.lost]].concat(
+    Object.entries(D.glitch_groups).map(([label, runs]) => ["glitches: " + label, "#d9534f", runs]));
+  const rh = h / rows.length;
+  rows.forEach(([label, colour, runs], i) => {
+    ctx.fillStyle = colour;
+    runs.forEach(([a, b]) => ctx.fillRect(x(a), i * rh + 3, Math.max(1, x(b + 1) - x(a)), rh - 6));
+    ctx.fillStyle = "#555"; ctx.font = "11px sans-serif"; ctx.textAlign = "left"; ctx.fillText(label, 4, i * rh + rh / 2 + 4);
+  });
   ctx.fillStyle = "#111"; ctx.fillRect(x(frame) - 1, 0, 2, h);
 }
 
