@@ -48,7 +48,6 @@ def main() -> None:
     path = os.path.join(tmp, "take.bvh")
     options = ConvertOptions(joints="all")
 
-    rows = []
     t_conv = best_of(lambda: take_to_motion(take, options), args.repeat)
     motion = take_to_motion(take, options)
     t_write = best_of(lambda: write_bvh(motion, path), args.repeat)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from armocap import ConvertOptions, arkit, sample_take, take_to_motion
+from armocap import ArmocapError, ConvertOptions, sample_take, take_to_motion
 from armocap.clean.depth import resolve_depth
 from armocap.clean.detect import detect
 from armocap.clean.feet import lock_feet
@@ -150,7 +150,7 @@ def test_presets_and_switches(motion):
     assert clean(motion, options=CleanOptions(preset="none")) is motion
     live = clean(motion, options=CleanOptions(preset="live"))
     assert live.info["cleaning"]["preset"] == "live"
-    with pytest.raises(Exception):
+    with pytest.raises(ArmocapError, match="preset"):
         clean(motion, options=CleanOptions(preset="bogus"))
 
 

@@ -5,8 +5,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from armocap import ConvertOptions, arkit, read_bvh, sample_take, take_to_motion, write_bvh
-from armocap.take import model_from_local
+from armocap import ConvertOptions, arkit, sample_take, take_to_motion, write_bvh
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,6 @@ import csv
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 from armocap import convert_file, sample_take
 

@@ -60,29 +60,6 @@ class Skeleton:
             pos[level] = pos[self.parents[level]] + self.offsets[level]
         return pos
 
-    def subset(self, keep: list[int] | np.ndarray) -> tuple["Skeleton", np.ndarray]:
-        """The skeleton of joints ``keep`` (closed under parents), and the kept indices
-        in the original order. A kept joint whose children are all dropped gets an End
-        Site at its first dropped child (or keeps the one it had)."""
-        keep = np.unique(np.asarray(keep, dtype=np.int64))
-        kept = np.zeros(self.n_joints, bool)
-        kept[keep] = True
-        bad = [self.names[j] for j in keep if self.parents[j] >= 0 and not kept[self.parents[j]]]
-        if bad:
-            raise ArmocapError(f"joint subset is not closed under parents: {bad[0]}'s parent is missing")
-        remap = -np.ones(self.n_joints, np.int64)
-        remap[keep] = np.arange(len(keep))
-        parents = np.where(self.parents[keep] >= 0, remap[np.maximum(self.parents[keep], 0)], -1)
-        end_sites = {}
-        for new, old in enumerate(keep):
-            kids = self.children(int(old))
-            if old in self.end_sites:
-                end_sites[new] = self.end_sites[int(old)]
-            elif kids and not any(kept[k] for k in kids):
-                end_sites[new] = self.offsets[kids[0]].copy()
-        sub = Skeleton([self.names[j] for j in keep], parents, self.offsets[keep], end_sites)
-        return sub, keep
-
 
 def depth_levels(parents: np.ndarray) -> list[np.ndarray]:
     """(J,) parent indices in topological order -> joint indices grouped by depth."""

@@ -149,6 +149,15 @@ def quat_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return 2.0 * np.arctan2(np.linalg.norm(d[..., :3], axis=-1), np.abs(d[..., 3]))
 
 
+def quat_step_angles(q: np.ndarray) -> np.ndarray:
+    """(F, ...) angle in radians each rotation of (F, ..., 4) quats turns from the frame
+    before (0 for the first frame)."""
+    out = np.zeros(q.shape[:-1])
+    d = np.abs(np.sum(q[1:] * q[:-1], axis=-1))
+    out[1:] = 2 * np.arccos(np.clip(d, 0, 1))
+    return out
+
+
 def quat_slerp(a: np.ndarray, b: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     """Spherical linear interpolation between (..., 4) unit quats, alpha (...) in [0, 1],
     the short way round; batched over any leading shape (scipy's ``Slerp`` takes one

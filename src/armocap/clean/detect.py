@@ -21,7 +21,7 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 from ..motion import Motion
-from ..transforms import quat_apply, quat_continuous, quat_inverse, quat_multiply, quat_slerp, quat_to_rotvec
+from ..transforms import quat_apply, quat_continuous, quat_inverse, quat_multiply, quat_slerp, quat_step_angles, quat_to_rotvec
 
 
 @dataclass
@@ -84,11 +84,7 @@ def detect(motion: Motion, lost: np.ndarray | None = None, params: DetectParams 
     reasons = {}
     dev = _deviation_from_median(q, half, p.chunk)  # (F, J) radians
     reasons["hampel"] = _hampel(dev, half, p.k, np.radians(p.floor_deg))
-    speed = np.zeros((n_frames, n_joints))
-    if n_frames > 1:
-        d = np.abs(np.sum(q[1:] * q[:-1], axis=-1))
-        speed[1:] = 2 * np.arccos(np.clip(d, 0, 1)) * motion.fps
-    fast = speed > p.max_speed
+    fast = quat_step_angles(q) * motion.fps > p.max_speed
     # a one-frame spike is fast going in and coming out; longer stretches are the
     # jump test's
     spike = np.zeros_like(fast)
@@ -147,14 +143,6 @@ def _hampel(dev: np.ndarray, half: int, k: float, floor: float) -> np.ndarray:
     return dev > np.maximum(k * 1.4826 * mad + np.median(dev, axis=0, keepdims=True), floor)
 
 
-def _steps(q: np.ndarray) -> np.ndarray:
-    """(F, J) angle between consecutive frames (0 for the first), radians."""
-    out = np.zeros(q.shape[:2])
-    d = np.abs(np.sum(q[1:] * q[:-1], axis=-1))
-    out[1:] = 2 * np.arccos(np.clip(d, 0, 1))
-    return out
-
-
 def _jump_segments(q: np.ndarray, fps: float, p: DetectParams, segments: list) -> np.ndarray:
     """(F, J) frames between a jump away and a jump back (a misdetection that lasted a
     while: a mirrored limb, a wrong pose behind the torso, a flipped heading).
@@ -163,7 +151,7 @@ def _jump_segments(q: np.ndarray, fps: float, p: DetectParams, segments: list) -
     robust deviations of the joint's steps. It is a glitch when, within
     ``max_glitch_s``, a later jump lands the joint back near where it was before:
     closer than ``return_ratio`` of the first jump's size."""
-    steps = _steps(q)
+    steps = quat_step_angles(q)
     n_frames, n_joints = steps.shape
     mad = np.median(np.abs(steps - np.median(steps, axis=0)), axis=0) * 1.4826
     thresh = np.maximum(np.radians(p.jump_deg), np.median(steps, axis=0) + p.jump_noise_k * mad)
@@ -286,5 +274,3 @@ def _swaps(motion: Motion) -> np.ndarray:
         out[:, ia] = out[:, ib] = side < -0.05
     return out
 
-
-__all__ = ["DetectParams", "Detection", "detect", "quat_inverse", "quat_multiply"]

@@ -7,7 +7,7 @@ import os
 from ..errors import ArmocapError
 from ..motion import Motion
 from ..take import Take
-from .bvh import read_bvh, write_bvh
+from .bvh import read_bvh
 from .take_bin import read_take_bin, write_take_bin
 from .take_json import read_take_json, read_take_jsonl, write_take_json, write_take_jsonl
 from .tmocap import read_tmocap

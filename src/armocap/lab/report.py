@@ -22,7 +22,6 @@ from ..errors import ArmocapError
 from ..intervals import true_runs
 from ..io.files import atomic_write
 from ..motion import Motion
-from ..resample import resample
 from ..take import Take
 from ..transforms import quat_to_rotvec
 from .evaluate import evaluate

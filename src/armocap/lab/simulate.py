@@ -33,7 +33,7 @@ from ..convert import ConvertOptions, take_to_motion
 from ..skeleton import forward_kinematics
 from ..synth import take_from_rotations
 from ..take import Take
-from ..transforms import quat_apply, quat_between, quat_from_rotvec, quat_inverse, quat_multiply
+from ..transforms import quat_apply, quat_between, quat_from_rotvec, quat_inverse, quat_multiply, quat_step_angles
 
 GLITCH_KINDS = ("depth", "occlusion", "heading_flip", "body_jump", "root_jump", "lost")
 ALL_KINDS = GLITCH_KINDS + ("lag", "root_drift", "frozen")
@@ -152,7 +152,7 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
 
     world_q, pos = forward_kinematics(parents, q, motion.translations)
     cam = _camera(p, root, world_q[:, 0])
-    speed = _angular_speed(q, fps)
+    speed = quat_step_angles(q) * fps  # rad/s, from the frame before
 
     # lag of fast motions (first, on the truth: later glitches are
     # not smeared by it): a fast joint shows the
@@ -357,13 +357,6 @@ def _colored_noise(rng, n_frames: int, n: int, frames: float) -> np.ndarray:
     if frames > 0:
         x = gaussian_filter1d(x, frames, axis=0, mode="reflect")
     return x / (x.std() + 1e-12)
-
-
-def _angular_speed(q: np.ndarray, fps: float) -> np.ndarray:
-    """(F, J) rad/s between consecutive frames (0 on the first)."""
-    d = np.abs(np.sum(q[1:] * q[:-1], axis=-1))
-    speed = 2 * np.arccos(np.clip(d, 0, 1)) * fps
-    return np.concatenate([np.zeros((1, q.shape[1])), speed])
 
 
 def _child(names, parents, name) -> str:
