@@ -232,9 +232,7 @@ def clean_file(input, output, clean_options=None, options: ConvertOptions | None
         raise ArmocapError("cleaned motion is written as BVH (.bvh) or a table (.csv, .parquet)", os.fspath(output))
     data = input if isinstance(input, (Take, Motion)) else load(input, units=input_units)
     if isinstance(data, Take):
-        motion = clean_take(data, clean_options, options)
-        info_from = take_to_motion(data, ConvertOptions(root="world", floor="none", joints=options.joints))
-        motion.info = {**info_from.info, **motion.info}
+        motion = clean_take(data, clean_options, options)  # keeps the conversion's info (gaps, ...)
     else:
         motion = clean(data, options=clean_options)
     motion = _on_rig(motion, rig)

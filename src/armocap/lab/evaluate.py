@@ -102,7 +102,7 @@ def evaluate(candidate: Take | Motion, reference: Take | Motion, align: bool = T
     acc_c = np.diff(rel_c, 2, axis=0) / dt**2
     acc_err = np.linalg.norm(acc_c - acc_r, axis=-1)
     feet = [k for k, name in enumerate(common) if name in FOOT_NAMES]
-    bones_c = _bone_lengths(cand, ci, n)
+    bones_c = _bone_lengths(c_p, cand.skeleton.parents, ci)
 
     values = {
         "frames": int(n),
@@ -163,13 +163,13 @@ def foot_skate_mm(feet: np.ndarray, fps: float, contact: np.ndarray | None = Non
     return float(slide[both].mean() * 1000) if both.any() else 0.0
 
 
-def _bone_lengths(m: Motion, idx: list[int], n: int) -> np.ndarray:
-    pos = m.positions()[:n]
-    parents = m.skeleton.parents
-    kept = set(idx)
-    pairs = [(j, int(parents[j])) for j in idx if parents[j] >= 0 and int(parents[j]) in kept]
+def _bone_lengths(pos: np.ndarray, parents: np.ndarray, idx: list[int]) -> np.ndarray:
+    """(F, K) lengths of the bones among joints ``idx`` (of a skeleton with ``parents``),
+    from their (F, len(idx), 3) positions ``pos``."""
+    col = {j: k for k, j in enumerate(idx)}
+    pairs = [(col[j], col[int(parents[j])]) for j in idx if parents[j] >= 0 and int(parents[j]) in col]
     if not pairs:
-        return np.zeros((n, 0))
+        return np.zeros((len(pos), 0))
     a = np.array([j for j, _ in pairs])
     b = np.array([p for _, p in pairs])
     return np.linalg.norm(pos[:, a] - pos[:, b], axis=-1)
