@@ -41,6 +41,45 @@ def test_retarget_follows_reference_bones(path):
     assert abs(world[:, toes, 1].min() - ref_floor) < 0.06
 
 
+@pytest.mark.parametrize("path", mocap_files())
+def test_retarget_turns_bones_like_the_reference(path):
+    """Bone twists: the shoulders sit on the reference's shoulder line, frame by frame;
+    every bone's twist relative to its parent is zero on average (ARKit's neutral), so
+    a frozen ankle points the performer's way; and no local rotation jumps."""
+    if path.name.startswith("bvhio"):
+        pytest.skip("a parser fixture, not a body")
+    from armocap.lab.reference import find_map
+    from armocap.resample import resample
+    from armocap.transforms import quat_angle, quat_step_angles
+
+    ref = read_bvh(path)
+    r = retarget_reference(ref)
+    ref = resample(ref, np.arange(ref.n_frames) / ref.fps, 60.0)
+    chains = {c["arkit"][0]: c["ref"] for c in find_map(ref.skeleton.names).chains}
+    _, r_pos = ref.world()
+    m = take_to_motion(r.truth, ConvertOptions(root="world", floor="none", joints="all"))
+    names = m.skeleton.names
+    _, pos = m.world()
+    n = min(len(pos), len(r_pos))
+
+    def line(p, a, b):
+        return p[:n, a] - p[:n, b]
+
+    want = line(r_pos, ref.skeleton.names.index(chains["left_arm_joint"][0]),
+                ref.skeleton.names.index(chains["right_arm_joint"][0]))
+    have = line(pos, names.index("left_shoulder_1_joint"), names.index("right_shoulder_1_joint"))
+    cos = np.sum(want * have, -1) / np.linalg.norm(want, axis=-1) / np.linalg.norm(have, axis=-1)
+    assert np.degrees(np.arccos(np.clip(cos, -1, 1))).mean() < 6.0
+    for side in ("left", "right"):
+        foot = m.rotations[:, names.index(f"{side}_foot_joint")]
+        assert np.degrees(quat_angle(foot, np.array([0.0, 0.0, 0.0, 1.0]))).mean() < 60.0
+    # a local rotation steps no further between frames than the reference's joints do
+    mapped = [names.index(j) for j in r.bone_error_deg]
+    steps = np.degrees(quat_step_angles(m.rotations[:n, mapped])).max(axis=1)
+    ref_steps = np.degrees(quat_step_angles(ref.rotations[:n])).max(axis=1)
+    assert (steps - ref_steps).max() < 10.0
+
+
 def test_simulator_is_deterministic(truth):
     a, la = simulate(truth, seed=5)
     b, lb = simulate(truth, seed=5)

@@ -24,7 +24,7 @@ from ..motion import Motion
 from ..resample import resample
 from ..synth import take_from_rotations
 from ..take import Take, model_from_local
-from ..transforms import quat_apply, quat_between, quat_from_matrix, quat_inverse, quat_multiply
+from ..transforms import quat_apply, quat_between, quat_from_matrix, quat_from_rotvec, quat_inverse, quat_multiply
 
 
 @dataclass
@@ -162,6 +162,9 @@ def retarget_reference(ref: Motion, fps: float = 60.0, name_map: NameMap | None 
             tip_pos = sum(quat_apply(world[:, j], n_pos[t] - n_pos[j]) for j, t in zip(ark, tips))
             chain_err["-".join([chain["arkit"][0], chain["arkit"][-1]])] = _mean_angle_deg(tip_pos, d_ref)
 
+    bone_dirs = {j: _unit(n_pos[_tip(names, ark_children, j)] - n_pos[j]) for j in range(len(names))}
+    _fix_twists(world, has_world, parents, names, bone_dirs, name_map, r_pos, r_idx, n_pos, a_idx)
+
     # unmapped joints keep their neutral pose relative to the parent (Q = identity)
     for j in range(1, len(names)):
         if not has_world[j]:
@@ -178,6 +181,73 @@ def retarget_reference(ref: Motion, fps: float = 60.0, name_map: NameMap | None 
     truth.source = {"app": "armocap retarget-reference", "reference": ref.info.get("source"), "map": name_map.name,
                     "scale": scale}
     return Retargeted(truth, bone_err, chain_err, scale, name_map.name)
+
+
+def _fix_twists(world, has_world, parents, names, bone_dirs, name_map, r_pos, r_idx, n_pos, a_idx) -> None:
+    """Choose each mapped bone's twist about its own axis, in place; the bones' directions
+    (so the joint positions along chains) are untouched.
+
+    A segment's rest alignment fixes where a bone points, not how it is turned about
+    itself; the reference's rest (Bandai Namco's: every bone along +X) makes that turn
+    arbitrary, and a chest that follows the reference's neck turns the shoulders with
+    the head. So: the chest (spine_7, which carries the shoulders) turns, frame by
+    frame, to put the line between the shoulders where the reference's is; the
+    spine's twist is spread evenly between the pelvis and the chest; every other bone
+    turns by the constant that makes its twist relative to its parent zero on average,
+    as in ARKit's neutral pose, so a joint ARKit freezes (ankle, wrist) points the
+    way the performer's does on average.
+    """
+    chains = {c["arkit"][0]: c["ref"] for c in name_map.chains}
+    chest = a_idx.get("spine_7_joint")
+    spine = [a_idx[n] for n in names if n.startswith("spine_") and has_world[a_idx[n]]]
+    arms = [chains.get(f"{s}_arm_joint") for s in ("left", "right")]
+    if chest is not None and has_world[chest] and all(arms):
+        axis = quat_apply(world[:, chest], bone_dirs[chest])  # (F, 3)
+        lateral_rest = n_pos[a_idx["left_arm_joint"]] - n_pos[a_idx["right_arm_joint"]]
+        have = quat_apply(world[:, chest], lateral_rest)
+        want = r_pos[:, r_idx[arms[0][0]]] - r_pos[:, r_idx[arms[1][0]]]
+        angle = _angle_about(axis, have, want)
+        world[:, chest] = quat_multiply(quat_from_rotvec(axis * angle[:, None]), world[:, chest])
+    twist = {}
+    for j in range(2, len(names)):
+        if not has_world[j] or j == chest:
+            continue
+        local = quat_multiply(quat_inverse(world[:, parents[j]]), world[:, j])
+        t = _twist_angle(local, bone_dirs[j])
+        if j in spine:  # the chest's turn is handled below
+            twist[j] = t
+            continue
+        mean = float(np.angle(np.mean(np.exp(1j * t))))
+        world[:, j] = quat_multiply(world[:, j], quat_from_rotvec(-mean * bone_dirs[j])[None])
+    if chest in spine and len(spine) > 1:
+        # the chest's twist relative to the pelvis, spread evenly down the spine: each
+        # joint's world turn is the running sum of (even share - its own twist)
+        local = quat_multiply(quat_inverse(world[:, parents[chest]]), world[:, chest])
+        total = sum(twist[j] for j in spine[:-1]) + _twist_angle(local, bone_dirs[chest])
+        running = np.zeros(len(world))
+        for j in spine[:-1]:
+            running += total / len(spine) - twist[j]
+            world[:, j] = quat_multiply(world[:, j], quat_from_rotvec(running[:, None] * bone_dirs[j]))
+
+
+def _twist_angle(q: np.ndarray, axis: np.ndarray) -> np.ndarray:
+    """(F,) angle (radians, in [-pi, pi], whatever the quaternions' signs) of the twist
+    of rotations q (F, 4) about ``axis`` (3,)."""
+    sign = np.where(q[:, 3] < 0, -1.0, 1.0)
+    return 2.0 * np.arctan2(sign * (q[:, :3] @ axis), sign * q[:, 3])
+
+
+def _angle_about(axis: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(F,) signed angle about unit ``axis`` (F, 3) from a to b (F, 3), each projected
+    onto the plane normal to the axis."""
+    a = a - np.sum(a * axis, axis=-1, keepdims=True) * axis
+    b = b - np.sum(b * axis, axis=-1, keepdims=True) * axis
+    return np.arctan2(np.sum(np.cross(a, b) * axis, axis=-1), np.sum(a * b, axis=-1))
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    n = np.linalg.norm(v)
+    return v / n if n > 0 else np.array([1.0, 0.0, 0.0])
 
 
 def _ref_segments(chain_ref: list[str], ref: Motion, r_idx: dict, r_rest: np.ndarray, path):
@@ -211,6 +281,7 @@ def _ref_segments(chain_ref: list[str], ref: Motion, r_idx: dict, r_rest: np.nda
 
 
 def _tip(names, children, j):
+    """The joint at the end of j's bone: its main child."""
     kids = children[j]
     if not kids:
         return j
@@ -219,6 +290,11 @@ def _tip(names, children, j):
         return names.index(main)
     if names[j] == "head_joint":
         return names.index("nose_joint")
+    # a midline joint's bone continues along the midline (the chest to the neck, not
+    # to a shoulder)
+    midline = [k for k in kids if not names[k].startswith(("left_", "right_"))]
+    if not names[j].startswith(("left_", "right_")) and len(midline) == 1:
+        return midline[0]
     return kids[0]
 
 
