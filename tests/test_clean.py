@@ -109,6 +109,28 @@ def test_depth_reflection_is_undone(motion):
     assert np.degrees(quat_angle(fixed.rotations[:, j], motion.rotations[:, j])).max() < 0.5
 
 
+def test_hinge_cost_of_a_backwards_elbow():
+    """The depth stage's anatomical cost, by hand: the elbow's hinge is fitted to the
+    trusted frames (forearm bent forwards 30-90 degrees from an upper arm hanging
+    down); a forearm bent 60 degrees forwards costs nothing, one bent 40 degrees
+    backwards costs 40 - 15 (the margin) = 25 degrees."""
+    from armocap.clean.depth import HINGE_MARGIN, _hyperextension
+
+    n = 60
+    theta = np.radians(np.r_[np.linspace(30, 90, 50), np.full(10, 60.0)])
+    fore = np.stack([np.zeros(n), -np.cos(theta), np.sin(theta)], axis=-1)
+    back = fore.copy()
+    back[50:] = [0.0, -np.cos(np.radians(40)), -np.sin(np.radians(40))]
+    hyps = np.stack([fore, back], axis=1)
+    hyps[55:] = hyps[55:, ::-1]  # the backwards one as either hypothesis
+    upper = np.tile([0.0, -1.0, 0.0], (n, 1))
+    parent = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+    cost = _hyperextension(upper, parent, hyps, np.arange(n) < 50)
+    assert np.allclose(cost[:50], 0.0)
+    bad = np.radians(40.0) - HINGE_MARGIN
+    assert np.allclose(cost[50:55], [0.0, bad]) and np.allclose(cost[55:], [bad, 0.0])
+
+
 def test_planted_foot_stays_within_a_millimetre():
     take = sample_take(seconds=2.0)
     take.times = np.arange(take.n_frames) / take.fps

@@ -4,8 +4,10 @@ Seen from the camera, a bone pointing at it (or away) looks the same reflected i
 depth: d' = d - 2 (d . v) v, v the unit ray from the camera to the joint. For each
 limb bone, parents first, every frame has two hypotheses - the bone as it is, and
 reflected back - and the most continuous sequence wins (Viterbi: the cost of a step
-is the angle the bone turns, plus a small prior a frame for each reflection); the
-reflection is only open where the bone is near the ray. Needs the camera's position
+is the angle the bone turns, plus a small prior a frame for each reflection, plus,
+for elbows and knees, how far a hypothesis bends the hinge backwards - the hinge's
+axis fitted to the frames off the ray); the reflection is only open where the bone
+is near the ray. Needs the camera's position
 in the motion's world (ARKit's world origin is the phone).
 """
 
@@ -16,8 +18,10 @@ import numpy as np
 from ..intervals import true_runs
 from ..motion import Motion
 from ..skeleton import forward_kinematics
-from ..transforms import quat_between, quat_inverse, quat_multiply
+from ..transforms import quat_apply, quat_between, quat_inverse, quat_multiply
 
+HINGE_LIMBS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("forearm", "leg"))
+HINGE_MARGIN = np.radians(15.0)  # backwards bending up to this is noise, not a wrong pose
 DEPTH_LIMBS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("arm", "forearm", "upLeg", "leg"))
 
 
@@ -48,7 +52,13 @@ def resolve_depth(motion: Motion, camera: np.ndarray, near_cos: float = 0.5, pri
         v = _unit(pos0[:, j] - camera)
         along = np.sum(d0 * v, axis=-1)
         back = d0 - 2 * along[:, None] * v
-        flipped = _best_states(current, back, np.abs(along) > near_cos, prior)
+        near = np.abs(along) > near_cos
+        unary = np.zeros((len(current), 2))
+        unary[:, 1] = prior
+        if names[j] in HINGE_LIMBS and parents[j] > 0:
+            upper = _unit(now_pos[:, j] - now_pos[:, parents[j]])
+            unary += _hyperextension(upper, now_q[:, parents[j]], np.stack([current, back], axis=1), ~near)
+        flipped = _best_states(current, back, near, unary)
         if not flipped.any():
             continue
         rows = np.flatnonzero(flipped)
@@ -63,10 +73,35 @@ def resolve_depth(motion: Motion, camera: np.ndarray, near_cos: float = 0.5, pri
     return out, mask
 
 
-def _best_states(current: np.ndarray, back: np.ndarray, allowed: np.ndarray, prior: float) -> np.ndarray:
+def _hyperextension(upper: np.ndarray, parent_q: np.ndarray, hyps: np.ndarray, trusted: np.ndarray) -> np.ndarray:
+    """(F, 2) cost (radians) of each hypothesis bending a hinge (elbow, knee) backwards
+    beyond HINGE_MARGIN. ``upper`` (F, 3): the parent bone; ``parent_q`` (F, 4) its world
+    rotation; ``hyps`` (F, 2, 3) the bone's two directions; ``trusted`` (F,) frames off
+    the camera ray, from which the hinge's axis (in the parent's frame) and its
+    forward sense are fitted."""
+    inv = quat_inverse(parent_q)
+    up_l = quat_apply(inv, upper)
+    cur_l = quat_apply(inv, hyps[:, 0])
+    bend = np.cross(up_l, cur_l)  # (F, 3): along the hinge axis, length sin(flexion)
+    use = trusted & (np.linalg.norm(bend, axis=-1) > np.sin(np.radians(20)))
+    if use.sum() < 10:
+        return np.zeros(hyps.shape[:2])
+    w, vecs = np.linalg.eigh(bend[use].T @ bend[use])
+    axis = vecs[:, -1]
+    if np.median(bend[use] @ axis) < 0:
+        axis = -axis
+    out = np.zeros(hyps.shape[:2])
+    for k in range(2):
+        h_l = quat_apply(inv, hyps[:, k])
+        flex = np.arctan2(np.cross(up_l, h_l) @ axis, np.sum(up_l * h_l, axis=-1))
+        out[:, k] = np.maximum(0.0, -flex - HINGE_MARGIN)
+    return out
+
+
+def _best_states(current: np.ndarray, back: np.ndarray, allowed: np.ndarray, unary: np.ndarray) -> np.ndarray:
     """(F,) bools: where the bone is better taken reflected back. Each run of frames
     where reflection is open is decided on its own, from the frame before it to the
-    frame after it (both as they are)."""
+    frame after it (both as they are); ``unary`` (F, 2) is each state's own cost."""
     out = np.zeros(len(allowed), bool)
     for a, b in true_runs(allowed):
         lo, hi = max(a - 1, 0), min(b + 1, len(allowed))
@@ -77,18 +112,19 @@ def _best_states(current: np.ndarray, back: np.ndarray, allowed: np.ndarray, pri
             open_[0] = False
         if hi > b:
             open_[-1] = False
-        out[lo:hi] |= _viterbi(step, open_, prior)
+        out[lo:hi] |= _viterbi(step, open_, unary[lo:hi])
     return out
 
 
-def _viterbi(step: np.ndarray, allowed: np.ndarray, prior: float) -> np.ndarray:
+def _viterbi(step: np.ndarray, allowed: np.ndarray, unary: np.ndarray) -> np.ndarray:
     """The cheapest sequence of two states (0 as it is, 1 reflected back) given (n-1, 2, 2)
-    transition costs; state 1 costs ``prior`` a frame and is only open where allowed."""
+    transition costs and (n, 2) costs of each state; state 1 is only open where allowed."""
     n = len(allowed)
     big = 1e9
-    add = np.where(allowed, prior, big).tolist()
+    add0 = unary[:, 0].tolist()
+    add = np.where(allowed, unary[:, 1], big).tolist()
     s = step.reshape(-1, 4).tolist()  # plain floats: two states, a short loop
-    c0, c1 = 0.0, add[0]
+    c0, c1 = add0[0], add[0]
     back = [(0, 0)] * n
     for t in range(1, n):
         s00, s01, s10, s11 = s[t - 1]
@@ -96,7 +132,7 @@ def _viterbi(step: np.ndarray, allowed: np.ndarray, prior: float) -> np.ndarray:
         a1, b1 = c0 + s01, c1 + s11
         p0 = 0 if a0 <= b0 else 1
         p1 = 0 if a1 <= b1 else 1
-        c0 = min(a0, b0)
+        c0 = min(a0, b0) + add0[t]
         c1 = min(a1, b1) + add[t]
         back[t] = (p0, p1)
     state = np.zeros(n, bool)
