@@ -26,7 +26,7 @@ from armocap.clean import smooth
 from armocap.clean.detect import detect
 from armocap.lab.evaluate import evaluate
 from armocap.lab.reference import retarget_reference
-from armocap.lab.simulate import simulate
+from armocap.lab.simulate import FLAWLESS, SimParams, simulate
 
 SHARED = Path(os.environ.get("ARMOCAP_SHARED", Path(__file__).resolve().parents[1].parent / "shared"))
 COLUMNS = [("MPJPE mm", "mpjpe_mm"), ("PA-MPJPE mm", "pa_mpjpe_mm"), ("MPJAE deg", "mpjae_deg"),
@@ -65,10 +65,11 @@ def main() -> int:
     t0 = time.perf_counter()
     for clip in clips:
         truth = retarget_reference(read_bvh(clip)).truth
-        if "armocap clean" in table:  # no harm: cleaning the truth itself
+        if "armocap clean" in table:  # no harm: the truth as a flawless ARKit capture gives it
             from armocap.clean.pipeline import clean_take
 
-            harm.append(evaluate(clean_take(truth), truth).values["mpjpe_mm"])
+            flawless, _ = simulate(truth, SimParams(**FLAWLESS), seed=1)
+            harm.append(evaluate(clean_take(flawless), truth).values["mpjpe_mm"])
         for seed in range(1, args.seeds + 1):
             capture, labels = simulate(truth, seed=seed)
             raw = take_to_motion(capture, ConvertOptions(root="world", floor="none", joints="all"))
@@ -101,7 +102,7 @@ def main() -> int:
             ("foot skate >= 50% below raw", 1 - c[5] / raw[5], 0.50),
             ("glitch recall >= 0.9", recall, 0.9),
             ("glitch precision >= 0.8", precision, 0.8),
-            ("no harm: clean(truth) MPJPE < 5 mm", float(np.mean(harm)), 5.0),
+            ("no harm: clean(flawless capture) MPJPE < 5 mm", float(np.mean(harm)), 5.0),
         ]
         print("\nacceptance (issue: robust cleaning)")
         for label, value, target in checks:

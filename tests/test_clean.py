@@ -154,6 +154,20 @@ def test_clean_input_is_not_harmed(motion):
     assert evaluate(out, motion).values["mpjpe_mm"] < 5.0
 
 
+def test_depth_stage_needs_the_phone_in_front(motion):
+    """ARKit's world has the phone at the origin, metres from the performer; a motion
+    whose performer stands at the origin (studio mocap, a converted BVH) gets no depth
+    reflections however its limbs point, and the report says why."""
+    at_origin = motion.translations.copy()
+    at_origin[:, 0] -= np.median(at_origin[:, 0], axis=0)
+    m = Motion(motion.skeleton, motion.fps, motion.rotations, at_origin, motion.position_channels,
+               motion.rotation_order, dict(motion.info))
+    out = clean(m, camera=np.zeros(3))
+    assert "skipped" in str(out.info["cleaning"]["depth_reflected"])
+    far = clean(motion, camera=np.median(motion.translations[:, 0], axis=0) + [0.0, 0.0, 3.0])
+    assert isinstance(far.info["cleaning"]["depth_reflected"], int)
+
+
 def test_live_cleaner_gates_a_spike_causally(motion):
     cleaner = LiveCleaner(motion.fps)
     j = 5

@@ -9,13 +9,12 @@ from scipy.spatial.transform import Rotation
 from armocap import ConvertOptions, read_bvh, sample_take, take_to_motion
 from armocap.lab.evaluate import evaluate, foot_skate_mm, jitter
 from armocap.lab.reference import retarget_reference
-from armocap.lab.simulate import GLITCH_KINDS, Labels, SimParams, simulate
+from armocap.lab.simulate import FLAWLESS, GLITCH_KINDS, Labels, SimParams, simulate
 from armocap.motion import Motion
 from armocap.skeleton import Skeleton
 from conftest import MOCAP, mocap_files
 
-OFF = dict(bias_deg=0, jitter_deg=0, root_jitter_m=0, depth_prob=0, occlusion_prob=0, heading_flip_rate=0,
-           body_jump_rate=0, root_drift_m=0, root_jump_rate=0, lost_rate=0, lag_speed=1e9, freeze=False, time_jitter_s=0)
+OFF = FLAWLESS
 
 
 @pytest.fixture(scope="module")

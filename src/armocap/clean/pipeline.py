@@ -75,6 +75,9 @@ def clean(motion: Motion, lost: np.ndarray | None = None, options: CleanOptions 
     n_frames, n_joints = q.shape[:2]
     bad = np.zeros((n_frames, n_joints), bool)
     root_bad = np.zeros(n_frames, bool)
+    if camera is not None and not camera_plausible(motion, camera):
+        report["depth_reflected"] = "skipped: the performer is not in front of a camera at the world's origin"
+        camera = None
     if o.detect and camera is not None:
         # limbs reflected in depth are reflected back first: that keeps their motion
         motion, depth_mask = resolve_depth(motion, np.asarray(camera, float), o.detect_params.depth_cos,
@@ -108,6 +111,17 @@ def clean(motion: Motion, lost: np.ndarray | None = None, options: CleanOptions 
         report["feet"] = feet_report
     out.info["cleaning"] = report
     return out
+
+
+MIN_CAMERA_DISTANCE_M = 1.0  # ARKit needs the whole body in view: the phone stands metres away
+
+
+def camera_plausible(motion: Motion, camera: np.ndarray) -> bool:
+    """Whether ``camera`` (3,) can be where the phone was: the performer's root is at
+    least MIN_CAMERA_DISTANCE_M from it on most frames. A take whose world is not
+    ARKit's (converted from studio mocap, say) has the performer at the origin."""
+    distance = np.linalg.norm(motion.translations[:, 0] - np.asarray(camera, float), axis=-1)
+    return bool(np.median(distance) >= MIN_CAMERA_DISTANCE_M)
 
 
 def clean_live(motion: Motion, lost: np.ndarray | None = None, gate_deg: float = 30.0, max_hold: int = 6) -> Motion:

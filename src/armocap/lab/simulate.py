@@ -45,6 +45,12 @@ OCCLUDERS = {f"{s}_{a}_joint": f"{s}_{t}_joint" for s in ("left", "right")
 FROZEN = [n for n in arkit.joint_names() if n not in arkit.SOLVED_JOINTS and n != "hips_joint"]
 
 
+# every failure off: a capture that is the truth, in ARKit's world (the phone at the origin)
+FLAWLESS = dict(bias_deg=0, jitter_deg=0, root_jitter_m=0, depth_prob=0, occlusion_prob=0, heading_flip_rate=0,
+                body_jump_rate=0, root_drift_m=0, root_jump_rate=0, lost_rate=0, lag_speed=1e9, freeze=False,
+                time_jitter_s=0)
+
+
 @dataclass
 class SimParams:
     """Failure strengths. Angles in degrees, distances in metres, rates per minute,
