@@ -141,12 +141,16 @@ def test_planted_foot_stays_within_a_millimetre():
     tr = np.repeat(m.translations[:1], m.n_frames, axis=0)
     t = np.arange(m.n_frames) / m.fps
     tr[:, 0, 0] += 0.03 * np.sin(2 * np.pi * 0.5 * t)
+    # and the shin rocks 5 degrees: an ankle ARKit freezes would turn the foot with it
+    knee = names.index("left_leg_joint")
+    rock = Rotation.from_rotvec(np.radians(5.0) * np.sin(2 * np.pi * 0.5 * t)[:, None] * [1.0, 0.0, 0.0])
+    q[:, knee] = (Rotation.from_quat(q[:, knee]) * rock).as_quat()
     still = _with_rotations(m, q, tr)
     out, report = lock_feet(still)
-    ankle = names.index("left_foot_joint")
-    pos = out.positions()[:, ankle]
     assert report["contact_frames"]["left"] > 0.9 * m.n_frames
-    assert np.abs(pos - np.median(pos, axis=0)).max() < 0.001
+    for joint in ("left_foot_joint", "left_toes_joint"):  # the whole foot stays planted
+        pos = out.positions()[:, names.index(joint)]
+        assert np.abs(pos - np.median(pos, axis=0)).max() < 0.001, joint
 
 
 def test_clean_input_is_not_harmed(motion):

@@ -14,14 +14,15 @@ from scipy.ndimage import binary_closing, binary_opening
 
 from ..intervals import true_runs
 from ..motion import Motion
-from ..transforms import quat_apply, quat_between, quat_from_rotvec, quat_inverse, quat_multiply, quat_to_rotvec
+from ..transforms import (quat_apply, quat_between, quat_from_rotvec, quat_inverse, quat_multiply, quat_slerp,
+                          quat_to_rotvec)
 from .smooth import smooth_positions_zero_phase
 
 
 @dataclass
 class FeetParams:
-    contact_height_m: float = 0.05  # ankle within this of its resting height above the floor
-    contact_speed_ms: float = 0.5
+    contact_height_m: float = 0.1  # ankle within this of its resting height above the floor
+    contact_speed_ms: float = 0.6
     min_contact_s: float = 0.1
     blend_frames: int = 4
     correction_hz: float = 3.0
@@ -36,10 +37,13 @@ def leg_joints(names: list[str], side: str) -> list[int] | None:
 def foot_contacts(ankle: np.ndarray, toes: np.ndarray, fps: float, floor: float, rest_ankle: float,
                   p: FeetParams) -> np.ndarray:
     """(F,) bools: the foot is on the ground (ankle near its resting height or toes near
-    the floor, and slow), cleaned of contacts shorter than ``min_contact_s``."""
-    speed = np.zeros(len(ankle))
-    speed[1:] = np.linalg.norm(np.diff(ankle, axis=0), axis=-1) * fps
-    speed = np.maximum(speed, np.concatenate([speed[1:], speed[-1:]]))
+    the floor, and slower than ``contact_speed_ms`` over a tenth of a second), cleaned
+    of contacts shorter than ``min_contact_s``. ``ankle``, ``toes``: (F, 3) metres."""
+    # speed over a tenth of a second: a frame-to-frame difference would be the
+    # capture's noise more than the foot's motion
+    k = max(1, int(round(0.05 * fps)))
+    padded = np.concatenate([np.repeat(ankle[:1], k, axis=0), ankle, np.repeat(ankle[-1:], k, axis=0)])
+    speed = np.linalg.norm(padded[2 * k:] - padded[:-2 * k], axis=-1) * fps / (2 * k)
     low = (ankle[:, 1] - floor < rest_ankle + p.contact_height_m) | (toes[:, 1] - floor < p.contact_height_m)
     contact = low & (speed < p.contact_speed_ms)
     k = max(1, int(p.min_contact_s * fps))
@@ -64,8 +68,10 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
 
     For each contact, the ankle's target is its median position over the contact at
     the fitted floor's resting height; the leg's hip-knee-ankle chain is solved
-    analytically (two-bone IK) keeping the knee's bending plane, the foot keeps its
-    world orientation, and targets are blended in and out over a few frames. Where
+    analytically (two-bone IK) keeping the knee's bending plane, the foot keeps the
+    world orientation it has where it is lowest (so the toes stay planted too, even
+    with an ankle ARKit froze to the shin), and targets are blended in and out over
+    a few frames. Where
     a target is out of the leg's reach, the root comes down by the difference.
 
     Returns the motion and a report: contact frames per foot, the floor height.
@@ -83,18 +89,22 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
     floor = fit_floor(pos[:, toes_idx]) if floor is None else floor
     rest = motion.skeleton.rest_positions()
     report = {"floor_m": floor, "contact_frames": {}}
-    targets, weights = {}, {}
+    targets, weights, foot_turns = {}, {}, {}
     for side, (hip, knee, ankle, toe) in legs.items():
         rest_ankle = rest[ankle, 1] - rest[toe, 1] if rest[ankle, 1] > rest[toe, 1] else 0.08
         contact = foot_contacts(pos[:, ankle], pos[:, toe], motion.fps, floor, rest_ankle, p)
         report["contact_frames"][side] = int(contact.sum())
         target = pos[:, ankle].copy()
+        turn = world_q[:, ankle].copy()
         for a, b in true_runs(contact):
             t = np.median(pos[a:b, ankle], axis=0)
             t[1] = max(floor + rest_ankle, min(t[1], floor + rest_ankle + p.contact_height_m))
             target[a:b] = t
+            # the whole foot is planted: it keeps the orientation it has where it is lowest
+            turn[a:b] = world_q[a + int(np.argmin(pos[a:b, ankle, 1])), ankle]
         w = _blend(contact, p.blend_frames)
         targets[side], weights[side] = target, w
+        foot_turns[side] = quat_slerp(world_q[:, ankle], turn, w)
     # the root comes down where a locked foot is out of reach
     deficit = np.zeros(motion.n_frames)
     for side, (hip, knee, ankle, toe) in legs.items():
@@ -116,7 +126,7 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
         if not len(rows):
             continue
         want = pos[rows, ankle] + w[rows, None] * (targets[side][rows] - pos[rows, ankle])
-        _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, want)
+        _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, want, foot_turns[side][rows])
     # the IK follows every tremor of the hips; its corrections are smoothed (zero-phase)
     # so planted legs do not jitter: the feet then hold to within millimetres
     joints = sorted({k for leg in legs.values() for k in leg[:3]})
@@ -128,7 +138,8 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
         for side, (hip, knee, ankle, toe) in legs.items():
             rows = np.flatnonzero(weights[side] >= 1.0)
             if len(rows):
-                _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, targets[side][rows])
+                _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, targets[side][rows],
+                             foot_turns[side][rows])
     report["root_lowered_max_m"] = float(deficit.max())
     out = Motion(motion.skeleton, motion.fps, q, tr, motion.position_channels, motion.rotation_order, dict(motion.info))
     return out, report
@@ -140,9 +151,9 @@ def _fk(motion, q, tr):
     return forward_kinematics(motion.skeleton.parents, q, tr)
 
 
-def _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, target) -> None:
+def _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, target, foot_world) -> None:
     """Solve hip and knee rotations on ``rows`` so the ankle reaches ``target`` (n, 3),
-    in place; the ankle (foot) keeps its world orientation."""
+    in place; the foot takes the world orientation ``foot_world`` (n, 4)."""
     h, k, a = pos[rows, hip], pos[rows, knee], pos[rows, ankle]
     l1 = np.linalg.norm(k - h, axis=-1)
     l2 = np.linalg.norm(a - k, axis=-1)
@@ -159,7 +170,6 @@ def _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, target) -> No
     sin_a = np.sqrt(1 - cos_a**2)
     k_new = h + l1[:, None] * (cos_a[:, None] * u + sin_a[:, None] * perp)
     a_new = h + u * d[:, None]
-    foot_world = world_q[rows, ankle].copy()
     # hip: turn the thigh onto the new knee
     d1 = quat_between(k - h, k_new - h)
     g_hip_parent = world_q[rows, parents[hip]]
@@ -171,7 +181,6 @@ def _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, target) -> No
     g_knee_old = quat_multiply(g_hip, q[rows, knee])
     g_knee = quat_multiply(d2, g_knee_old)
     q[rows, knee] = quat_multiply(quat_inverse(g_hip), g_knee)
-    # the foot keeps its orientation in the world
     q[rows, ankle] = quat_multiply(quat_inverse(g_knee), foot_world)
 
 
