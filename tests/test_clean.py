@@ -131,6 +131,25 @@ def test_hinge_cost_of_a_backwards_elbow():
     assert np.allclose(cost[50:55], [0.0, bad]) and np.allclose(cost[55:], [bad, 0.0])
 
 
+def test_atypical_pose_cost():
+    """The depth stage's pose prior, by hand: trusted frames show the bone pointing down
+    in its parent's frame; a hypothesis pointing down costs nothing, one pointing up
+    costs ATYPICAL_WEIGHT * -log(density), the density being exp(kappa (cos - 1))
+    = exp(-2 kappa) (plus the floor 1e-6)."""
+    from armocap.clean.depth import ATYPICAL_SD, ATYPICAL_WEIGHT, _atypical
+
+    n = 40
+    down, up = np.array([0.0, -1.0, 0.0]), np.array([0.0, 1.0, 0.0])
+    hyps = np.stack([np.tile(down, (n, 1)), np.tile(up, (n, 1))], axis=1)
+    hyps[30:] = hyps[30:, ::-1]
+    # the parent turned 90 degrees about z on every frame: the prior lives in its frame
+    parent = np.tile(Rotation.from_rotvec([0.0, 0.0, np.pi / 2]).as_quat(), (n, 1))
+    world = np.stack([Rotation.from_quat(parent).apply(hyps[:, k]) for k in range(2)], axis=1)
+    cost = _atypical(parent, world, np.arange(n) < 20, np.ones(n, bool))
+    expected = ATYPICAL_WEIGHT * -np.log(np.exp(-2.0 / ATYPICAL_SD**2) + 1e-6)
+    assert np.allclose(cost[:30], [0.0, expected]) and np.allclose(cost[30:], [expected, 0.0])
+
+
 def test_planted_foot_stays_within_a_millimetre():
     take = sample_take(seconds=2.0)
     take.times = np.arange(take.n_frames) / take.fps

@@ -6,8 +6,9 @@ limb bone, parents first, every frame has two hypotheses - the bone as it is, an
 reflected back - and the most continuous sequence wins (Viterbi: the cost of a step
 is the angle the bone turns, plus a small prior a frame for each reflection, plus,
 for elbows and knees, how far a hypothesis bends the hinge backwards - the hinge's
-axis fitted to the frames off the ray); the reflection is only open where the bone
-is near the ray. Needs the camera's position
+axis fitted to the frames off the ray - plus how seldom the take's bone points that
+way in its parent's frame on those frames); the reflection is only open where the
+bone is near the ray. Needs the camera's position
 in the motion's world (ARKit's world origin is the phone).
 """
 
@@ -22,6 +23,8 @@ from ..transforms import quat_apply, quat_between, quat_inverse, quat_multiply
 
 HINGE_LIMBS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("forearm", "leg"))
 HINGE_MARGIN = np.radians(15.0)  # backwards bending up to this is noise, not a wrong pose
+ATYPICAL_SD = np.radians(20.0)
+ATYPICAL_WEIGHT = 0.1  # radians a frame per unit of negative log density
 DEPTH_LIMBS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("arm", "forearm", "upLeg", "leg"))
 
 
@@ -58,6 +61,7 @@ def resolve_depth(motion: Motion, camera: np.ndarray, near_cos: float = 0.5, pri
         if names[j] in HINGE_LIMBS and parents[j] > 0:
             upper = _unit(now_pos[:, j] - now_pos[:, parents[j]])
             unary += _hyperextension(upper, now_q[:, parents[j]], np.stack([current, back], axis=1), ~near)
+        unary[near] += _atypical(now_q[:, parents[j]], np.stack([current, back], axis=1), ~near, near)
         flipped = _best_states(current, back, near, unary)
         if not flipped.any():
             continue
@@ -96,6 +100,27 @@ def _hyperextension(upper: np.ndarray, parent_q: np.ndarray, hyps: np.ndarray, t
         flex = np.arctan2(np.cross(up_l, h_l) @ axis, np.sum(up_l * h_l, axis=-1))
         out[:, k] = np.maximum(0.0, -flex - HINGE_MARGIN)
     return out
+
+
+def _atypical(parent_q: np.ndarray, hyps: np.ndarray, trusted: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """(R, 2) cost (radians) on the R frames ``rows`` (bools) of each hypothesis for
+    pointing where this take's bone seldom points: ATYPICAL_WEIGHT times the negative
+    log of a kernel density (von Mises-Fisher, ATYPICAL_SD wide) of the bone's
+    direction in its parent's frame over the trusted frames (off the camera ray),
+    relative to the likelier hypothesis. ``parent_q`` (F, 4), ``hyps`` (F, 2, 3)."""
+    n_rows = int(rows.sum())
+    if trusted.sum() < 10 or not n_rows:
+        return np.zeros((n_rows, 2))
+    inv = quat_inverse(parent_q)
+    seen = quat_apply(inv[trusted], hyps[trusted, 0])
+    seen = seen[:: max(1, len(seen) // 400)]
+    kappa = 1.0 / ATYPICAL_SD**2
+    out = np.zeros((n_rows, 2))
+    for k in range(2):
+        h_l = quat_apply(inv[rows], hyps[rows, k])
+        density = np.exp(kappa * (h_l @ seen.T - 1.0)).mean(axis=1)
+        out[:, k] = -np.log(density + 1e-6)
+    return ATYPICAL_WEIGHT * (out - out.min(axis=1, keepdims=True))
 
 
 def _best_states(current: np.ndarray, back: np.ndarray, allowed: np.ndarray, unary: np.ndarray) -> np.ndarray:
