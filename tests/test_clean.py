@@ -134,9 +134,9 @@ def test_hinge_cost_of_a_backwards_elbow():
 def test_atypical_pose_cost():
     """The depth stage's pose prior, by hand: trusted frames show the bone pointing down
     in its parent's frame; a hypothesis pointing down costs nothing, one pointing up
-    costs ATYPICAL_WEIGHT * -log(density), the density being exp(kappa (cos - 1))
-    = exp(-2 kappa) (plus the floor 1e-6)."""
-    from armocap.clean.depth import ATYPICAL_SD, ATYPICAL_WEIGHT, _atypical
+    costs ATYPICAL_WEIGHT times the difference of the two -log(density + floor), the
+    densities being exp(kappa (cos - 1)): 1 and exp(-2 kappa)."""
+    from armocap.clean.depth import ATYPICAL_FLOOR, ATYPICAL_SD, ATYPICAL_WEIGHT, _atypical
 
     n = 40
     down, up = np.array([0.0, -1.0, 0.0]), np.array([0.0, 1.0, 0.0])
@@ -146,7 +146,7 @@ def test_atypical_pose_cost():
     parent = np.tile(Rotation.from_rotvec([0.0, 0.0, np.pi / 2]).as_quat(), (n, 1))
     world = np.stack([Rotation.from_quat(parent).apply(hyps[:, k]) for k in range(2)], axis=1)
     cost = _atypical(parent, world, np.arange(n) < 20, np.ones(n, bool))
-    expected = ATYPICAL_WEIGHT * -np.log(np.exp(-2.0 / ATYPICAL_SD**2) + 1e-6)
+    expected = ATYPICAL_WEIGHT * (np.log(1.0 + ATYPICAL_FLOOR) - np.log(np.exp(-2.0 / ATYPICAL_SD**2) + ATYPICAL_FLOOR))
     assert np.allclose(cost[:30], [0.0, expected]) and np.allclose(cost[30:], [expected, 0.0])
 
 

@@ -6,8 +6,8 @@ limb bone, parents first, every frame has two hypotheses - the bone as it is, an
 reflected back - and the most continuous sequence wins (Viterbi: the cost of a step
 is the angle the bone turns, plus a small prior a frame for each reflection, plus,
 for elbows and knees, how far a hypothesis bends the hinge backwards - the hinge's
-axis fitted to the frames off the ray - plus how seldom the take's bone points that
-way in its parent's frame on those frames); the reflection is only open where the
+axis fitted to the frames off the ray - plus, for arms, how seldom the take's bone
+points that way in its parent's frame on those frames); the reflection is only open where the
 bone is near the ray. Needs the camera's position
 in the motion's world (ARKit's world origin is the phone).
 """
@@ -23,7 +23,9 @@ from ..transforms import quat_apply, quat_between, quat_inverse, quat_multiply
 
 HINGE_LIMBS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("forearm", "leg"))
 HINGE_MARGIN = np.radians(15.0)  # backwards bending up to this is noise, not a wrong pose
+PRIOR_LIMBS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("arm", "forearm"))
 ATYPICAL_SD = np.radians(20.0)
+ATYPICAL_FLOOR = 1e-2  # a density floor: the prior's cost stays bounded
 ATYPICAL_WEIGHT = 0.1  # radians a frame per unit of negative log density
 DEPTH_LIMBS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("arm", "forearm", "upLeg", "leg"))
 
@@ -61,7 +63,8 @@ def resolve_depth(motion: Motion, camera: np.ndarray, near_cos: float = 0.5, pri
         if names[j] in HINGE_LIMBS and parents[j] > 0:
             upper = _unit(now_pos[:, j] - now_pos[:, parents[j]])
             unary += _hyperextension(upper, now_q[:, parents[j]], np.stack([current, back], axis=1), ~near)
-        unary[near] += _atypical(now_q[:, parents[j]], np.stack([current, back], axis=1), ~near, near)
+        if names[j] in PRIOR_LIMBS:
+            unary[near] += _atypical(now_q[:, parents[j]], np.stack([current, back], axis=1), ~near, near)
         flipped = _best_states(current, back, near, unary)
         if not flipped.any():
             continue
@@ -119,7 +122,7 @@ def _atypical(parent_q: np.ndarray, hyps: np.ndarray, trusted: np.ndarray, rows:
     for k in range(2):
         h_l = quat_apply(inv[rows], hyps[rows, k])
         density = np.exp(kappa * (h_l @ seen.T - 1.0)).mean(axis=1)
-        out[:, k] = -np.log(density + 1e-6)
+        out[:, k] = -np.log(density + ATYPICAL_FLOOR)
     return ATYPICAL_WEIGHT * (out - out.min(axis=1, keepdims=True))
 
 
