@@ -1,6 +1,6 @@
 """The yardstick: raw ARKit-like captures and filters against ground truth.
 
-    python bench/accuracy.py [--seeds 3] [--clips PATTERN]
+    python bench/accuracy.py [--seeds 3] [--clips PATTERN] [--azimuth DEG]
 
 For every clip in ../shared/mocap (CMU, Bandai Namco): retarget it onto ARKit's
 skeleton (the truth), simulate ARKit-like captures with a few seeds, convert, and
@@ -53,6 +53,8 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--clips", default="*.bvh")
+    ap.add_argument("--azimuth", type=float, default=0.0,
+                    help="where the phone stands, degrees from the performer's first facing")
     args = ap.parse_args()
     folder = SHARED / "mocap"
     if not folder.is_dir():
@@ -68,10 +70,10 @@ def main() -> int:
         if "armocap clean" in table:  # no harm: the truth as a flawless ARKit capture gives it
             from armocap.clean.pipeline import clean_take
 
-            flawless, _ = simulate(truth, SimParams(**FLAWLESS), seed=1)
+            flawless, _ = simulate(truth, SimParams(**FLAWLESS, camera_azimuth_deg=args.azimuth), seed=1)
             harm.append(evaluate(clean_take(flawless), truth).values["mpjpe_mm"])
         for seed in range(1, args.seeds + 1):
-            capture, labels = simulate(truth, seed=seed)
+            capture, labels = simulate(truth, SimParams(camera_azimuth_deg=args.azimuth), seed=seed)
             raw = take_to_motion(capture, ConvertOptions(root="world", floor="none", joints="all"))
             for name, method in methods().items():
                 v = evaluate(method(raw, capture), truth).values
