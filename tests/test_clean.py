@@ -150,6 +150,26 @@ def test_atypical_pose_cost():
     assert np.allclose(cost[:30], [0.0, expected]) and np.allclose(cost[30:], [expected, 0.0])
 
 
+def test_rotation_noise_estimate_and_adapted_cutoffs(motion):
+    """White rotation noise of 2 degrees per axis on a real motion is measured as 2
+    degrees (the motion itself hardly registers), and the cleaner smooths a noisier
+    capture harder and a clean one more lightly."""
+    from armocap.clean.smooth import rotation_noise_deg
+
+    rng = np.random.default_rng(3)
+    noise = Rotation.from_rotvec(np.radians(2.0) * rng.normal(size=(motion.rotations[..., 0].size, 3)))
+    noisy = (Rotation.from_quat(motion.rotations.reshape(-1, 4)) * noise).as_quat()
+    noisy = noisy.reshape(motion.rotations.shape)
+    moving = np.degrees(2 * np.arccos(np.clip(np.abs(motion.rotations[:, :, 3]), 0, 1))).max(axis=0) > 5
+    assert np.all(rotation_noise_deg(motion.rotations, motion.fps)[moving] < 0.5)
+    assert np.allclose(rotation_noise_deg(noisy, motion.fps), 2.0, rtol=0.15)
+    calm = clean(motion, options=CleanOptions(detect=False, feet=False)).info["cleaning"]["cutoffs_hz"]
+    rough = clean(_with_rotations(motion, noisy), options=CleanOptions(detect=False, feet=False))
+    rough = rough.info["cleaning"]["cutoffs_hz"]
+    arm = "left_forearm_joint"
+    assert rough[arm] < calm[arm]
+
+
 def test_planted_foot_stays_within_a_millimetre():
     take = sample_take(seconds=2.0)
     take.times = np.arange(take.n_frames) / take.fps

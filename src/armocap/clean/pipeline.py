@@ -20,12 +20,15 @@ from .detect import DetectParams, detect
 from .feet import FeetParams, lock_feet
 from .depth import resolve_depth
 from .fill import fill_positions, fill_rotations
-from .smooth import OneEuro, smooth_positions_zero_phase, smooth_rotations_zero_phase
+from .smooth import OneEuro, rotation_noise_deg, smooth_positions_zero_phase, smooth_rotations_zero_phase
 
 PRESETS = ("offline", "live", "none")
 
 # zero-phase cut-offs (Hz) by joint group: the trunk moves slowest, hands fastest
 CUTOFFS = {"root": 3.0, "spine": 3.0, "neck": 3.0, "leg": 4.0, "arm": 4.0, "other": 4.0}
+# the frame-to-frame rotation noise (degrees, rotation_noise_deg) CUTOFFS were chosen
+# for: that of the lab's ARKit-like captures
+NOISE_DEG = {"root": 0.6, "spine": 0.6, "neck": 1.6, "leg": 1.8, "arm": 3.7, "other": 3.7}
 
 
 def cutoff_group(name: str) -> str:
@@ -47,6 +50,7 @@ class CleanOptions:
     feet: bool = True
     max_gap_s: float = 1.0
     cutoffs: dict = field(default_factory=lambda: dict(CUTOFFS))
+    adapt_cutoffs: bool = True  # scale the cut-offs by each joint's measured noise
     detect_params: DetectParams = field(default_factory=DetectParams)
     feet_params: FeetParams = field(default_factory=FeetParams)
 
@@ -102,8 +106,17 @@ def clean(motion: Motion, lost: np.ndarray | None = None, options: CleanOptions 
         report["filled"] = int((bad & ~held).sum())
         report["held_frames"] = int((held.any(axis=1) | held_root).sum())
     if o.smooth:
-        groups = np.array([o.cutoffs.get(cutoff_group(n), o.cutoffs["other"]) for n in motion.skeleton.names])
-        q = smooth_rotations_zero_phase(q, motion.fps, groups)
+        groups = [cutoff_group(n) for n in motion.skeleton.names]
+        cut = np.array([o.cutoffs.get(g, o.cutoffs["other"]) for g in groups])
+        if o.adapt_cutoffs:
+            # the cut-offs suit a capture as noisy as ARKit's; a cleaner one is smoothed less,
+            # a noisier one more: cut-off ~ noise^-0.4 (the minimum of noise passed plus
+            # motion removed for a spectrum falling as f^-4)
+            ref = np.array([NOISE_DEG.get(g, NOISE_DEG["other"]) for g in groups])
+            noise = rotation_noise_deg(q, motion.fps)
+            cut = cut * np.clip((ref / np.maximum(noise, 1e-6)) ** 0.4, 0.5, 4.0)
+            report["cutoffs_hz"] = dict(zip(motion.skeleton.names, np.round(cut, 2).tolist()))
+        q = smooth_rotations_zero_phase(q, motion.fps, np.round(cut, 1))
         tr[:, 0] = smooth_positions_zero_phase(tr[:, 0], motion.fps, o.cutoffs["root"])
     out = Motion(motion.skeleton, motion.fps, q, tr, motion.position_channels, motion.rotation_order, dict(motion.info))
     if o.feet:

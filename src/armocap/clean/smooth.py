@@ -57,6 +57,22 @@ def smooth_rotations_zero_phase(q: np.ndarray, fps: float, cutoff_hz: np.ndarray
     return quat_multiply(base, quat_from_rotvec(out))
 
 
+def rotation_noise_deg(q: np.ndarray, fps: float) -> np.ndarray:
+    """(J,) robust estimate of each joint's frame-to-frame rotation noise, degrees, from
+    (F, J, 4) quats: the median absolute second difference of the tangent-space
+    rotation (about a one-second mean), scaled so that white noise of sd s per axis
+    gives s. Human motion at 60 Hz hardly moves a second difference; noise does."""
+    q = quat_continuous(q, axis=0)
+    if len(q) < 5:
+        return np.zeros(q.shape[1])
+    base = uniform_filter1d(q, max(3, int(fps)), axis=0, mode="nearest")
+    base /= np.linalg.norm(base, axis=-1, keepdims=True)
+    r = quat_to_rotvec(quat_multiply(quat_inverse(base), q))
+    d2 = r[2:] - 2 * r[1:-1] + r[:-2]
+    mad = np.median(np.abs(d2 - np.median(d2, axis=0)), axis=0) / 0.6745 / np.sqrt(6.0)  # (J, 3)
+    return np.degrees(np.sqrt(np.mean(mad**2, axis=-1)))
+
+
 def smooth_positions_zero_phase(x: np.ndarray, fps: float, cutoff_hz: float, order: int = 2) -> np.ndarray:
     """(F, ...) positions low-passed with a zero-phase Butterworth filter."""
     if len(x) < 3 * (order + 1) * 2:
