@@ -20,12 +20,13 @@ from .detect import DetectParams, detect
 from .feet import FeetParams, lock_feet
 from .depth import resolve_depth
 from .fill import fill_positions, fill_rotations
-from .smooth import OneEuro, rotation_noise_deg, smooth_positions_zero_phase, smooth_rotations_zero_phase
+from .smooth import OneEuro, residual_noise_deg, smooth_positions_zero_phase, smooth_tangent, tangent_residual
 
 PRESETS = ("offline", "live", "none")
 
-# zero-phase cut-offs (Hz) by joint group: the trunk moves slowest, hands fastest
-CUTOFFS = {"root": 3.0, "spine": 3.0, "neck": 3.0, "leg": 4.0, "arm": 4.0, "other": 4.0}
+# zero-phase cut-offs (Hz) by joint group for a capture as noisy as ARKit's (each is
+# scaled by the joint's measured noise; a cleaner capture is smoothed far less)
+CUTOFFS = {"root": 3.0, "spine": 3.0, "neck": 3.0, "leg": 3.0, "arm": 3.0, "other": 3.0}
 # the frame-to-frame rotation noise (degrees, rotation_noise_deg) CUTOFFS were chosen
 # for: that of the lab's ARKit-like captures
 NOISE_DEG = {"root": 0.6, "spine": 0.6, "neck": 1.6, "leg": 1.8, "arm": 3.7, "other": 3.7}
@@ -108,15 +109,16 @@ def clean(motion: Motion, lost: np.ndarray | None = None, options: CleanOptions 
     if o.smooth:
         groups = [cutoff_group(n) for n in motion.skeleton.names]
         cut = np.array([o.cutoffs.get(g, o.cutoffs["other"]) for g in groups])
+        base, residual = tangent_residual(q, motion.fps)
         if o.adapt_cutoffs:
             # the cut-offs suit a capture as noisy as ARKit's; a cleaner one is smoothed less,
             # a noisier one more: cut-off ~ noise^-0.4 (the minimum of noise passed plus
             # motion removed for a spectrum falling as f^-4)
             ref = np.array([NOISE_DEG.get(g, NOISE_DEG["other"]) for g in groups])
-            noise = rotation_noise_deg(q, motion.fps)
-            cut = cut * np.clip((ref / np.maximum(noise, 1e-6)) ** 0.4, 0.5, 4.0)
-            report["cutoffs_hz"] = dict(zip(motion.skeleton.names, np.round(cut, 2).tolist()))
-        q = smooth_rotations_zero_phase(q, motion.fps, np.round(cut, 1))
+            noise = residual_noise_deg(residual)
+            cut = np.round(cut * np.clip((ref / np.maximum(noise, 1e-6)) ** 0.4, 0.5, 4.0), 1)
+            report["cutoffs_hz"] = dict(zip(motion.skeleton.names, cut.tolist()))
+        q = smooth_tangent(base, residual, motion.fps, cut)
         tr[:, 0] = smooth_positions_zero_phase(tr[:, 0], motion.fps, o.cutoffs["root"])
     out = Motion(motion.skeleton, motion.fps, q, tr, motion.position_channels, motion.rotation_order, dict(motion.info))
     if o.feet:

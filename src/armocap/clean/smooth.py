@@ -38,39 +38,55 @@ def moving_average(motion: Motion, window: int = 5) -> Motion:
     return _with(motion, q, root)
 
 
-def smooth_rotations_zero_phase(q: np.ndarray, fps: float, cutoff_hz: np.ndarray | float, order: int = 2) -> np.ndarray:
-    """(F, J, 4) quats low-passed at ``cutoff_hz`` (a number, or (J,) per joint) with a
-    zero-phase Butterworth filter in the tangent space of a slowly moving base."""
+def tangent_residual(q: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
+    """(F, J, 4) quats -> (base (F, J, 4), residual (F, J, 3) radians): each rotation
+    relative to a slowly moving base (a one-second mean, far below any cut-off),
+    through the log map; q = base * exp(residual)."""
     q = quat_continuous(q, axis=0)
-    n = len(q)
-    if n < 3 * (order + 1) * 2:
-        return q
-    base = uniform_filter1d(q, max(3, int(fps)), axis=0, mode="nearest")  # ~1 s mean: far below any cutoff
+    base = uniform_filter1d(q, max(3, int(fps)), axis=0, mode="nearest")
     base /= np.linalg.norm(base, axis=-1, keepdims=True)
-    residual = quat_to_rotvec(quat_multiply(quat_inverse(base), q))  # (F, J, 3), small
-    cut = np.broadcast_to(np.asarray(cutoff_hz, dtype=np.float64), (q.shape[1],))
+    return base, quat_to_rotvec(quat_multiply(quat_inverse(base), q))
+
+
+def smooth_tangent(base: np.ndarray, residual: np.ndarray, fps: float, cutoff_hz: np.ndarray | float,
+                   order: int = 2) -> np.ndarray:
+    """(F, J, 4) quats: the ``residual`` (F, J, 3) of ``tangent_residual`` low-passed at
+    ``cutoff_hz`` (a number, or (J,) per joint) by a zero-phase Butterworth filter."""
+    n = len(residual)
+    if n < 3 * (order + 1) * 2:
+        return quat_multiply(base, quat_from_rotvec(residual))
+    cut = np.broadcast_to(np.asarray(cutoff_hz, dtype=np.float64), (residual.shape[1],))
     out = np.empty_like(residual)
-    for c in np.unique(cut):  # one filter per cut-off group
+    for c in np.unique(cut):  # one filter per cut-off
         cols = np.flatnonzero(cut == c)
         sos = butter(order, min(c / (fps / 2), 0.99), output="sos")
         out[:, cols] = sosfiltfilt(sos, residual[:, cols], axis=0, padtype="odd", padlen=min(3 * 2 * (order + 1), n - 1))
     return quat_multiply(base, quat_from_rotvec(out))
 
 
-def rotation_noise_deg(q: np.ndarray, fps: float) -> np.ndarray:
+def smooth_rotations_zero_phase(q: np.ndarray, fps: float, cutoff_hz: np.ndarray | float, order: int = 2) -> np.ndarray:
+    """(F, J, 4) quats low-passed at ``cutoff_hz`` (a number, or (J,) per joint) with a
+    zero-phase Butterworth filter in the tangent space of a slowly moving base."""
+    return smooth_tangent(*tangent_residual(q, fps), fps, cutoff_hz, order)
+
+
+def residual_noise_deg(residual: np.ndarray) -> np.ndarray:
     """(J,) robust estimate of each joint's frame-to-frame rotation noise, degrees, from
-    (F, J, 4) quats: the median absolute second difference of the tangent-space
-    rotation (about a one-second mean), scaled so that white noise of sd s per axis
-    gives s. Human motion at 60 Hz hardly moves a second difference; noise does."""
-    q = quat_continuous(q, axis=0)
-    if len(q) < 5:
-        return np.zeros(q.shape[1])
-    base = uniform_filter1d(q, max(3, int(fps)), axis=0, mode="nearest")
-    base /= np.linalg.norm(base, axis=-1, keepdims=True)
-    r = quat_to_rotvec(quat_multiply(quat_inverse(base), q))
-    d2 = r[2:] - 2 * r[1:-1] + r[:-2]
+    the (F, J, 3) ``residual`` of ``tangent_residual``: the median absolute second
+    difference (of a few thousand frames at most), scaled so that white noise of sd s per
+    axis gives s. Human motion at 60 Hz hardly moves a second difference; noise does."""
+    if len(residual) < 5:
+        return np.zeros(residual.shape[1])
+    step = max(1, (len(residual) - 2) // 4000)  # a few thousand frames are plenty
+    d2 = (residual[2:] - 2 * residual[1:-1] + residual[:-2])[::step]
     mad = np.median(np.abs(d2 - np.median(d2, axis=0)), axis=0) / 0.6745 / np.sqrt(6.0)  # (J, 3)
     return np.degrees(np.sqrt(np.mean(mad**2, axis=-1)))
+
+
+def rotation_noise_deg(q: np.ndarray, fps: float) -> np.ndarray:
+    """(J,) frame-to-frame rotation noise (degrees) of (F, J, 4) quats (see
+    ``residual_noise_deg``)."""
+    return residual_noise_deg(tangent_residual(q, fps)[1])
 
 
 def smooth_positions_zero_phase(x: np.ndarray, fps: float, cutoff_hz: float, order: int = 2) -> np.ndarray:
