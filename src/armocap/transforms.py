@@ -198,6 +198,13 @@ def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
     return q[..., :3] * scale
 
 
+def unit(v: np.ndarray) -> np.ndarray:
+    """(..., 3) vectors scaled to length 1 along the last axis (zero vectors stay zero)."""
+    v = np.asarray(v, dtype=np.float64)
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / np.where(n > 0, n, 1.0)
+
+
 def quat_between(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     """The smallest rotations taking directions u onto v: broadcastable (..., 3) ->
     (..., 4) unit quats (u and v need not be unit). Where they are opposite, half a

@@ -19,7 +19,7 @@ import numpy as np
 from ..intervals import true_runs
 from ..motion import Motion
 from ..skeleton import forward_kinematics
-from ..transforms import quat_apply, quat_between, quat_inverse, quat_multiply
+from ..transforms import quat_apply, quat_between, quat_inverse, quat_multiply, unit
 
 HINGE_LIMBS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("forearm", "leg"))
 HINGE_MARGIN = np.radians(15.0)  # backwards bending up to this is noise, not a wrong pose
@@ -51,17 +51,17 @@ def resolve_depth(motion: Motion, camera: np.ndarray, near_cos: float = 0.5, pri
         if not len(kids):
             continue
         tip = kids[0]
-        current = _unit(now_pos[:, tip] - now_pos[:, j])
+        current = unit(now_pos[:, tip] - now_pos[:, j])
         # the reflection of the bone as captured (a reflected bone's true direction)
-        d0 = _unit(pos0[:, tip] - pos0[:, j])
-        v = _unit(pos0[:, j] - camera)
+        d0 = unit(pos0[:, tip] - pos0[:, j])
+        v = unit(pos0[:, j] - camera)
         along = np.sum(d0 * v, axis=-1)
         back = d0 - 2 * along[:, None] * v
         near = np.abs(along) > near_cos
         unary = np.zeros((len(current), 2))
         unary[:, 1] = prior
         if names[j] in HINGE_LIMBS and parents[j] > 0:
-            upper = _unit(now_pos[:, j] - now_pos[:, parents[j]])
+            upper = unit(now_pos[:, j] - now_pos[:, parents[j]])
             unary += _hyperextension(upper, now_q[:, parents[j]], np.stack([current, back], axis=1), ~near)
         if names[j] in PRIOR_LIMBS:
             unary[near] += _atypical(now_q[:, parents[j]], np.stack([current, back], axis=1), ~near, near)
@@ -169,7 +169,3 @@ def _viterbi(step: np.ndarray, allowed: np.ndarray, unary: np.ndarray) -> np.nda
         state[t] = k == 1
         k = back[t][k]
     return state
-
-
-def _unit(x: np.ndarray) -> np.ndarray:
-    return x / (np.linalg.norm(x, axis=-1, keepdims=True) + 1e-12)

@@ -24,7 +24,8 @@ from ..motion import Motion
 from ..resample import resample
 from ..synth import take_from_rotations
 from ..take import Take, model_from_local
-from ..transforms import quat_apply, quat_between, quat_from_matrix, quat_from_rotvec, quat_inverse, quat_multiply
+from ..transforms import (quat_apply, quat_between, quat_from_matrix, quat_from_rotvec, quat_inverse, quat_multiply,
+                          unit)
 
 
 @dataclass
@@ -162,7 +163,7 @@ def retarget_reference(ref: Motion, fps: float = 60.0, name_map: NameMap | None 
             tip_pos = sum(quat_apply(world[:, j], n_pos[t] - n_pos[j]) for j, t in zip(ark, tips))
             chain_err["-".join([chain["arkit"][0], chain["arkit"][-1]])] = _mean_angle_deg(tip_pos, d_ref)
 
-    bone_dirs = {j: _unit(n_pos[_tip(names, ark_children, j)] - n_pos[j]) for j in range(len(names))}
+    bone_dirs = {j: unit(n_pos[_tip(names, ark_children, j)] - n_pos[j]) for j in range(len(names))}
     _fix_twists(world, has_world, parents, names, bone_dirs, name_map, r_pos, r_idx, n_pos, a_idx)
 
     # unmapped joints keep their neutral pose relative to the parent (Q = identity)
@@ -243,11 +244,6 @@ def _angle_about(axis: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a = a - np.sum(a * axis, axis=-1, keepdims=True) * axis
     b = b - np.sum(b * axis, axis=-1, keepdims=True) * axis
     return np.arctan2(np.sum(np.cross(a, b) * axis, axis=-1), np.sum(a * b, axis=-1))
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    n = np.linalg.norm(v)
-    return v / n if n > 0 else np.array([1.0, 0.0, 0.0])
 
 
 def _ref_segments(chain_ref: list[str], ref: Motion, r_idx: dict, r_rest: np.ndarray, path):

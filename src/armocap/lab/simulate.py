@@ -33,7 +33,8 @@ from ..convert import ConvertOptions, take_to_motion
 from ..skeleton import forward_kinematics
 from ..synth import take_from_rotations
 from ..take import Take
-from ..transforms import quat_apply, quat_between, quat_from_rotvec, quat_inverse, quat_multiply, quat_step_angles
+from ..transforms import (quat_apply, quat_between, quat_from_rotvec, quat_inverse, quat_multiply, quat_step_angles,
+                          unit)
 
 GLITCH_KINDS = ("depth", "occlusion", "heading_flip", "body_jump", "root_jump", "lost")
 ALL_KINDS = GLITCH_KINDS + ("lag", "root_drift", "frozen")
@@ -204,7 +205,7 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
                 s = int(rng.integers(a, max(a + 1, b - n + 1)))
                 e = min(n_frames, s + n)
                 angle = np.radians(rng.uniform(*p.occlusion_deg))
-                delta = quat_from_rotvec(_unit(rng.normal(size=3)) * angle)
+                delta = quat_from_rotvec(unit(rng.normal(size=3)) * angle)
                 _rotate_world(q, world_q, parents, j, slice(s, e), delta[None])
                 masks["occlusion"][s:e, j] = True
     # root drift backwards while the hips drop or the torso bends
@@ -250,11 +251,11 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
         masks["heading_flip"][s:e, 0] = True
     for s, e in _events(rng, n_frames, fps, p.body_jump_rate, p.body_jump_frames):
         angle = np.radians(rng.uniform(*p.body_jump_deg)) * rng.choice([-1.0, 1.0])
-        axis = _unit(np.array([rng.normal(0, 0.3), 1.0, rng.normal(0, 0.3)]))
+        axis = unit(np.array([rng.normal(0, 0.3), 1.0, rng.normal(0, 0.3)]))
         q[s:e, 0] = quat_multiply(quat_from_rotvec(axis * angle)[None], q[s:e, 0])
         masks["body_jump"][s:e, 0] = True
     for s, e in _events(rng, n_frames, fps, p.root_jump_rate, p.root_jump_frames):
-        offset = _unit(np.array([rng.normal(), 0.2 * rng.normal(), rng.normal()])) * rng.uniform(*p.root_jump_m)
+        offset = unit(np.array([rng.normal(), 0.2 * rng.normal(), rng.normal()])) * rng.uniform(*p.root_jump_m)
         root[s:e] += offset
         masks["root_jump"][s:e, 0] = True
 
@@ -368,10 +369,6 @@ def _colored_noise(rng, n_frames: int, n: int, frames: float) -> np.ndarray:
 def _child(names, parents, name) -> str:
     j = names.index(name)
     return names[int(np.flatnonzero(parents == j)[0])]
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.linalg.norm(v)
 
 
 def _jsonable(d: dict) -> dict:
