@@ -154,7 +154,10 @@ def test_rotation_noise_estimate_and_adapted_cutoffs(motion):
     """White rotation noise of 2 degrees per axis on a real motion is measured as 2
     degrees (the motion itself hardly registers), and the cleaner smooths a noisier
     capture harder and a clean one more lightly."""
-    from armocap.clean.smooth import rotation_noise_deg
+    from armocap.clean.smooth import residual_noise_deg, tangent_residual
+
+    def rotation_noise_deg(q, fps):
+        return residual_noise_deg(tangent_residual(q, fps)[1])
 
     rng = np.random.default_rng(3)
     noise = Rotation.from_rotvec(np.radians(2.0) * rng.normal(size=(motion.rotations[..., 0].size, 3)))

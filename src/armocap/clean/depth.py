@@ -58,13 +58,14 @@ def resolve_depth(motion: Motion, camera: np.ndarray, near_cos: float = 0.5, pri
         along = np.sum(d0 * v, axis=-1)
         back = d0 - 2 * along[:, None] * v
         near = np.abs(along) > near_cos
+        hyps = np.stack([current, back], axis=1)  # (F, 2, 3)
         unary = np.zeros((len(current), 2))
         unary[:, 1] = prior
         if names[j] in HINGE_LIMBS and parents[j] > 0:
             upper = unit(now_pos[:, j] - now_pos[:, parents[j]])
-            unary += _hyperextension(upper, now_q[:, parents[j]], np.stack([current, back], axis=1), ~near)
+            unary += _hyperextension(upper, now_q[:, parents[j]], hyps, ~near)
         if names[j] in PRIOR_LIMBS:
-            unary[near] += _atypical(now_q[:, parents[j]], np.stack([current, back], axis=1), ~near, near)
+            unary[near] += _atypical(now_q[:, parents[j]], hyps, ~near, near)
         flipped = _best_states(current, back, near, unary)
         if not flipped.any():
             continue

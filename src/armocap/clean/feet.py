@@ -41,9 +41,9 @@ def foot_contacts(ankle: np.ndarray, toes: np.ndarray, fps: float, floor: float,
     of contacts shorter than ``min_contact_s``. ``ankle``, ``toes``: (F, 3) metres."""
     # speed over a tenth of a second: a frame-to-frame difference would be the
     # capture's noise more than the foot's motion
-    k = max(1, int(round(0.05 * fps)))
-    padded = np.concatenate([np.repeat(ankle[:1], k, axis=0), ankle, np.repeat(ankle[-1:], k, axis=0)])
-    speed = np.linalg.norm(padded[2 * k:] - padded[:-2 * k], axis=-1) * fps / (2 * k)
+    half = max(1, round(0.05 * fps))
+    padded = np.concatenate([np.repeat(ankle[:1], half, axis=0), ankle, np.repeat(ankle[-1:], half, axis=0)])
+    speed = np.linalg.norm(padded[2 * half:] - padded[:-2 * half], axis=-1) * fps / (2 * half)
     low = (ankle[:, 1] - floor < rest_ankle + p.contact_height_m) | (toes[:, 1] - floor < p.contact_height_m)
     contact = low & (speed < p.contact_speed_ms)
     k = max(1, int(p.min_contact_s * fps))

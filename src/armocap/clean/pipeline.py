@@ -27,7 +27,7 @@ PRESETS = ("offline", "live", "none")
 # zero-phase cut-offs (Hz) by joint group for a capture as noisy as ARKit's (each is
 # scaled by the joint's measured noise; a cleaner capture is smoothed far less)
 CUTOFFS = {"root": 3.0, "spine": 3.0, "neck": 3.0, "leg": 3.0, "arm": 3.0, "other": 3.0}
-# the frame-to-frame rotation noise (degrees, rotation_noise_deg) CUTOFFS were chosen
+# the frame-to-frame rotation noise (degrees, residual_noise_deg) CUTOFFS were chosen
 # for: that of the lab's ARKit-like captures
 NOISE_DEG = {"root": 0.6, "spine": 0.6, "neck": 1.6, "leg": 1.8, "arm": 3.7, "other": 3.7}
 

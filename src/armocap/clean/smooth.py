@@ -83,12 +83,6 @@ def residual_noise_deg(residual: np.ndarray) -> np.ndarray:
     return np.degrees(np.sqrt(np.mean(mad**2, axis=-1)))
 
 
-def rotation_noise_deg(q: np.ndarray, fps: float) -> np.ndarray:
-    """(J,) frame-to-frame rotation noise (degrees) of (F, J, 4) quats (see
-    ``residual_noise_deg``)."""
-    return residual_noise_deg(tangent_residual(q, fps)[1])
-
-
 def smooth_positions_zero_phase(x: np.ndarray, fps: float, cutoff_hz: float, order: int = 2) -> np.ndarray:
     """(F, ...) positions low-passed with a zero-phase Butterworth filter."""
     if len(x) < 3 * (order + 1) * 2:
