@@ -9,7 +9,8 @@ from armocap.clean.depth import resolve_depth
 from armocap.clean.detect import detect
 from armocap.clean.feet import lock_feet
 from armocap.clean.fill import fill_positions, fill_rotations
-from armocap.clean.pipeline import CleanOptions, LiveCleaner, clean, clean_take
+from armocap.clean.live import LiveCleaner
+from armocap.clean.pipeline import CleanOptions, clean, clean_take
 from armocap.clean.smooth import butterworth, moving_average, one_euro
 from armocap.lab.evaluate import evaluate
 from armocap.motion import Motion
@@ -215,7 +216,7 @@ def test_depth_stage_needs_the_phone_in_front(motion):
 
 
 def test_live_cleaner_gates_a_spike_causally(motion):
-    cleaner = LiveCleaner(motion.fps)
+    cleaner = LiveCleaner(motion.fps, motion.skeleton)
     j = 5
     outs = []
     for f in range(motion.n_frames):

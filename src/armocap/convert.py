@@ -19,7 +19,6 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from . import arkit
 from .errors import ArmocapError
@@ -87,7 +86,7 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
     options.check()
     warnings = list(take.warnings)
     names, parents = take.names, take.parents
-    keep = _joint_subset(take, options.joints, warnings)
+    keep = joint_subset(take, options.joints, warnings)
     kept_parents = parents[keep]
 
     valid_frame = take.tracked.copy()
@@ -117,13 +116,13 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
     root_pos = np.empty((n_frames, 3))
     first_valid = hold[np.argmax(valid_kept, axis=0), np.arange(n_keep)][None]
     anchor_first = take.anchors[anchor_idx[np.argmax(valid_kept, axis=0)]]
-    q_ref, _, _ = _bvh_rotations(take, keep, kp_local, q_neutral, first_valid, anchor_first[:1])
+    q_ref, _, _ = bvh_rotations(take, keep, kp_local, q_neutral, first_valid, anchor_first[:1])
     cos_tol = np.cos(UNTRACKED_TOLERANCE_RAD / 2)
 
     def convert_chunk(f0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         rows = slice(f0, f0 + _CHUNK)
         anchors = take.anchors[anchor_idx[rows]]
-        q, t_loc, lengths = _bvh_rotations(take, keep, kp_local, q_neutral, hold[rows], anchors)
+        q, t_loc, lengths = bvh_rotations(take, keep, kp_local, q_neutral, hold[rows], anchors)
         rotations[rows] = q
         root_pos[rows] = anchors[:, :3, 3] + np.einsum("fij,fj->fi", anchors[:, :3, :3], t_loc[:, 0])
         # Q_j is the local rotation conjugated by a constant: it moves exactly when L_j does
@@ -143,7 +142,7 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
     if len(keep) > 1:
         step = max(1, n_frames // 4096)  # ARKit's bones are rigid to micrometres: a sample suffices
         sample = np.arange(0, n_frames, step)
-        _, t_sample, _ = _bvh_rotations(take, keep, kp_local, q_neutral, hold[sample], take.anchors[anchor_idx[sample]],
+        _, t_sample, _ = bvh_rotations(take, keep, kp_local, q_neutral, hold[sample], take.anchors[anchor_idx[sample]],
                                         with_bones=True)
         offsets[1:] = quat_apply(q_neutral[kp_local], _bone_median(t_sample[:, 1:], valid_kept[sample, 1:]))
         spread = float(np.max(np.max([p[2] for p in parts], 0) - np.min([p[1] for p in parts], 0)))
@@ -160,11 +159,11 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
 
     floor_shift = 0.0
     if options.floor == "auto":
-        floor_shift = -_lowest_foot(take, valid_frame)
+        floor_shift = -lowest_foot(take, valid_frame)
         root_pos[:, 1] += floor_shift
 
     gaps = lost_gaps(take.tracked, take.times)
-    skeleton = _output_skeleton(take, keep, offsets)
+    skeleton = output_skeleton(take, keep, offsets)
     translations = np.broadcast_to(skeleton.offsets, (take.n_frames, len(keep), 3)).copy()
     translations[:, 0] = root_pos
     motion = Motion(skeleton, take.fps, rotations, translations)
@@ -190,17 +189,31 @@ def place_root(root_q: np.ndarray, root_pos: np.ndarray, mode: str, first: int =
     "in-place" as start without horizontal translation."""
     if mode not in ("start", "in-place"):
         return root_q, root_pos
-    forward = Rotation.from_quat(root_q[first]).apply([0.0, 0.0, 1.0])
-    heading = Rotation.from_euler("y", np.arctan2(forward[0], forward[2]))
-    start = root_pos[first] * [1.0, 0.0, 1.0]
-    root_pos = heading.inv().apply(root_pos - start)
-    root_q = quat_multiply(heading.inv().as_quat(), root_q)
+    return apply_root_origin(root_q, root_pos, root_origin(root_q[first], root_pos[first]), mode)
+
+
+def root_origin(root_q: np.ndarray, root_pos: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The origin a root pose defines: (4,) the inverse of its heading (a turn about +Y)
+    and (3,) its horizontal position (metres, y = 0), from a (4,) rotation and (3,)
+    position in the world."""
+    forward = quat_apply(np.asarray(root_q, float), np.array([0.0, 0.0, 1.0]))
+    half = -0.5 * np.arctan2(forward[0], forward[2])
+    return np.array([0.0, np.sin(half), 0.0, np.cos(half)]), np.asarray(root_pos, float) * [1.0, 0.0, 1.0]
+
+
+def apply_root_origin(root_q: np.ndarray, root_pos: np.ndarray, origin: tuple[np.ndarray, np.ndarray],
+                      mode: str = "start") -> tuple[np.ndarray, np.ndarray]:
+    """Root rotations (..., 4) and positions (..., 3) relative to ``origin`` (see
+    ``root_origin``); ``mode="in-place"`` also drops the horizontal travel."""
+    heading_inv, start = origin
+    root_pos = quat_apply(heading_inv, root_pos - start)
+    root_q = quat_multiply(heading_inv, root_q)
     if mode == "in-place":
-        root_pos[:, [0, 2]] = 0.0
+        root_pos[..., [0, 2]] = 0.0
     return root_q, root_pos
 
 
-def _bvh_rotations(take: Take, keep: np.ndarray, kp_local: np.ndarray, q_neutral: np.ndarray,
+def bvh_rotations(take: Take, keep: np.ndarray, kp_local: np.ndarray, q_neutral: np.ndarray,
                    hold: np.ndarray, anchors: np.ndarray, with_bones: bool = False
                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """BVH local rotations of the kept joints, joint k taken at frame ``hold[i, k]``.
@@ -273,7 +286,7 @@ def _bone_median(t_local: np.ndarray, valid: np.ndarray, samples: int = 4096) ->
     return np.where(np.isnan(med), x[0], med)
 
 
-def _lowest_foot(take: Take, valid_frame: np.ndarray) -> float:
+def lowest_foot(take: Take, valid_frame: np.ndarray) -> float:
     """The lowest world height of the foot and toe joints (of every joint when the
     skeleton has no ARKit foot names) over the tracked frames, metres."""
     feet = [take.names.index(n) for n in arkit.FOOT_JOINTS if n in take.names] or list(range(take.n_joints))
@@ -292,7 +305,7 @@ def _lowest_foot(take: Take, valid_frame: np.ndarray) -> float:
     return lowest
 
 
-def _joint_subset(take: Take, joints: str, warnings: list[str]) -> np.ndarray:
+def joint_subset(take: Take, joints: str, warnings: list[str]) -> np.ndarray:
     if joints == "all":
         return np.arange(take.n_joints)
     missing = [n for n in arkit.BODY_JOINTS if n not in take.names]
@@ -302,7 +315,7 @@ def _joint_subset(take: Take, joints: str, warnings: list[str]) -> np.ndarray:
     return np.array(sorted(take.names.index(n) for n in arkit.BODY_JOINTS))
 
 
-def _output_skeleton(take: Take, keep: np.ndarray, offsets: np.ndarray) -> Skeleton:
+def output_skeleton(take: Take, keep: np.ndarray, offsets: np.ndarray) -> Skeleton:
     """The output skeleton, with End Sites on its leaves: at the dropped child named in
     arkit.BODY_END_SITES, above the head, or along the last bone."""
     neutral = take.neutral_model()

@@ -27,6 +27,7 @@ PRIOR_LIMBS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("arm",
 ATYPICAL_SD = np.radians(20.0)
 ATYPICAL_FLOOR = 1e-2  # a density floor: the prior's cost stays bounded
 ATYPICAL_WEIGHT = 0.1  # radians a frame per unit of negative log density
+MIN_CAMERA_DISTANCE_M = 1.0  # ARKit needs the whole body in view: the phone stands metres away
 DEPTH_LIMBS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("arm", "forearm", "upLeg", "leg"))
 
 

@@ -2,7 +2,8 @@
 
 ``offline`` (default for files) looks at the whole take: zero-phase smoothing,
 paired-jump glitch detection, gap filling, foot locking. ``live`` works a frame at a
-time (what a streaming server needs): a causal glitch gate and the One Euro filter.
+time, as the live link serves it (``clean/live.py``: depth, a causal glitch gate and
+cascaded Kalman filters, with an optional fixed-lag delay).
 ``none`` changes nothing. Every stage has its own switch.
 """
 
@@ -18,9 +19,10 @@ from ..motion import Motion
 from ..take import Take
 from .detect import DetectParams, detect
 from .feet import FeetParams, lock_feet
-from .depth import resolve_depth
+from .depth import MIN_CAMERA_DISTANCE_M, resolve_depth
 from .fill import fill_positions, fill_rotations
-from .smooth import OneEuro, residual_noise_deg, smooth_positions_zero_phase, smooth_tangent, tangent_residual
+from .live import LiveParams, clean_live
+from .smooth import residual_noise_deg, smooth_positions_zero_phase, smooth_tangent, tangent_residual
 
 PRESETS = ("offline", "live", "none")
 
@@ -54,12 +56,16 @@ class CleanOptions:
     adapt_cutoffs: bool = True  # scale the cut-offs by each joint's measured noise
     detect_params: DetectParams = field(default_factory=DetectParams)
     feet_params: FeetParams = field(default_factory=FeetParams)
+    delay_frames: int = 0  # live: frames of look-ahead (latency) for a fixed-lag smoother
 
     def check(self) -> None:
         if self.preset not in PRESETS:
             raise ArmocapError(f"--preset must be one of {', '.join(PRESETS)}, not {self.preset!r}")
         if not (self.max_gap_s >= 0):
             raise ArmocapError("--max-gap must be zero or more seconds")
+        LiveParams(delay_frames=self.delay_frames).check()
+        if self.delay_frames and self.preset != "live":
+            raise ArmocapError("--delay-frames is for --preset live")
 
 
 def clean(motion: Motion, lost: np.ndarray | None = None, options: CleanOptions | None = None,
@@ -73,7 +79,7 @@ def clean(motion: Motion, lost: np.ndarray | None = None, options: CleanOptions 
     if o.preset == "none":
         return motion
     if o.preset == "live":
-        return clean_live(motion, lost)
+        return clean_live(motion, lost, LiveParams(delay_frames=o.delay_frames), camera)
     report: dict = {"preset": "offline"}
     q = motion.rotations.copy()
     tr = motion.translations.copy()
@@ -128,66 +134,12 @@ def clean(motion: Motion, lost: np.ndarray | None = None, options: CleanOptions 
     return out
 
 
-MIN_CAMERA_DISTANCE_M = 1.0  # ARKit needs the whole body in view: the phone stands metres away
-
-
 def camera_plausible(motion: Motion, camera: np.ndarray) -> bool:
     """Whether ``camera`` (3,) can be where the phone was: the performer's root is at
     least MIN_CAMERA_DISTANCE_M from it on most frames. A take whose world is not
     ARKit's (converted from studio mocap, say) has the performer at the origin."""
     distance = np.linalg.norm(motion.translations[:, 0] - np.asarray(camera, float), axis=-1)
     return bool(np.median(distance) >= MIN_CAMERA_DISTANCE_M)
-
-
-def clean_live(motion: Motion, lost: np.ndarray | None = None, gate_deg: float = 30.0, max_hold: int = 6) -> Motion:
-    """The live preset over a whole motion, a frame at a time (see ``LiveCleaner``)."""
-    cleaner = LiveCleaner(motion.fps, gate_deg, max_hold)
-    q = np.empty_like(motion.rotations)
-    root = np.empty((motion.n_frames, 3))
-    lost = np.zeros(motion.n_frames, bool) if lost is None else np.asarray(lost, bool)
-    for t in range(motion.n_frames):
-        q[t], root[t] = cleaner.step(motion.rotations[t], motion.translations[t, 0], bool(lost[t]))
-    tr = motion.translations.copy()
-    tr[:, 0] = root
-    out = Motion(motion.skeleton, motion.fps, q, tr, motion.position_channels, motion.rotation_order, dict(motion.info))
-    out.info["cleaning"] = {"preset": "live", "gated": cleaner.gated}
-    return out
-
-
-class LiveCleaner:
-    """Frame-by-frame cleaning for live use: a glitch gate, then the One Euro filter.
-
-    A joint whose rotation jumps more than ``gate_deg`` from the last output in one
-    frame is held for up to ``max_hold`` frames; if the new pose persists that long
-    it is accepted (it was real motion). Lost frames hold everything.
-    ``step(q (J, 4), root (3,), lost)`` returns the cleaned (q, root).
-    """
-
-    def __init__(self, fps: float, gate_deg: float = 30.0, max_hold: int = 6):
-        self.filter = OneEuro(fps)
-        self.gate = np.radians(gate_deg)
-        self.max_hold = max_hold
-        self.last_q = self.last_root = None
-        self.held = None
-        self.gated = 0
-
-    def step(self, q: np.ndarray, root: np.ndarray, lost: bool = False) -> tuple[np.ndarray, np.ndarray]:
-        q = np.asarray(q, dtype=np.float64)
-        root = np.asarray(root, dtype=np.float64)
-        if self.last_q is None:
-            self.held = np.zeros(len(q), int)
-        elif lost:
-            q, root = self.last_q.copy(), self.last_root.copy()
-        else:
-            d = np.abs(np.sum(q * self.last_q, axis=-1))
-            jump = 2 * np.arccos(np.clip(d, 0, 1)) > self.gate
-            hold = jump & (self.held < self.max_hold)
-            self.held = np.where(hold, self.held + 1, 0)
-            self.gated += int(hold.sum())
-            q = np.where(hold[:, None], self.last_q, q)
-        self.last_q, self.last_root = q.copy(), root.copy()
-        fq, fp = self.filter.step(q, root[None])
-        return fq, fp[0]
 
 
 def clean_take(take: Take, options: CleanOptions | None = None, convert: ConvertOptions | None = None) -> Motion:
@@ -197,6 +149,13 @@ def clean_take(take: Take, options: CleanOptions | None = None, convert: Convert
     which the depth test needs); the root mode and floor of ``convert`` are applied
     afterwards, with ``floor="auto"`` using the floor fitted to the planted feet."""
     convert = convert or ConvertOptions(root="world", floor="none", joints="all")
+    o = options or CleanOptions()
+    o.check()
+    if o.preset == "live":  # frame by frame exactly as the live link serves it
+        from ..live.pipeline import run_live
+
+        return run_live(take, "live", LiveParams(delay_frames=o.delay_frames), convert.joints, convert.root,
+                        convert.floor, convert.fps)
     world = ConvertOptions(root="world", floor="none", joints=convert.joints,
                            freeze_untracked=convert.freeze_untracked, fps=convert.fps)
     motion = take_to_motion(take, world)

@@ -180,43 +180,65 @@ def retarget(motion: Motion, rig: Rig | str) -> Motion:
     """``motion`` (on ARKit's skeleton, world-aligned rest frames) on the rig's skeleton.
 
     Returns a Motion whose zero rotations are the rig's rest pose."""
-    if isinstance(rig, str):
-        rig = load_rig(rig)
-    src = {n: k for k, n in enumerate(motion.skeleton.names)}
-    missing = sorted({s for s in rig.sources if s and s not in src})
-    if missing:
-        raise ArmocapError(f"the motion lacks joints the rig {rig.name} follows: {', '.join(missing[:4])}"
-                           " (convert with --joints body or all)")
-    world_q, _ = motion.world()
-    s_rest = motion.skeleton.rest_positions()
-    n_frames, n = motion.n_frames, len(rig.names)
-    children = [[c for c in range(n) if rig.parents[c] == j] for j in range(n)]
-    g = np.empty((n_frames, n, 4))
-    aligns = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
-    for t in range(n):
-        s = rig.sources[t]
-        if s is None:  # moves with its parent, in its rest relation to it
-            g[:, t] = g[:, rig.parents[t]] if rig.parents[t] >= 0 else [0.0, 0.0, 0.0, 1.0]
-            continue
-        kid = next((c for c in children[t] if rig.sources[c]), None)
-        if kid is not None:
-            u = rig.positions[kid] - rig.positions[t]  # the rig's rest bone
-            v = s_rest[src[rig.sources[kid]]] - s_rest[src[s]]  # the same bone in ARKit's T-pose
-            aligns[t] = quat_between(u, v)
-        elif rig.parents[t] >= 0:  # a leaf keeps its parent's alignment
-            aligns[t] = aligns[rig.parents[t]]
-        g[:, t] = quat_multiply(world_q[:, src[s]], aligns[t][None])
-    local = g.copy()
-    local[:, 1:] = quat_multiply(quat_inverse(g[:, rig.parents[1:]]), g[:, 1:])
-    sk = rig.skeleton()
-    translations = np.broadcast_to(sk.offsets, (n_frames, n, 3)).copy()
-    root_src = src[rig.sources[0]] if rig.sources[0] else 0
-    scale = _leg_length(rig.names, rig.parents, rig.positions, rig.sources) / _leg_length(
-        motion.skeleton.names, motion.skeleton.parents, s_rest, motion.skeleton.names)
-    translations[:, 0] = motion.positions()[:, root_src] * scale
+    rig_map = RigMap(rig, motion.skeleton)
+    world_q, positions = motion.world()
+    local, root = rig_map.apply(world_q, positions)
+    sk = rig_map.skeleton
+    translations = np.broadcast_to(sk.offsets, (motion.n_frames, len(sk.names), 3)).copy()
+    translations[:, 0] = root
     out = Motion(sk, motion.fps, local, translations, None, motion.rotation_order, dict(motion.info))
-    out.info["rig"] = {"name": rig.name, "rest": rig.rest, "root_scale": scale}
+    out.info["rig"] = {"name": rig_map.rig.name, "rest": rig_map.rig.rest, "root_scale": rig_map.scale}
     return out
+
+
+class RigMap:
+    """How a source skeleton (ARKit joint names, world-aligned rest frames) drives a
+    rig: each rig bone's source joint, the constant alignment of the rig's rest bone
+    onto the source's rest bone, and the root's scale (ratio of leg lengths). Built once,
+    applied to any number of frames (the live link applies it a frame at a time)."""
+
+    def __init__(self, rig: Rig | str, source: Skeleton):
+        rig = load_rig(rig) if isinstance(rig, str) else rig
+        src = {n: k for k, n in enumerate(source.names)}
+        missing = sorted({s for s in rig.sources if s and s not in src})
+        if missing:
+            raise ArmocapError(f"the motion lacks joints the rig {rig.name} follows: {', '.join(missing[:4])}"
+                               " (convert with --joints body or all)")
+        s_rest = source.rest_positions()
+        n = len(rig.names)
+        children = [[c for c in range(n) if rig.parents[c] == j] for j in range(n)]
+        aligns = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+        for t in range(n):
+            s = rig.sources[t]
+            if s is None:
+                continue
+            kid = next((c for c in children[t] if rig.sources[c]), None)
+            if kid is not None:
+                u = rig.positions[kid] - rig.positions[t]  # the rig's rest bone
+                v = s_rest[src[rig.sources[kid]]] - s_rest[src[s]]  # the same bone in ARKit's T-pose
+                aligns[t] = quat_between(u, v)
+            elif rig.parents[t] >= 0:  # a leaf keeps its parent's alignment
+                aligns[t] = aligns[rig.parents[t]]
+        self.rig, self.skeleton, self.aligns = rig, rig.skeleton(), aligns
+        self.sources = [src[s] if s else -1 for s in rig.sources]
+        self.root_source = src[rig.sources[0]] if rig.sources[0] else 0
+        self.scale = _leg_length(rig.names, rig.parents, rig.positions, rig.sources) / _leg_length(
+            source.names, source.parents, s_rest, source.names)
+
+    def apply(self, world_q: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Source world rotations (F, S, 4) and joint positions (F, S, 3) metres -> the
+        rig's local rotations (F, R, 4) (relative to its rest, world-aligned rest frames)
+        and its root's position (F, 3) metres (the source root's, scaled)."""
+        parents = self.rig.parents
+        g = np.empty(world_q.shape[:1] + (len(parents), 4))
+        for t, s in enumerate(self.sources):
+            if s < 0:  # moves with its parent, in its rest relation to it
+                g[:, t] = g[:, parents[t]] if parents[t] >= 0 else [0.0, 0.0, 0.0, 1.0]
+            else:
+                g[:, t] = quat_multiply(world_q[:, s], self.aligns[t][None])
+        local = g.copy()
+        local[:, 1:] = quat_multiply(quat_inverse(g[:, parents[1:]]), g[:, 1:])
+        return local, positions[:, self.root_source] * self.scale
 
 
 def _leg_length(names, parents, positions, sources) -> float:

@@ -1,0 +1,285 @@
+"""Cleaning a frame at a time, for the live link (and ``--preset live`` on files).
+
+Per frame, in this order:
+1. depth: a limb bone near the camera's ray whose capture jumped to its reflection in
+   depth (d' = d - 2 (d.v) v, v the ray) is reflected back when that keeps it closer
+   to where the bone was (the causal half of the offline depth stage);
+2. the glitch gate: a joint whose rotation steps further in one frame than a human
+   joint moves (``gate_deg``; the root's heading and position have their own gates)
+   opens a glitch; the joint's measurements are ignored until the capture jumps back
+   towards the pose it left, comes back within the gate of it, or ``max_glitch_s``
+   passes (then the new pose was real). Lost frames are ignored whole;
+3. a constant-velocity Kalman filter on each joint's rotation (on the rotation group:
+   prediction q exp(w dt), innovation log(q_pred^-1 z)) and on the root position, with
+   steady-state gains; a missing measurement is a prediction with the velocity damped.
+   With ``delay_frames`` N > 0 the output is frame t - N, smoothed by a fixed-lag
+   Rauch-Tung-Striebel pass over the N newer frames (the same steady-state model).
+
+``LiveCleaner.step(q (J, 4), root (3,), lost, camera (3,) or None)`` takes one frame
+(BVH-space local rotations in world-aligned rest frames, the root's world position in
+metres) and returns the cleaned frame N frames back, or None while the first N arrive;
+``flush()`` returns the last N at the end of a take.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ArmocapError
+from ..motion import Motion
+from ..skeleton import Skeleton, forward_kinematics
+from ..transforms import quat_angle, quat_apply, quat_between, quat_from_rotvec, quat_inverse, quat_multiply, \
+    quat_to_rotvec, unit
+from .depth import DEPTH_LIMBS, MIN_CAMERA_DISTANCE_M
+
+
+@dataclass
+class LiveParams:
+    """Settings of the live cleaner (angles in degrees, times in seconds, metres)."""
+
+    gate_deg: float = 25.0  # a joint stepping further in one frame opens a glitch (limbs reach ~19 deg/frame at 60 Hz)
+    root_gate_deg: float = 12.0  # the whole body turns far slower
+    root_gate_m: float = 0.07  # a root step further than this in one frame is a jump
+    max_glitch_s: float = 0.4  # a glitch lasting longer was real motion
+    depth_cos: float = 0.5  # a limb within acos(0.5) = 60 degrees of the camera's ray may be reflected
+    depth_prior_deg: float = 3.0  # what believing a reflection costs, as a step angle
+    rotation_noise_deg: float = 2.5  # measurement noise of a joint's rotation, per axis
+    rotation_accel: float = 2.0  # rad/s^2 per sqrt(Hz): how fast joints change speed (the process noise)
+    root_noise_m: float = 0.006
+    root_accel: float = 0.5  # m/s^2 per sqrt(Hz)
+    velocity_damping: float = 0.85  # per frame without a measurement
+    stages: int = 2  # Kalman filters in cascade: each rolls the noise off further, none lags a steady motion
+    delay_frames: int = 0
+
+    def check(self) -> None:
+        for name in ("gate_deg", "root_gate_deg", "root_gate_m", "max_glitch_s", "rotation_noise_deg",
+                     "rotation_accel", "root_noise_m", "root_accel"):
+            if not getattr(self, name) > 0:
+                raise ArmocapError(f"live cleaning: {name} must be positive, not {getattr(self, name)}")
+        if not 0 <= self.depth_cos < 1:
+            raise ArmocapError(f"live cleaning: depth_cos must be in [0, 1), not {self.depth_cos}")
+        if not 0 <= self.velocity_damping <= 1:
+            raise ArmocapError(f"live cleaning: velocity_damping must be in [0, 1], not {self.velocity_damping}")
+        if not (isinstance(self.delay_frames, int) and 0 <= self.delay_frames <= 60):
+            raise ArmocapError(f"--delay-frames must be a whole number from 0 to 60, not {self.delay_frames}")
+
+
+def steady_gains(dt: float, accel: float, noise: float) -> tuple[np.ndarray, np.ndarray]:
+    """Steady-state gains of a constant-velocity Kalman filter sampled every ``dt`` s,
+    white acceleration of spectral density ``accel``^2 and measurement noise sd
+    ``noise``: the filter gain K (2,) and the Rauch-Tung-Striebel smoother gain C (2, 2)."""
+    f = np.array([[1.0, dt], [0.0, 1.0]])
+    q = accel**2 * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
+    r = noise**2
+    p = np.eye(2) * r
+    for _ in range(2000):  # the Riccati recursion converges in a few hundred steps
+        pp = f @ p @ f.T + q
+        k = pp[:, 0] / (pp[0, 0] + r)
+        p_new = pp - np.outer(k, pp[0])
+        if np.allclose(p_new, p, rtol=1e-12, atol=0):
+            break
+        p = p_new
+    pp = f @ p @ f.T + q
+    return k, p @ f.T @ np.linalg.inv(pp)
+
+
+class LiveCleaner:
+    """Frame-by-frame cleaning (see the module doc) of a motion on ``skeleton``."""
+
+    def __init__(self, fps: float, skeleton: Skeleton, params: LiveParams | None = None):
+        self.p = params or LiveParams()
+        self.p.check()
+        self.dt = 1.0 / fps
+        self.skeleton = skeleton
+        names, parents = skeleton.names, skeleton.parents
+        n = len(names)
+        self.gate = np.full(n, np.radians(self.p.gate_deg))
+        self.gate[0] = np.radians(self.p.root_gate_deg)
+        self.max_glitch = max(1, int(round(self.p.max_glitch_s * fps)))
+        self.k_rot, self.c_rot = steady_gains(self.dt, self.p.rotation_accel, np.radians(self.p.rotation_noise_deg))
+        self.k_pos, self.c_pos = steady_gains(self.dt, self.p.root_accel, self.p.root_noise_m)
+        # the limbs the depth test looks at, parents first, each with the child its bone runs to
+        depth = np.zeros(n, int)
+        for k in range(1, n):
+            depth[k] = depth[parents[k]] + 1
+        self.limbs = [(j, int(np.flatnonzero(parents == j)[0])) for j in
+                      sorted((names.index(m) for m in DEPTH_LIMBS if m in names), key=lambda k: depth[k])
+                      if (parents == j).any()]
+        self.prior = np.radians(self.p.depth_prior_deg)
+        self.started = False
+        self.window: deque = deque()  # filtered states (q, w, root, v) of the last N frames
+        self.gated = 0  # joint-frames ignored by the gate
+        self.reflected = 0  # joint-frames reflected back in depth
+        self.glitch = np.zeros(n, bool)
+        self.frames = 0
+
+    # -- the stages -------------------------------------------------------------------
+
+    def _pose(self, q: np.ndarray, root: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(J, 4) world rotations and (J, 3) positions of one frame."""
+        trans = self.skeleton.offsets.copy()
+        trans[0] = root
+        world, pos = forward_kinematics(self.skeleton.parents, q[None], trans[None])
+        return world[0], pos[0]
+
+    def _depth(self, q: np.ndarray, root: np.ndarray, camera: np.ndarray | None) -> np.ndarray:
+        """``q`` with limbs reflected in depth taken back (see the module doc); notes
+        each limb's bone direction for the next frame."""
+        if not self.limbs:
+            return q
+        world, pos = self._pose(q, root)
+        for j, tip in self.limbs:
+            d = unit(pos[tip] - pos[j])
+            last = self.bone.get(j)
+            if camera is not None and last is not None and np.linalg.norm(root - camera) >= MIN_CAMERA_DISTANCE_M:
+                v = unit(pos[j] - camera)
+                along = float(d @ v)
+                back = d - 2 * along * v
+                if abs(along) > self.p.depth_cos and \
+                        np.arccos(np.clip(back @ last, -1, 1)) + self.prior < np.arccos(np.clip(d @ last, -1, 1)):
+                    gp = world[self.skeleton.parents[j]]
+                    q = q.copy()
+                    q[j] = quat_multiply(quat_multiply(quat_inverse(gp), quat_multiply(quat_between(d, back), gp)), q[j])
+                    world, pos = self._pose(q, root)  # the subtree moved: the limbs below see it
+                    d = back
+                    self.reflected += 1
+            self.bone[j] = d
+        return q
+
+    def _gate(self, q: np.ndarray, root: np.ndarray) -> tuple[np.ndarray, bool]:
+        """(J,) joints whose measurement to ignore, and whether to ignore the root's position."""
+        step = quat_angle(q, self.last_raw)
+        away = quat_angle(q, self.held)
+        jumped = step > self.gate
+        # a glitch ends when the capture jumps back towards the pose it left, comes back
+        # within the gate of it, or has lasted too long to be a misdetection
+        back = jumped & (away < quat_angle(self.last_raw, self.held))
+        ends = self.glitch & (back | (away <= self.gate) | (self.glitch_frames >= self.max_glitch))
+        starts = ~self.glitch & jumped
+        self.glitch = (self.glitch & ~ends) | starts
+        self.glitch_frames = np.where(self.glitch, self.glitch_frames + 1, 0)
+        self.held = np.where(self.glitch[:, None], self.held, q)
+        root_step = float(np.linalg.norm(root - self.last_root))
+        root_away = float(np.linalg.norm(root - self.held_root))
+        root_jumped = root_step > self.p.root_gate_m
+        if self.root_glitch:
+            if (root_jumped and root_away < np.linalg.norm(self.last_root - self.held_root)) or \
+                    root_away <= self.p.root_gate_m or self.root_glitch_frames >= self.max_glitch:
+                self.root_glitch = False
+        elif root_jumped:
+            self.root_glitch = True
+        self.root_glitch_frames = self.root_glitch_frames + 1 if self.root_glitch else 0
+        if not self.root_glitch:
+            self.held_root = root
+        self.last_raw, self.last_root = q, root
+        return self.glitch.copy(), self.root_glitch or bool(self.glitch[0])
+
+    def _filter(self, q: np.ndarray, root: np.ndarray, skip: np.ndarray, skip_root: bool) -> None:
+        """One step of the cascade of Kalman filters (the first takes the measurement,
+        each next one the output of the one before); appends the last one's state to
+        the window."""
+        dt, damping = self.dt, self.p.velocity_damping
+        use = ~skip[:, None]
+        for stage in self.stages:
+            sq, sw, sr, sv = stage
+            qp = quat_multiply(sq, quat_from_rotvec(sw * dt))
+            e = quat_to_rotvec(quat_multiply(quat_inverse(qp), q))
+            sq = quat_multiply(qp, quat_from_rotvec(np.where(use, self.k_rot[0] * e, 0.0)))
+            sw = np.where(use, sw + self.k_rot[1] * e, sw * damping)
+            rp = sr + sv * dt
+            if skip_root:
+                sr, sv = rp, sv * damping
+            else:
+                e_r = root - rp
+                sr, sv = rp + self.k_pos[0] * e_r, sv + self.k_pos[1] * e_r
+            stage[:] = [sq, sw, sr, sv]
+            q, root = sq, sr
+        self.window.append(tuple(self.stages[-1]))
+
+    def _smoothed(self) -> tuple[np.ndarray, np.ndarray]:
+        """The oldest frame of the window, smoothed by a backward pass over the rest."""
+        states = list(self.window)
+        qs, ws, rs, vs = states[-1]
+        dt = self.dt
+        c, cp = self.c_rot, self.c_pos
+        for qf, wf, rf, vf in reversed(states[:-1]):
+            d_rot = quat_to_rotvec(quat_multiply(quat_inverse(quat_multiply(qf, quat_from_rotvec(wf * dt))), qs))
+            d_w = ws - wf
+            qs = quat_multiply(qf, quat_from_rotvec(c[0, 0] * d_rot + c[0, 1] * d_w))
+            ws = wf + c[1, 0] * d_rot + c[1, 1] * d_w
+            d_r, d_v = rs - (rf + vf * dt), vs - vf
+            rs, vs = rf + cp[0, 0] * d_r + cp[0, 1] * d_v, vf + cp[1, 0] * d_r + cp[1, 1] * d_v
+        return qs, rs
+
+    # -- the interface ----------------------------------------------------------------
+
+    def step(self, q: np.ndarray, root: np.ndarray, lost: bool = False, camera: np.ndarray | None = None
+             ) -> tuple[np.ndarray, np.ndarray] | None:
+        """Take frame t: ``q`` (J, 4) local rotations, ``root`` (3,) world position
+        (metres), ``lost`` (no tracking: ignored), ``camera`` (3,) the phone's position
+        in the same world (enables the depth test). Returns the cleaned (q (J, 4),
+        root (3,)) of frame t - delay_frames, or None while the first ones arrive."""
+        q = np.asarray(q, dtype=np.float64)
+        root = np.asarray(root, dtype=np.float64)
+        self.frames += 1
+        if not self.started:
+            if lost:
+                return None
+            self.started = True
+            self.stages = [[q.copy(), np.zeros((len(q), 3)), root.copy(), np.zeros(3)] for _ in range(self.p.stages)]
+            self.last_raw, self.held, self.last_root, self.held_root = q, q, root, root
+            self.glitch_frames = np.zeros(len(q), int)
+            self.root_glitch, self.root_glitch_frames = False, 0
+            self.bone = {}
+            self._depth(q, root, None)
+            self.window.append(tuple(self.stages[-1]))
+        else:
+            if lost:
+                skip, skip_root = np.ones(len(q), bool), True
+            else:
+                q = self._depth(q, root, None if camera is None else np.asarray(camera, float))
+                skip, skip_root = self._gate(q, root)
+                self.gated += int(skip.sum())
+            self._filter(q, root, skip, skip_root)
+        if len(self.window) <= self.p.delay_frames:
+            return None
+        out = self._smoothed()
+        self.window.popleft()
+        return out
+
+    def flush(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The frames still held back by the delay, smoothed with what there is."""
+        out = []
+        while self.window:
+            out.append(self._smoothed())
+            self.window.popleft()
+        return out
+
+
+def clean_live(motion: Motion, lost: np.ndarray | None = None, params: LiveParams | None = None,
+               camera: np.ndarray | None = None) -> Motion:
+    """The live cleaner run over a whole motion, a frame at a time, exactly as the live
+    link runs it. ``lost`` (F,) frames without tracking; ``camera`` (3,) the phone's
+    position in the motion's world. Frames before the first tracked one repeat it."""
+    cleaner = LiveCleaner(motion.fps, motion.skeleton, params)
+    lost = np.zeros(motion.n_frames, bool) if lost is None else np.asarray(lost, bool)
+    outs = []
+    for t in range(motion.n_frames):
+        out = cleaner.step(motion.rotations[t], motion.translations[t, 0], bool(lost[t]), camera)
+        if out is not None:
+            outs.append(out)
+    outs += cleaner.flush()
+    if not outs:
+        raise ArmocapError("the take has no tracked frame")
+    missing = motion.n_frames - len(outs)
+    outs = [outs[0]] * missing + outs
+    tr = motion.translations.copy()
+    tr[:, 0] = [r for _, r in outs]
+    result = Motion(motion.skeleton, motion.fps, np.array([q for q, _ in outs]), tr, motion.position_channels,
+                    motion.rotation_order, dict(motion.info))
+    result.info["cleaning"] = {"preset": "live", "delay_frames": cleaner.p.delay_frames, "gated": cleaner.gated,
+                               "depth_reflected": cleaner.reflected}
+    return result

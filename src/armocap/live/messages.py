@@ -1,0 +1,45 @@
+"""What the live protocols carry, decoded: a skeleton header and frames.
+
+Both are plain values the server hands on: the header becomes a take's header (and the
+first line of the recording), a frame one row of a take.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class LiveHeader:
+    """names (J,), parents (J,) (-1 root), neutral_local (J, 4, 4) row-major metres (the
+    T-pose relative to each parent), nominal fps, space of the frames' transforms
+    ("local" or "model"), source facts (device, app), the protocol's name."""
+
+    names: list[str]
+    parents: np.ndarray
+    neutral_local: np.ndarray
+    fps: float
+    space: str
+    source: dict = field(default_factory=dict)
+    protocol: str = ""
+
+
+@dataclass
+class LiveFrame:
+    """One body frame: t seconds (the phone's clock), anchor (4, 4) world transform of
+    the root, transforms (J, 4, 4) in the header's space, tracked, per-joint tracked
+    flags (J,) or None, estimatedScaleFactor, sequence number (None: the protocol has
+    none), camera (4, 4) world transform or None, extras the recording keeps as they
+    came (tyrax's Vision keys, intrinsics, tracking state)."""
+
+    t: float
+    anchor: np.ndarray
+    transforms: np.ndarray
+    tracked: bool = True
+    joint_tracked: np.ndarray | None = None
+    scale: float = 1.0
+    seq: int | None = None
+    camera: np.ndarray | None = None
+    extras: dict = field(default_factory=dict)

@@ -1,0 +1,241 @@
+"""A received frame -> the cleaned pose, a frame at a time (the live link's one path,
+and ``--preset live`` on files, so files measure exactly what is served).
+
+Per frame: the conversion of ``convert.take_to_motion`` (the same functions, on one
+frame: BVH-space local rotations in world-aligned rest frames, the root in ARKit's
+world), lost frames and untracked joints held at their last good value, the live
+cleaner (``clean.live``), then the root relative to the origin (the first tracked
+frame, or the last ``zero``), the floor at that frame's lowest foot, and the rig.
+
+>>> from armocap import sample_take
+>>> take = sample_take(seconds=1.0)
+>>> pipe = LivePipeline(header_of(take))
+>>> pose = pipe.step(frame_of(take, 0))
+>>> pose.q.shape, pose.root.shape
+((91, 4), (3,))
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..clean.live import LiveCleaner, LiveParams
+from ..convert import (apply_root_origin, bvh_rotations, joint_subset, lowest_foot, output_skeleton, root_origin)
+from ..errors import ArmocapError
+from ..motion import Motion
+from ..resample import resample
+from ..skeleton import Skeleton, forward_kinematics
+from ..take import Take
+from ..transforms import quat_apply, quat_from_matrix
+from .messages import LiveFrame, LiveHeader
+
+PRESETS = ("live", "none")
+
+
+@dataclass
+class LivePose:
+    """One output frame: t seconds (the phone's clock, of the frame shown: ``delay``
+    frames back), q (K, 4) cleaned local rotations and root (3,) metres (root relative
+    to the origin, floor at y = 0), raw_q / raw_root the same frame uncleaned, and
+    rig_q (R, 4) / rig_root (3,) on the rig when there is one."""
+
+    t: float
+    q: np.ndarray
+    root: np.ndarray
+    raw_q: np.ndarray
+    raw_root: np.ndarray
+    rig_q: np.ndarray | None = None
+    rig_root: np.ndarray | None = None
+
+
+def header_of(take: Take) -> LiveHeader:
+    """A take's skeleton as the live link's header."""
+    return LiveHeader(list(take.names), take.parents, take.neutral_local, take.fps, take.space, dict(take.source))
+
+
+def frame_of(take: Take, k: int) -> LiveFrame:
+    """Frame k of a take as a live frame."""
+    jt = None if take.joint_tracked is None else take.joint_tracked[k]
+    return LiveFrame(float(take.times[k]), take.anchors[k], take.transforms[k], bool(take.tracked[k]), jt,
+                     float(take.scale[k]))
+
+
+class LivePipeline:
+    """Frames of one performer in, cleaned poses out (see the module doc).
+
+    header: the skeleton; preset: "live" (the live cleaner) or "none"; params: the
+    cleaner's settings (delay_frames among them); rig: a preset name, rig file or None;
+    joints: "all" or "body" (as ConvertOptions); root: "start" (relative to the origin),
+    "world" or "in-place"; floor: "auto" (the origin frame's lowest foot at y = 0) or
+    "none"."""
+
+    def __init__(self, header: LiveHeader, preset: str = "live", params: LiveParams | None = None,
+                 rig: str | None = None, joints: str = "all", root: str = "start", floor: str = "auto"):
+        if preset not in PRESETS:
+            raise ArmocapError(f"--preset must be one of {', '.join(PRESETS)} for live use, not {preset!r}")
+        self.header, self.preset, self.params = header, preset, params or LiveParams()
+        self.params.check()
+        self.rig_spec, self.root_mode, self.floor_mode = rig, root, floor
+        self._proto = Take(list(header.names), header.parents, header.neutral_local, header.fps, np.zeros(1),
+                           np.eye(4)[None], np.broadcast_to(np.eye(4), (1, len(header.names), 4, 4)).copy(),
+                           header.space)
+        warnings: list[str] = []
+        self.keep = joint_subset(self._proto, joints, warnings)
+        self.warnings = warnings
+        self._set_neutral(header.neutral_local)
+        self.skeleton: Skeleton | None = None
+        self.rig_map = None
+        self.cleaner: LiveCleaner | None = None
+        self.origin = None
+        self.floor = 0.0
+        self._want_zero = self._want_calibrate = False
+        self.last_q = self.last_root = None
+        self.pending: list[tuple[float, np.ndarray, np.ndarray]] = []  # (t, raw q, raw root) awaiting the delay
+        self.frames = self.lost = 0
+
+    def _set_neutral(self, neutral_local: np.ndarray) -> None:
+        self._proto.neutral_local = neutral_local
+        neutral_model = self._proto.neutral_model()
+        self.q_neutral = quat_from_matrix(neutral_model[self.keep, :3, :3])
+        remap = -np.ones(len(self.header.names), np.int64)
+        remap[self.keep] = np.arange(len(self.keep))
+        self.kp_local = remap[self.header.parents[self.keep][1:]]
+
+    def calibrate(self) -> None:
+        """Take the next tracked frame's pose as the rest pose for what follows."""
+        self._want_calibrate = True
+
+    def zero(self) -> None:
+        """Make the next tracked frame's position and heading the origin."""
+        self._want_zero = True
+
+    def _convert(self, frame: LiveFrame) -> tuple[np.ndarray, np.ndarray]:
+        """(K, 4) BVH-space local rotations and (3,) world root position of a frame."""
+        self._proto.transforms[0] = frame.transforms
+        self._proto.anchors = frame.anchor[None]
+        q, t_local, _ = bvh_rotations(self._proto, self.keep, self.kp_local, self.q_neutral,
+                                      np.zeros((1, len(self.keep)), np.int64), frame.anchor[None])
+        a = frame.anchor
+        return q[0], a[:3, 3] + a[:3, :3] @ t_local[0, 0]
+
+    def _start(self, frame: LiveFrame) -> None:
+        """The skeleton (bones of this frame), the cleaner and the rig."""
+        self._proto.transforms[0] = frame.transforms
+        self._proto.anchors = frame.anchor[None]
+        _, t_bones, _ = bvh_rotations(self._proto, self.keep, self.kp_local, self.q_neutral,
+                                      np.zeros((1, len(self.keep)), np.int64), frame.anchor[None], with_bones=True)
+        offsets = np.zeros((len(self.keep), 3))
+        offsets[1:] = quat_apply(self.q_neutral[self.kp_local], t_bones[0, 1:])
+        self.skeleton = output_skeleton(self._proto, self.keep, offsets)
+        if self.preset == "live":
+            self.cleaner = LiveCleaner(self.header.fps, self.skeleton, LiveParams(**vars(self.params)))
+        if self.rig_spec not in (None, "arkit"):
+            from ..rigs import RigMap
+
+            self.rig_map = RigMap(self.rig_spec, self.skeleton)
+
+    def step(self, frame: LiveFrame) -> LivePose | None:
+        """Take one frame; returns the pose to show (``delay_frames`` back), or None
+        while the pipeline waits for the first tracked frame or fills its delay."""
+        self.frames += 1
+        tracked = bool(frame.tracked) and np.isfinite(frame.anchor).all() and np.isfinite(frame.transforms).all()
+        if not tracked:
+            self.lost += 1
+            if self.last_q is None:
+                return None
+            q, root = self.last_q, self.last_root
+        else:
+            if self._want_calibrate:
+                self._calibrate_on(frame)
+            if self.skeleton is None:
+                self._start(frame)
+            q, root = self._convert(frame)
+            if frame.joint_tracked is not None and self.last_q is not None:
+                held = ~np.asarray(frame.joint_tracked, bool)[self.keep]
+                q = np.where(held[:, None], self.last_q, q)
+            if self.origin is None or self._want_zero:
+                self._zero_on(frame, q, root)
+        self.last_q, self.last_root = q, root
+        # without the phone's pose per frame: ARKit's world origin is where it started
+        camera = np.zeros(3) if frame.camera is None else frame.camera[:3, 3]
+        if self.cleaner is None:
+            out = (q, root)
+            self.pending.append((frame.t, q, root))
+        else:
+            self.pending.append((frame.t, q, root))
+            out = self.cleaner.step(q, root, not tracked, camera)
+            if out is None:
+                return None
+        t, raw_q, raw_root = self.pending.pop(0)
+        return self._pose(t, out[0], out[1], raw_q, raw_root)
+
+    def flush(self) -> list[LivePose]:
+        """The poses still held back by the delay (at the end of a take)."""
+        outs = self.cleaner.flush() if self.cleaner is not None else []
+        poses = []
+        for (q, root), (t, raw_q, raw_root) in zip(outs, self.pending):
+            poses.append(self._pose(t, q, root, raw_q, raw_root))
+        self.pending = []
+        return poses
+
+    def _pose(self, t, q, root, raw_q, raw_root) -> LivePose:
+        q, root = self._placed(q, root)
+        raw_q, raw_root = self._placed(raw_q, raw_root)
+        pose = LivePose(t, q, root, raw_q, raw_root)
+        if self.rig_map is not None:
+            trans = self.skeleton.offsets.copy()
+            trans[0] = root
+            world_q, pos = forward_kinematics(self.skeleton.parents, q[None], trans[None])
+            rig_q, rig_root = self.rig_map.apply(world_q, pos)
+            pose.rig_q, pose.rig_root = rig_q[0], rig_root[0]
+        return pose
+
+    def _placed(self, q: np.ndarray, root: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        q = q.copy()
+        if self.root_mode != "world":
+            q[0], root = apply_root_origin(q[0], root, self.origin, self.root_mode)
+        root = root + [0.0, self.floor, 0.0]
+        return q, root
+
+    def _zero_on(self, frame: LiveFrame, q: np.ndarray, root: np.ndarray) -> None:
+        self._want_zero = False
+        self.origin = root_origin(q[0], root)
+        if self.floor_mode == "auto":
+            self._proto.transforms[0] = frame.transforms
+            self._proto.anchors = frame.anchor[None]
+            self.floor = -lowest_foot(self._proto, np.ones(1, bool))
+
+    def _calibrate_on(self, frame: LiveFrame) -> None:
+        """This frame's pose becomes the rest pose: its local transforms are the new
+        neutral ones (the skeleton, cleaner and rig are rebuilt on it)."""
+        self._want_calibrate = False
+        self._proto.transforms[0] = frame.transforms
+        local = self._proto.local_transforms()[0]
+        self._set_neutral(local)
+        self.skeleton, self.last_q, self.last_root = None, None, None
+
+
+def run_live(take: Take, preset: str = "live", params: LiveParams | None = None, joints: str = "all",
+             root: str = "start", floor: str = "auto", fps: float | None = None) -> Motion:
+    """The live pipeline over a whole take, frame by frame as served, resampled onto
+    the take's nominal rate (or ``fps``): what ``--preset live`` does to a file."""
+    pipe = LivePipeline(header_of(take), preset, params, None, joints, root, floor)
+    poses = [p for k in range(take.n_frames) if (p := pipe.step(frame_of(take, k))) is not None]
+    poses += pipe.flush()
+    if not poses:
+        raise ArmocapError("the take has no tracked frame")
+    times = np.array([p.t for p in poses])
+    sk = pipe.skeleton
+    translations = np.broadcast_to(sk.offsets, (len(poses), sk.n_joints, 3)).copy()
+    translations[:, 0] = [p.root for p in poses]
+    motion = Motion(sk, take.fps, np.array([p.q for p in poses]), translations)
+    motion = resample(motion, times, fps or take.fps)
+    cleaner = pipe.cleaner
+    motion.info = {"warnings": list(take.warnings) + pipe.warnings, "source_frames": take.n_frames,
+                   "lost_frames": pipe.lost, "floor_shift_m": pipe.floor,
+                   "cleaning": {"preset": preset, "delay_frames": pipe.params.delay_frames,
+                                "gated": cleaner.gated if cleaner else 0,
+                                "depth_reflected": cleaner.reflected if cleaner else 0}}
+    return motion

@@ -1,0 +1,123 @@
+"""armocap's own live protocol, version 1 (docs/live-protocol.md), both ways.
+
+The framing is tyrax-mocap's (``wire``). Messages:
+
+- ``hello {t, proto: "armocap", version: 1, code, client, fps, joints[], parents[],
+  device: {...}}``, trailer: J x 16 float32 neutral local transforms (column-major,
+  neutralBodySkeleton3D.jointLocalTransforms) - the take header;
+- ``frame {t, seq, ts, tracked, scale, state, reason}``, fixed trailer of
+  ``frame_size(J)`` bytes: the anchor (16 f32), the camera (16 f32, all zero when
+  unknown), the camera's intrinsics (9 f32, column-major, all zero when unknown), J joint model transforms (16 f32 each, column-major),
+  then J bytes of per-joint tracked flags (0 or 1) and zero padding to a multiple of 4;
+- ``cmd {cmd: calibrate | zero}``, ``bye {reason}``.
+The server answers a hello with ``welcome {project, server, version}`` or ``deny {reason}``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import ArmocapError
+from ..skeleton import validate_tree
+from ..take import Take
+from ..transforms import from_column_major, to_column_major
+from .messages import LiveFrame, LiveHeader
+from .wire import ProtocolError, floats, number, pack
+
+PROTO = "armocap"
+VERSION = 1
+MAX_JOINTS = 256
+STATES = ("normal", "limited", "notAvailable")
+
+
+def is_hello(message: dict) -> bool:
+    return message.get("t") == "hello" and message.get("proto") == PROTO
+
+
+def frame_size(n_joints: int) -> int:
+    """Bytes of a frame's trailer for ``n_joints`` joints."""
+    return 4 * (16 + 16 + 9 + 16 * n_joints) + -(-n_joints // 4) * 4
+
+
+def decode_hello(message: dict, trailer: bytes) -> LiveHeader:
+    """A v1 ``hello`` -> the take header (model space)."""
+    if message.get("version") != VERSION:
+        raise ProtocolError(f"hello: protocol version {message.get('version')!r} (this server speaks {VERSION})")
+    names, parents = message.get("joints"), message.get("parents")
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise ProtocolError("hello: 'joints' must be a list of names")
+    if not isinstance(parents, list) or len(parents) != len(names) or not all(
+            isinstance(p, int) and not isinstance(p, bool) for p in parents):
+        raise ProtocolError("hello: 'parents' must be one integer per joint")
+    n = len(names)
+    if not 0 < n <= MAX_JOINTS:
+        raise ProtocolError(f"hello: {n} joints (1 to {MAX_JOINTS} allowed)")
+    try:
+        validate_tree(names, np.array(parents), "hello")
+    except ArmocapError as e:
+        raise ProtocolError(str(e)) from None
+    neutral = floats(trailer, 16 * n, "hello").reshape(n, 16)
+    if not np.isfinite(neutral).all():
+        raise ProtocolError("hello: the neutral transforms must be finite")
+    fps = number(message, "fps", 60.0)
+    if not 0 < fps <= 1000:
+        raise ProtocolError(f"hello: fps {fps} out of range")
+    device = message.get("device") if isinstance(message.get("device"), dict) else {}
+    source = {"app": message.get("client", ""), "live_protocol": f"{PROTO}/{VERSION}",
+              **{k: v for k, v in device.items() if isinstance(v, (str, int, float, bool))}}
+    return LiveHeader(list(names), np.array(parents, np.int64), from_column_major(neutral), fps, "model", source, "armocap")
+
+
+def decode_frame(message: dict, trailer: bytes, header: LiveHeader) -> LiveFrame:
+    """A v1 ``frame`` -> a frame; the trailer must be exactly ``frame_size(J)`` bytes."""
+    n = len(header.names)
+    if len(trailer) != frame_size(n):
+        raise ProtocolError(f"frame: trailer of {len(trailer)} bytes, {frame_size(n)} expected for {n} joints")
+    values = floats(trailer, 41 + 16 * n, "frame")
+    if not np.isfinite(values).all():
+        raise ProtocolError("frame: non-finite numbers in the trailer")
+    flags = np.frombuffer(trailer, np.uint8, n, 4 * (41 + 16 * n))
+    if (flags > 1).any():
+        raise ProtocolError("frame: tracked flags must be 0 or 1")
+    seq = message.get("seq")
+    if isinstance(seq, bool) or not isinstance(seq, int) or seq < 0:
+        raise ProtocolError("frame: 'seq' must be a non-negative integer")
+    tracked = message.get("tracked", True)
+    if not isinstance(tracked, bool):
+        raise ProtocolError("frame: 'tracked' must be true or false")
+    camera = from_column_major(values[16:32])
+    extras: dict = {}
+    if values[32:41].any():  # all zero: unknown
+        extras["intrinsics"] = values[32:41].tolist()
+    for key in ("state", "reason"):
+        if isinstance(message.get(key), str):
+            extras[key] = message[key][:64]
+    return LiveFrame(number(message, "ts"), from_column_major(values[:16]),
+                     from_column_major(values[41:].reshape(n, 16)), tracked, flags.astype(bool),
+                     number(message, "scale", 1.0), seq, camera if camera.any() else None, extras)
+
+
+def encode_hello(take: Take, code: str, client: str = "armocap stream") -> bytes:
+    """The take's header as a v1 ``hello``."""
+    device = {k: v for k, v in take.source.items() if isinstance(v, (str, int, float, bool))}
+    return pack({"t": "hello", "proto": PROTO, "version": VERSION, "code": code, "client": client, "fps": take.fps,
+                 "joints": list(take.names), "parents": [int(p) for p in take.parents], "device": device},
+                to_column_major(take.neutral_local).astype("<f4").tobytes())
+
+
+def encode_frames(take: Take, camera: np.ndarray | None = None):
+    """One v1 ``frame`` message per frame of the take, as bytes; ``camera`` (F, 4, 4)
+    the phone's world transform per frame (default: all zero, unknown; intrinsics are
+    sent as unknown too)."""
+    n = take.n_joints
+    model = to_column_major(take.model_transforms()).astype("<f4")
+    anchors = to_column_major(take.anchors).astype("<f4")
+    cams = np.zeros((take.n_frames, 16), "<f4") if camera is None else to_column_major(camera).astype("<f4")
+    intrinsics = np.zeros(9, "<f4")
+    jt = np.ones((take.n_frames, n), bool) if take.joint_tracked is None else take.joint_tracked
+    pad = bytes(frame_size(n) - 4 * (41 + 16 * n) - n)
+    for k in range(take.n_frames):
+        trailer = (anchors[k].tobytes() + cams[k].tobytes() + intrinsics.tobytes() + model[k].tobytes()
+                   + jt[k].astype(np.uint8).tobytes() + pad)
+        yield pack({"t": "frame", "seq": k, "ts": float(take.times[k]), "tracked": bool(take.tracked[k]),
+                    "scale": float(take.scale[k]), "state": "normal"}, trailer)
