@@ -72,8 +72,10 @@ def cli() -> None:
               help="Target rig: arkit, mixamo, unity-humanoid, ue5-mannequin, smpl, or a rig file (.json, .bvh).")
 @click.option("--preset", type=click.Choice(["offline", "live", "none"]), default="offline", show_default=True,
               help="With --clean: the cleaning preset.")
+@click.option("--delay-frames", type=int, default=0, show_default=True,
+              help="With --clean --preset live: frames of look-ahead for the fixed-lag smoother.")
 def convert(input, output, sample, root, floor, units, rotation_order, joints, freeze_untracked, fps, input_units, as_json,
-            do_clean, rig, preset):
+            do_clean, rig, preset, delay_frames):
     """Convert INPUT (a take or a BVH) to OUTPUT, and print a short summary."""
     if sample == (input is not None):
         raise ArmocapError("give either INPUT or --sample")
@@ -82,7 +84,8 @@ def convert(input, output, sample, root, floor, units, rotation_order, joints, f
     if do_clean:
         from .clean.pipeline import CleanOptions
 
-        summary = api.clean_file(source, output, CleanOptions(preset=preset), options, rotation_order, units,
+        summary = api.clean_file(source, output, CleanOptions(preset=preset, delay_frames=delay_frames), options,
+                                 rotation_order, units,
                                  _units(input_units), progress=_progress_bar("writing"), rig=rig)
     else:
         summary = api.convert_file(source, output, options, rotation_order=rotation_order, units=units,
@@ -110,13 +113,15 @@ def convert(input, output, sample, root, floor, units, rotation_order, joints, f
 @click.option("--fps", type=float, default=None)
 @click.option("--input-units", default=None, help="Unit of an input BVH [default: guessed].")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
+@click.option("--delay-frames", type=int, default=0, show_default=True,
+              help="With --preset live: frames of look-ahead (latency) for the fixed-lag smoother.")
 def clean(input, output, preset, no_detect, no_fill, no_smooth, no_feet, max_gap, root, floor, units, rotation_order,
-          joints, fps, input_units, as_json):
+          joints, fps, input_units, as_json, delay_frames):
     """Clean a take or BVH: reject misdetections, fill gaps, smooth, plant the feet."""
     from .clean.pipeline import CleanOptions
 
     co = CleanOptions(preset=preset, detect=not no_detect, fill=not no_fill, smooth=not no_smooth, feet=not no_feet,
-                      max_gap_s=max_gap)
+                      max_gap_s=max_gap, delay_frames=delay_frames)
     options = ConvertOptions(root=root, floor=floor, joints=joints, fps=fps)
     summary = api.clean_file(input, output, co, options, rotation_order, units, _units(input_units),
                              progress=_progress_bar("writing"))
@@ -237,6 +242,54 @@ def report(input, output, reference, cleaned, png, input_units):
         for name, m in s["metrics"].items():
             click.echo(f"{name}: MPJPE {m['mpjpe_mm']:.1f} mm, MPJAE {m['mpjae_deg']:.1f} deg, jitter {m['jitter']:.0f} m/s^3")
     click.echo(f"wrote {output}" + (f" and {len(s['png'])} PNG files in {png}" if png else ""))
+
+
+@cli.command("serve")
+@click.option("--port", type=int, default=7798, show_default=True, help="The port the phone and the monitor page use.")
+@click.option("--bind", default="0.0.0.0", show_default=True, help="The address to listen on (0.0.0.0: every interface).")
+@click.option("--vmc", "vmc", multiple=True, default=["127.0.0.1:39539"], show_default=True,
+              help="A VMC receiver HOST:PORT (VSeeFace, Warudo, VMC4B, EVMC4U, VMC4UE); repeat for several.")
+@click.option("--no-vmc", is_flag=True, help="Send no VMC.")
+@click.option("--no-bundle", is_flag=True, help="One VMC message per datagram (for receivers that cannot read bundles).")
+@click.option("--record", "record", default=None, help="Record every connection's raw frames into this folder (.take.jsonl).")
+@click.option("--preset", type=click.Choice(["live", "none"]), default="live", show_default=True, help="Live cleaning.")
+@click.option("--delay-frames", type=int, default=0, show_default=True,
+              help="Frames of look-ahead for smoother output (each costs one frame of latency).")
+@click.option("--rig", default="unity-humanoid", show_default=True, help="The VMC bone map: a rig preset or rig file.")
+@click.option("--code", default=None, help="The six-digit pairing code [default: a random one].")
+@click.option("--performers", type=int, default=1, show_default=True, help="How many phones may stream at once.")
+def serve_cmd(port, bind, vmc, no_vmc, no_bundle, record, preset, delay_frames, rig, code, performers):
+    """Take a phone's live stream (tyrax-mocap or armocap's recorder), clean it and drive VMC tools."""
+    from .live.server import ServeOptions, serve_forever
+    from .live.vmc import parse_target
+
+    targets = [] if no_vmc else [parse_target(v) for v in vmc]
+    options = ServeOptions(port=port, bind=bind, vmc=targets, vmc_bundle=not no_bundle, record=record, preset=preset,
+                           delay_frames=delay_frames, rig=rig, code=code, performers=performers)
+    serve_forever(options, echo=lambda line: click.echo(line))
+
+
+@cli.command("stream")
+@click.argument("take")
+@click.option("--to", "to", required=True, help="The server's HOST:PORT (as armocap serve prints it).")
+@click.option("--code", required=True, help="The pairing code the server prints.")
+@click.option("--protocol", type=click.Choice(["armocap", "tyrax"]), default="armocap", show_default=True)
+@click.option("--speed", type=float, default=1.0, show_default=True, help="Times real time.")
+@click.option("--loop", is_flag=True, help="Play the take over and over until Ctrl-C.")
+def stream_cmd(take, to, code, protocol, speed, loop):
+    """Play a take to a live server in real time, as a phone would."""
+    import asyncio
+
+    from .io.formats import load
+    from .live.stream import stream_take
+    from .take import Take
+
+    data = load(take)
+    if not isinstance(data, Take):
+        raise ArmocapError("stream plays takes (.take.json, .take.jsonl, .take.bin, .tmocap), not BVH", take)
+    to = to if ":" in to else f"{to}:7798"
+    result = asyncio.run(stream_take(data, to, code, protocol, speed, loops=10**9 if loop else 1))
+    click.echo(f"sent {result['frames']} frames in {result['seconds']:.1f} s to {to}")
 
 
 def _units(value: str | None):

@@ -23,6 +23,7 @@ metres) and returns the cleaned frame N frames back, or None while the first N a
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass
 
@@ -30,9 +31,9 @@ import numpy as np
 
 from ..errors import ArmocapError
 from ..motion import Motion
-from ..skeleton import Skeleton, forward_kinematics
-from ..transforms import quat_angle, quat_apply, quat_between, quat_from_rotvec, quat_inverse, quat_multiply, \
-    quat_to_rotvec, unit
+from ..skeleton import FrameFK, Skeleton
+from ..transforms import quat_angle, quat_between, quat_from_matrix, quat_from_rotvec, quat_inverse, \
+    quat_multiply, quat_to_rotvec, unit
 from .depth import DEPTH_LIMBS, MIN_CAMERA_DISTANCE_M
 
 
@@ -109,6 +110,7 @@ class LiveCleaner:
                       sorted((names.index(m) for m in DEPTH_LIMBS if m in names), key=lambda k: depth[k])
                       if (parents == j).any()]
         self.prior = np.radians(self.p.depth_prior_deg)
+        self.fk = FrameFK(parents, skeleton.offsets, [t for _, t in self.limbs])
         self.started = False
         self.window: deque = deque()  # filtered states (q, w, root, v) of the last N frames
         self.gated = 0  # joint-frames ignored by the gate
@@ -119,33 +121,39 @@ class LiveCleaner:
     # -- the stages -------------------------------------------------------------------
 
     def _pose(self, q: np.ndarray, root: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(J, 4) world rotations and (J, 3) positions of one frame."""
-        trans = self.skeleton.offsets.copy()
-        trans[0] = root
-        world, pos = forward_kinematics(self.skeleton.parents, q[None], trans[None])
-        return world[0], pos[0]
+        """(J, 3, 3) world rotation matrices and (J, 3) positions of one frame (the
+        limbs' chains only)."""
+        return self.fk(q, root)
 
     def _depth(self, q: np.ndarray, root: np.ndarray, camera: np.ndarray | None) -> np.ndarray:
         """``q`` with limbs reflected in depth taken back (see the module doc); notes
-        each limb's bone direction for the next frame."""
+        each limb's bone direction for the next frame. Plain floats: eight 3-vectors a
+        frame are cheaper in Python than in numpy calls."""
         if not self.limbs:
             return q
         world, pos = self._pose(q, root)
+        near = camera is not None and float(np.linalg.norm(root - camera)) >= MIN_CAMERA_DISTANCE_M
+        cam = camera.tolist() if near else None
+        pts = pos.tolist()
         for j, tip in self.limbs:
-            d = unit(pos[tip] - pos[j])
+            d = _unit3([pts[tip][i] - pts[j][i] for i in range(3)])
             last = self.bone.get(j)
-            if camera is not None and last is not None and np.linalg.norm(root - camera) >= MIN_CAMERA_DISTANCE_M:
-                v = unit(pos[j] - camera)
-                along = float(d @ v)
-                back = d - 2 * along * v
-                if abs(along) > self.p.depth_cos and \
-                        np.arccos(np.clip(back @ last, -1, 1)) + self.prior < np.arccos(np.clip(d @ last, -1, 1)):
-                    gp = world[self.skeleton.parents[j]]
-                    q = q.copy()
-                    q[j] = quat_multiply(quat_multiply(quat_inverse(gp), quat_multiply(quat_between(d, back), gp)), q[j])
-                    world, pos = self._pose(q, root)  # the subtree moved: the limbs below see it
-                    d = back
-                    self.reflected += 1
+            if cam is not None and last is not None:
+                v = _unit3([pts[j][i] - cam[i] for i in range(3)])
+                along = d[0] * v[0] + d[1] * v[1] + d[2] * v[2]
+                if abs(along) > self.p.depth_cos:
+                    back = [d[i] - 2 * along * v[i] for i in range(3)]
+                    cos_back = back[0] * last[0] + back[1] * last[1] + back[2] * last[2]
+                    cos_d = d[0] * last[0] + d[1] * last[1] + d[2] * last[2]
+                    if math.acos(max(-1.0, min(1.0, cos_back))) + self.prior < math.acos(max(-1.0, min(1.0, cos_d))):
+                        gp = quat_from_matrix(world[self.skeleton.parents[j]])
+                        q = q.copy()
+                        q[j] = quat_multiply(quat_multiply(quat_inverse(gp), quat_multiply(quat_between(d, back), gp)),
+                                             q[j])
+                        world, pos = self._pose(q, root)  # the subtree moved: the limbs below see it
+                        pts = pos.tolist()
+                        d = back
+                        self.reflected += 1
             self.bone[j] = d
         return q
 
@@ -283,3 +291,8 @@ def clean_live(motion: Motion, lost: np.ndarray | None = None, params: LiveParam
     result.info["cleaning"] = {"preset": "live", "delay_frames": cleaner.p.delay_frames, "gated": cleaner.gated,
                                "depth_reflected": cleaner.reflected}
     return result
+
+
+def _unit3(v: list[float]) -> list[float]:
+    n = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    return [v[0] / n, v[1] / n, v[2] / n] if n > 0 else v

@@ -233,17 +233,25 @@ def take_header(take: Take) -> dict:
     }
 
 
+def frame_object(t: float, anchor: np.ndarray, transforms: np.ndarray, space: str, tracked: bool = True,
+                 scale: float = 1.0, joint_tracked=None, **extra) -> dict:
+    """One frame of a take as its JSON object: ``anchor`` (4, 4) and ``transforms``
+    (J, 4, 4) row-major, written column-major; ``extra`` keys are kept as given (the
+    reader ignores keys it does not know)."""
+    fr = {"t": float(t), "anchor": np.round(to_column_major(anchor), _DIGITS).tolist(),
+          space: np.round(to_column_major(transforms), _DIGITS).tolist(), "tracked": bool(tracked),
+          "scale": float(scale)}
+    if joint_tracked is not None:
+        fr["joint_tracked"] = [bool(b) for b in joint_tracked]
+    fr.update(extra)
+    return fr
+
+
 def _frame_objects(take: Take):
-    key = take.space
-    anchors = np.round(to_column_major(take.anchors), _DIGITS).tolist()
-    joints = np.round(to_column_major(take.transforms), _DIGITS).tolist()
-    jt = take.joint_tracked.tolist() if take.joint_tracked is not None else None
+    jt = take.joint_tracked
     for k in range(take.n_frames):
-        fr = {"t": float(take.times[k]), "anchor": anchors[k], key: joints[k],
-              "tracked": bool(take.tracked[k]), "scale": float(take.scale[k])}
-        if jt is not None:
-            fr["joint_tracked"] = jt[k]
-        yield fr
+        yield frame_object(take.times[k], take.anchors[k], take.transforms[k], take.space, take.tracked[k],
+                           take.scale[k], None if jt is None else jt[k])
 
 
 def write_take_json(take: Take, path: str | os.PathLike) -> None:

@@ -26,7 +26,7 @@ from ..convert import (apply_root_origin, bvh_rotations, joint_subset, lowest_fo
 from ..errors import ArmocapError
 from ..motion import Motion
 from ..resample import resample
-from ..skeleton import Skeleton, forward_kinematics
+from ..skeleton import FrameFK, Skeleton
 from ..take import Take
 from ..transforms import quat_apply, quat_from_matrix
 from .messages import LiveFrame, LiveHeader
@@ -135,6 +135,8 @@ class LivePipeline:
             from ..rigs import RigMap
 
             self.rig_map = RigMap(self.rig_spec, self.skeleton)
+            self.rig_fk = FrameFK(self.skeleton.parents, self.skeleton.offsets,
+                                  [s for s in self.rig_map.sources if s >= 0] + [self.rig_map.root_source])
 
     def step(self, frame: LiveFrame) -> LivePose | None:
         """Take one frame; returns the pose to show (``delay_frames`` back), or None
@@ -185,10 +187,10 @@ class LivePipeline:
         raw_q, raw_root = self._placed(raw_q, raw_root)
         pose = LivePose(t, q, root, raw_q, raw_root)
         if self.rig_map is not None:
-            trans = self.skeleton.offsets.copy()
-            trans[0] = root
-            world_q, pos = forward_kinematics(self.skeleton.parents, q[None], trans[None])
-            rig_q, rig_root = self.rig_map.apply(world_q, pos)
+            rot, pos = self.rig_fk(q, root)
+            world_q = np.zeros((len(q), 4))
+            world_q[self.rig_fk.joints] = quat_from_matrix(rot[self.rig_fk.joints])
+            rig_q, rig_root = self.rig_map.apply(world_q[None], pos[None])
             pose.rig_q, pose.rig_root = rig_q[0], rig_root[0]
         return pose
 

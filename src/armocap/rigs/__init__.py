@@ -230,12 +230,12 @@ class RigMap:
         rig's local rotations (F, R, 4) (relative to its rest, world-aligned rest frames)
         and its root's position (F, 3) metres (the source root's, scaled)."""
         parents = self.rig.parents
+        sources = np.asarray(self.sources)
+        driven = np.flatnonzero(sources >= 0)
         g = np.empty(world_q.shape[:1] + (len(parents), 4))
-        for t, s in enumerate(self.sources):
-            if s < 0:  # moves with its parent, in its rest relation to it
-                g[:, t] = g[:, parents[t]] if parents[t] >= 0 else [0.0, 0.0, 0.0, 1.0]
-            else:
-                g[:, t] = quat_multiply(world_q[:, s], self.aligns[t][None])
+        g[:, driven] = quat_multiply(world_q[:, sources[driven]], self.aligns[driven][None])
+        for t in np.flatnonzero(sources < 0):  # moves with its parent, in its rest relation to it
+            g[:, t] = g[:, parents[t]] if parents[t] >= 0 else [0.0, 0.0, 0.0, 1.0]
         local = g.copy()
         local[:, 1:] = quat_multiply(quat_inverse(g[:, parents[1:]]), g[:, 1:])
         return local, positions[:, self.root_source] * self.scale
