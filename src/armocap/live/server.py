@@ -27,6 +27,8 @@ from importlib import resources
 
 import numpy as np
 from websockets.asyncio.server import serve
+from websockets.datastructures import Headers
+from websockets.http11 import Response
 from websockets.exceptions import ConnectionClosed
 
 from .. import arkit
@@ -131,19 +133,11 @@ class LiveServer:
             return None
         path = request.path.split("?")[0]
         if path in ("/", "/index.html"):
-            response = connection.respond(HTTPStatus.OK, "")
-            response.body = self.page
-            response.headers["Content-Type"] = "text/html; charset=utf-8"
-            response.headers["Content-Length"] = str(len(self.page))
-            response.headers["Cache-Control"] = "no-store"
-            return response
+            return _response(self.page, "text/html; charset=utf-8")
+        if path == "/favicon.ico":
+            return _response(b"", "image/x-icon")
         if path == "/status.json":
-            body = json.dumps(self.status(False)).encode()
-            response = connection.respond(HTTPStatus.OK, "")
-            response.body = body
-            response.headers["Content-Type"] = "application/json"
-            response.headers["Content-Length"] = str(len(body))
-            return response
+            return _response(json.dumps(self.status(False)).encode(), "application/json")
         return connection.respond(HTTPStatus.NOT_FOUND, "not found\n")
 
     # -- the phones -------------------------------------------------------------------
@@ -177,10 +171,10 @@ class LiveServer:
         if ws.request.path.split("?")[0] == "/monitor":
             return await self._monitor(ws)
         ip = ws.remote_address[0] if ws.remote_address else "?"
-        if self._locked_out(ip):
-            return await self._deny(ws, "too many wrong pairing codes from this address; try again in a minute")
         try:
             data = await asyncio.wait_for(ws.recv(), HELLO_TIMEOUT_S)
+            if self._locked_out(ip):
+                return await self._deny(ws, "too many wrong pairing codes from this address; try again in a minute")
             hello, trailer = unpack(data)
         except (asyncio.TimeoutError, ConnectionClosed):
             return
@@ -400,6 +394,11 @@ class LiveServer:
         return (f"served {s.frames} frames in {time.monotonic() - self.started:.0f} s; malformed {s.malformed}, "
                 f"dropped {s.dropped}, denied {s.denied}; latency p99 {s.percentile(s.latency_ms, 99):.2f} ms; "
                 f"recorded {len(self.recorded)} file(s)" + (f": {', '.join(self.recorded)}" if self.recorded else ""))
+
+
+def _response(body: bytes, content_type: str) -> Response:
+    headers = Headers([("Content-Type", content_type), ("Content-Length", str(len(body))), ("Cache-Control", "no-store")])
+    return Response(HTTPStatus.OK.value, "OK", headers, body)
 
 
 def lan_addresses() -> list[str]:
