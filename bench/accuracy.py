@@ -1,6 +1,6 @@
 """The yardstick: raw ARKit-like captures and filters against ground truth.
 
-    python bench/accuracy.py [--seeds 3] [--clips PATTERN] [--azimuth DEG]
+    python bench/accuracy.py [--seeds 3] [--clips PATTERN] [--azimuth DEG] [--preset live [--delay-frames N]]
 
 For every clip in ../shared/mocap (CMU, Bandai Namco): retarget it onto ARKit's
 skeleton (the truth), simulate ARKit-like captures with a few seeds, convert, and
@@ -33,19 +33,17 @@ COLUMNS = [("MPJPE mm", "mpjpe_mm"), ("PA-MPJPE mm", "pa_mpjpe_mm"), ("MPJAE deg
            ("limbs deg", "mpjae_limbs_deg"), ("jitter x truth", "jitter_ratio"), ("foot skate mm", "foot_skate_mm")]
 
 
-def methods():
+def methods(preset: str = "offline", delay_frames: int = 0):
     out = {
         "raw capture": lambda m, cap: m,
         "moving average (5)": lambda m, cap: smooth.moving_average(m, 5),
         "Butterworth 6 Hz": lambda m, cap: smooth.butterworth(m, 6.0),
         "One Euro": lambda m, cap: smooth.one_euro(m),
     }
-    try:
-        from armocap.clean.pipeline import clean_take
+    from armocap.clean.pipeline import CleanOptions, clean_take
 
-        out["armocap clean"] = lambda m, cap: clean_take(cap)
-    except ImportError:
-        pass
+    options = CleanOptions(preset=preset, delay_frames=delay_frames)
+    out["armocap clean"] = lambda m, cap: clean_take(cap, options)
     return out
 
 
@@ -55,27 +53,29 @@ def main() -> int:
     ap.add_argument("--clips", default="*.bvh")
     ap.add_argument("--azimuth", type=float, default=0.0,
                     help="where the phone stands, degrees from the performer's first facing")
+    ap.add_argument("--preset", choices=["offline", "live"], default="offline",
+                    help="the cleaner measured: offline (whole take) or live (frame by frame, as served)")
+    ap.add_argument("--delay-frames", type=int, default=0, help="with --preset live: frames of look-ahead")
     args = ap.parse_args()
     folder = SHARED / "mocap"
     if not folder.is_dir():
         print(f"skipped: shared mocap folder not found at {folder}")
         return 0
     clips = [p for p in sorted(folder.glob("*.bvh")) if fnmatch.fnmatch(p.name, args.clips) and "bvhio" not in p.name]
-    table = {name: [] for name in methods()}
+    table = {name: [] for name in methods(args.preset, args.delay_frames)}
     hits = np.zeros(3, int)  # detected glitch frames: true positives, false positives, misses
     harm = []
     t0 = time.perf_counter()
     for clip in clips:
         truth = retarget_reference(read_bvh(clip)).truth
         if "armocap clean" in table:  # no harm: the truth as a flawless ARKit capture gives it
-            from armocap.clean.pipeline import clean_take
-
             flawless, _ = simulate(truth, SimParams(**FLAWLESS, camera_azimuth_deg=args.azimuth), seed=1)
-            harm.append(evaluate(clean_take(flawless), truth).values["mpjpe_mm"])
+            harm.append(evaluate(methods(args.preset, args.delay_frames)["armocap clean"](None, flawless),
+                                 truth).values["mpjpe_mm"])
         for seed in range(1, args.seeds + 1):
             capture, labels = simulate(truth, SimParams(camera_azimuth_deg=args.azimuth), seed=seed)
             raw = take_to_motion(capture, ConvertOptions(root="world", floor="none", joints="all"))
-            for name, method in methods().items():
+            for name, method in methods(args.preset, args.delay_frames).items():
                 v = evaluate(method(raw, capture), truth).values
                 v["jitter_ratio"] = v["jitter"] / max(v["jitter_reference"], 1e-9)
                 table[name].append([v[k] for _, k in COLUMNS])
@@ -94,7 +94,16 @@ def main() -> int:
     tp, fp, fn = hits
     recall, precision = tp / max(tp + fn, 1), tp / max(tp + fp, 1)
     print(f"\nglitch frames found (armocap detect): recall {recall:.3f}, precision {precision:.3f}")
-    if "armocap clean" in means:
+    if args.preset == "live":
+        c, raw = means["armocap clean"], means["raw capture"]
+        cut, jitter = (0.40, 1.5) if args.delay_frames >= 4 else (0.25, 3.0)
+        print(f"\nacceptance (issue: live link, --delay-frames {args.delay_frames})")
+        for label, value, target, ok in (
+                (f"MPJPE >= {cut:.0%} below raw", 1 - c[0] / raw[0], cut, 1 - c[0] / raw[0] >= cut),
+                (f"jitter <= {jitter} x the truth's", c[4], jitter, c[4] <= jitter)):
+            print(f"  {'ok    ' if ok else 'MISSED'} {label}: {value:.3f}")
+        print(f"  no harm: clean(flawless capture) MPJPE {float(np.mean(harm)):.1f} mm")
+    elif "armocap clean" in means:
         c, raw = means["armocap clean"], means["raw capture"]
         best = min(means[k][0] for k in ("moving average (5)", "Butterworth 6 Hz", "One Euro"))
         checks = [

@@ -12,7 +12,9 @@ import threading
 
 import numpy as np
 from pythonosc.dispatcher import Dispatcher
-from pythonosc.osc_server import ThreadingOSCUDPServer
+import socket
+
+from pythonosc.osc_server import BlockingOSCUDPServer
 from scipy.spatial.transform import Rotation
 
 CODE = "123456"
@@ -82,7 +84,9 @@ class VmcReceiver:
         d.map("/VMC/Ext/Bone/Pos", self._bone)
         d.map("/VMC/Ext/Root/Pos", lambda addr, *a: self.root.append(a))
         d.map("/VMC/Ext/T", self._t)
-        self.server = ThreadingOSCUDPServer(("127.0.0.1", 0), d)
+        self.server = BlockingOSCUDPServer(("127.0.0.1", 0), d)
+        # a big receive buffer: UDP drops what a busy test machine does not read in time
+        self.server.socket.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 8 << 20)
         self.port = self.server.server_address[1]
         self.thread = threading.Thread(target=self.server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True)
         self.thread.start()

@@ -79,8 +79,8 @@ class Stats:
 
     def __init__(self):
         self.frames = self.malformed = self.dropped = self.denied = self.out_of_order = 0
-        self.process_ms: deque = deque(maxlen=4096)  # frame decoded -> pose ready
-        self.latency_ms: deque = deque(maxlen=4096)  # message received -> VMC sent
+        self.process_ms: deque = deque(maxlen=100_000)  # frame decoded -> pose ready
+        self.latency_ms: deque = deque(maxlen=100_000)  # message received -> VMC sent
         self.arrivals: deque = deque(maxlen=120)
 
     def percentile(self, samples, p: float) -> float:

@@ -1,0 +1,116 @@
+"""The live link's speed: processing per frame, receive-to-VMC latency and CPU use.
+
+    python bench/bench_live.py [--minutes 10] [--protocol armocap|tyrax]
+
+1. Processing: the live pipeline (conversion of a 91-joint frame, live cleaning, the
+   unity-humanoid rig) timed frame by frame in this process, for delay 0 and 4.
+2. End to end: ``armocap serve`` in its own process on 127.0.0.1, a phone stand-in
+   here streaming at 60 frames/s for ``--minutes``, a python-osc VMC receiver here; the
+   server's own receive -> VMC-sent latency percentiles (/status.json), frames received
+   by the VMC receiver, and the server's CPU use (from /proc) over the run.
+Numbers are printed, never asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import socket
+import subprocess
+import sys
+import threading
+import time
+import urllib.request
+
+import numpy as np
+
+from armocap import sample_take
+from armocap.clean.live import LiveParams
+from armocap.live.pipeline import LivePipeline, frame_of, header_of
+
+sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
+from live_client import CODE, VmcReceiver, read, tyrax_messages, v1_messages  # noqa: E402
+
+
+def processing(take, delay: int) -> np.ndarray:
+    pipe = LivePipeline(header_of(take), params=LiveParams(delay_frames=delay), rig="unity-humanoid", joints="body")
+    frames = [frame_of(take, k) for k in range(take.n_frames)]
+    times = []
+    for f in frames:
+        t0 = time.perf_counter()
+        pipe.step(f)
+        times.append(time.perf_counter() - t0)
+    return np.array(times[10:]) * 1e3
+
+
+def cpu_seconds(pid: int) -> float:
+    with open(f"/proc/{pid}/stat") as f:
+        fields = f.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--minutes", type=float, default=10.0)
+    ap.add_argument("--protocol", choices=["armocap", "tyrax"], default="armocap")
+    args = ap.parse_args()
+    take = sample_take(seconds=8.0)
+    print(f"take: {take.n_joints} joints at {take.fps:g} fps")
+    for delay in (0, 4):
+        ms = processing(take, delay)
+        print(f"processing per frame, delay {delay}: p50 {np.percentile(ms, 50):.3f} ms, p99 {np.percentile(ms, 99):.3f} ms")
+
+    vmc = VmcReceiver()
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    server = subprocess.Popen([sys.executable, "-m", "armocap", "serve", "--port", str(port), "--bind", "127.0.0.1",
+                               "--code", CODE, "--vmc", f"127.0.0.1:{vmc.port}"], stdout=subprocess.PIPE, text=True)
+    for _ in range(3):
+        server.stdout.readline()
+    first, frames = (v1_messages if args.protocol == "armocap" else tyrax_messages)(take)
+    period = take.n_frames / take.fps
+    from websockets.sync.client import connect
+
+    n_total = int(args.minutes * 60 * take.fps)
+    cpu0, t_start = cpu_seconds(server.pid), time.perf_counter()
+    with connect(f"ws://127.0.0.1:{port}/") as ws:
+        ws.send(first[0])
+        assert read(ws.recv(timeout=5))["t"] == "welcome"
+        for m in first[1:]:
+            ws.send(m)
+        for i in range(n_total):
+            due = t_start + i / take.fps
+            while (wait := due - time.perf_counter()) > 0:
+                time.sleep(wait)
+            loop, k = divmod(i, take.n_frames)
+            m = frames[k]
+            if loop:  # times keep increasing over the loops
+                import struct
+
+                n_json, n_bin = struct.unpack_from("<II", m)
+                msg = json.loads(m[8 : 8 + n_json])
+                msg["ts"] += loop * period
+                if "seq" in msg:
+                    msg["seq"] = i
+                body = json.dumps(msg).encode()
+                m = struct.pack("<II", len(body), n_bin) + body + m[8 + n_json :]
+            ws.send(m)
+        time.sleep(0.5)
+        wall = time.perf_counter() - t_start
+        cpu = cpu_seconds(server.pid) - cpu0
+        status = json.load(urllib.request.urlopen(f"http://127.0.0.1:{port}/status.json", timeout=5))
+    server.terminate()
+    server.wait(10)
+    vmc.close()
+    print(f"\nend to end over {wall:.0f} s at {take.fps:g} frames/s ({args.protocol} protocol):")
+    print(f"  frames sent {n_total}, received by the server {status['frames']}, VMC frames received {len(vmc.frames)}")
+    print(f"  receive -> VMC sent: p50 {status['latency_ms_p50']:.3f} ms, p99 {status['latency_ms_p99']:.3f} ms")
+    print(f"  processing p99 {status['process_ms_p99']:.3f} ms; malformed {status['malformed']}, dropped {status['dropped']}")
+    print(f"  server CPU: {cpu:.1f} s over {wall:.0f} s = {100 * cpu / wall:.0f} % of one core")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
