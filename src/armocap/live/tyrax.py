@@ -14,15 +14,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import ArmocapError
-from ..skeleton import validate_tree
 from ..take import Take
 from ..transforms import compose, quat_from_matrix, quat_to_matrix
 from .messages import LiveFrame, LiveHeader
-from .wire import ProtocolError, floats, number, pack, vector
+from .wire import ProtocolError, floats, number, pack, skeleton, vector
 
 VISION_KEYS = ("cq", "fa", "ia", "hl", "hr")
-MAX_JOINTS = 256
 
 
 def is_hello(message: dict) -> bool:
@@ -31,26 +28,15 @@ def is_hello(message: dict) -> bool:
 
 def decode_bodyrest(message: dict, trailer: bytes) -> LiveHeader:
     """A ``bodyrest`` message -> the header (local space, fps unknown: 60)."""
-    names, parents = message.get("joints"), message.get("parents")
-    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
-        raise ProtocolError("bodyrest: 'joints' must be a list of names")
-    if not isinstance(parents, list) or len(parents) != len(names) or not all(
-            isinstance(p, int) and not isinstance(p, bool) for p in parents):
-        raise ProtocolError("bodyrest: 'parents' must be one integer per joint")
+    names, parents = skeleton(message, "bodyrest")
     n = len(names)
-    if not 0 < n <= MAX_JOINTS:
-        raise ProtocolError(f"bodyrest: {n} joints (1 to {MAX_JOINTS} allowed)")
     rest = floats(trailer, 7 * n, "bodyrest")
     pos, quat = rest[: 3 * n].reshape(n, 3), rest[3 * n :].reshape(n, 4)
     norm = np.linalg.norm(quat, axis=-1, keepdims=True)
     if not np.isfinite(rest).all() or (np.abs(norm - 1) > 1e-3).any():
         raise ProtocolError("bodyrest: the rest pose needs finite positions and unit quaternions")
-    try:
-        validate_tree(names, np.array(parents), "bodyrest")
-    except ArmocapError as e:
-        raise ProtocolError(str(e)) from None
     neutral = compose(quat_to_matrix(quat / norm), pos)
-    return LiveHeader(list(names), np.array(parents, np.int64), neutral, 60.0, "local", protocol="tyrax")
+    return LiveHeader(names, parents, neutral, 60.0, "local", protocol="tyrax")
 
 
 def decode_body(message: dict, trailer: bytes, header: LiveHeader) -> LiveFrame:

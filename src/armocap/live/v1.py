@@ -17,16 +17,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import ArmocapError
-from ..skeleton import validate_tree
 from ..take import Take
 from ..transforms import from_column_major, to_column_major
 from .messages import LiveFrame, LiveHeader
-from .wire import ProtocolError, floats, number, pack
+from .wire import ProtocolError, floats, number, pack, skeleton
 
 PROTO = "armocap"
 VERSION = 1
-MAX_JOINTS = 256
 STATES = ("normal", "limited", "notAvailable")
 
 
@@ -43,19 +40,8 @@ def decode_hello(message: dict, trailer: bytes) -> LiveHeader:
     """A v1 ``hello`` -> the take header (model space)."""
     if message.get("version") != VERSION:
         raise ProtocolError(f"hello: protocol version {message.get('version')!r} (this server speaks {VERSION})")
-    names, parents = message.get("joints"), message.get("parents")
-    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
-        raise ProtocolError("hello: 'joints' must be a list of names")
-    if not isinstance(parents, list) or len(parents) != len(names) or not all(
-            isinstance(p, int) and not isinstance(p, bool) for p in parents):
-        raise ProtocolError("hello: 'parents' must be one integer per joint")
+    names, parents = skeleton(message, "hello")
     n = len(names)
-    if not 0 < n <= MAX_JOINTS:
-        raise ProtocolError(f"hello: {n} joints (1 to {MAX_JOINTS} allowed)")
-    try:
-        validate_tree(names, np.array(parents), "hello")
-    except ArmocapError as e:
-        raise ProtocolError(str(e)) from None
     neutral = floats(trailer, 16 * n, "hello").reshape(n, 16)
     if not np.isfinite(neutral).all():
         raise ProtocolError("hello: the neutral transforms must be finite")
@@ -65,7 +51,7 @@ def decode_hello(message: dict, trailer: bytes) -> LiveHeader:
     device = message.get("device") if isinstance(message.get("device"), dict) else {}
     source = {"app": message.get("client", ""), "live_protocol": f"{PROTO}/{VERSION}",
               **{k: v for k, v in device.items() if isinstance(v, (str, int, float, bool))}}
-    return LiveHeader(list(names), np.array(parents, np.int64), from_column_major(neutral), fps, "model", source, "armocap")
+    return LiveHeader(names, parents, from_column_major(neutral), fps, "model", source, "armocap")
 
 
 def decode_frame(message: dict, trailer: bytes, header: LiveHeader) -> LiveFrame:

@@ -16,7 +16,11 @@ import struct
 
 import numpy as np
 
+from ..errors import ArmocapError
+from ..skeleton import validate_tree
+
 MAX_MESSAGE = 64 * 1024  # bytes; larger messages close the connection
+MAX_JOINTS = 256
 _HEAD = struct.Struct("<II")
 
 
@@ -77,3 +81,21 @@ def vector(message: dict, key: str, n: int, default=None) -> np.ndarray:
     if arr is None or arr.shape != (n,) or not np.isfinite(arr).all():
         raise ProtocolError(f"'{key}' must be {n} finite numbers")
     return arr
+
+
+def skeleton(message: dict, where: str) -> tuple[list[str], np.ndarray]:
+    """The ``joints`` names and ``parents`` of a hello or bodyrest, checked to form one
+    tree of 1 to MAX_JOINTS joints, or ProtocolError."""
+    names, parents = message.get("joints"), message.get("parents")
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise ProtocolError(f"{where}: 'joints' must be a list of names")
+    if not isinstance(parents, list) or len(parents) != len(names) or not all(
+            isinstance(p, int) and not isinstance(p, bool) for p in parents):
+        raise ProtocolError(f"{where}: 'parents' must be one integer per joint")
+    if not 0 < len(names) <= MAX_JOINTS:
+        raise ProtocolError(f"{where}: {len(names)} joints (1 to {MAX_JOINTS} allowed)")
+    try:
+        validate_tree(names, np.array(parents), where)
+    except ArmocapError as e:
+        raise ProtocolError(str(e)) from None
+    return list(names), np.array(parents, np.int64)
