@@ -307,3 +307,27 @@ def test_monitor_page_draws_and_updates(take):
             browser.close()
         thread.join()
     assert errors == []
+
+
+def test_ctrl_c_closes_the_recording_and_prints_a_summary(take, tmp_path):
+    port = free_port()
+    rec = tmp_path / "rec"
+    proc = subprocess.Popen([sys.executable, "-m", "armocap", "serve", "--port", str(port), "--bind", "127.0.0.1",
+                             "--code", CODE, "--record", str(rec), "--no-vmc"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    try:
+        for _ in range(3):
+            proc.stdout.readline()
+        first, frames = tyrax_messages(take)
+        answer, ws = play(port, first, frames[:50], close=False)
+        time.sleep(0.2)
+        proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=15)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0 and "Traceback" not in err
+    summary = out.strip().splitlines()[-1]
+    assert summary.startswith("served 50 frames") and "recorded 1 file(s)" in summary
+    (path,) = rec.glob("*.take.jsonl")
+    assert load(path).n_frames == 50 and path.read_bytes().endswith(b"\n")

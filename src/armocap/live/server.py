@@ -340,7 +340,7 @@ class LiveServer:
                "clients": [{"name": p.name, "protocol": p.protocol, "frames": p.frames, "tracking": p.tracking,
                             "gated": p.pipeline.cleaner.gated if p.pipeline and p.pipeline.cleaner else 0}
                            for p in self.performers],
-               "vmc": [f"{h}:{port}" for h, port in self.o.vmc], "code": None}
+               "vmc": [f"{h}:{port}" for h, port in self.o.vmc]}
         if with_pose:
             out["skeletons"] = [self._pose_of(p) for p in self.performers if p.pose is not None]
         return out
