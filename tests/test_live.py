@@ -205,14 +205,21 @@ def free_port():
         return s.getsockname()[1]
 
 
-def test_kill_9_mid_recording_leaves_a_take_that_converts(take, tmp_path):
+def start_serve(rec):
+    """``armocap serve`` in its own process on 127.0.0.1, recording into ``rec``, once its
+    banner shows the pairing code: (process, port)."""
     port = free_port()
-    rec = tmp_path / "rec"
     proc = subprocess.Popen([sys.executable, "-m", "armocap", "serve", "--port", str(port), "--bind", "127.0.0.1",
                              "--code", CODE, "--record", str(rec), "--no-vmc"], stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+                            stderr=subprocess.PIPE, text=True)
+    assert "pairing code:         123456" in "".join(proc.stdout.readline() for _ in range(3))
+    return proc, port
+
+
+def test_kill_9_mid_recording_leaves_a_take_that_converts(take, tmp_path):
+    rec = tmp_path / "rec"
+    proc, port = start_serve(rec)
     try:
-        assert "pairing code:         123456" in "".join(proc.stdout.readline() for _ in range(3))
         first, frames = v1_messages(take)
         answer, ws = play(port, first, frames[:100], pace_s=1 / 60, close=False)
         time.sleep(0.1)  # what the server got 100 ms before it dies must be on disk
@@ -310,14 +317,9 @@ def test_monitor_page_draws_and_updates(take):
 
 
 def test_ctrl_c_closes_the_recording_and_prints_a_summary(take, tmp_path):
-    port = free_port()
     rec = tmp_path / "rec"
-    proc = subprocess.Popen([sys.executable, "-m", "armocap", "serve", "--port", str(port), "--bind", "127.0.0.1",
-                             "--code", CODE, "--record", str(rec), "--no-vmc"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc, port = start_serve(rec)
     try:
-        for _ in range(3):
-            proc.stdout.readline()
         first, frames = tyrax_messages(take)
         answer, ws = play(port, first, frames[:50], close=False)
         time.sleep(0.2)

@@ -10,6 +10,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..take import Take
+
 
 @dataclass
 class LiveHeader:
@@ -43,3 +45,11 @@ class LiveFrame:
     seq: int | None = None
     camera: np.ndarray | None = None
     extras: dict = field(default_factory=dict)
+
+
+def take_of_header(header: LiveHeader) -> Take:
+    """A one-frame take (identity transforms, writable) carrying the header: what the
+    take's functions (header line, conversion of one frame) are given."""
+    n = len(header.names)
+    return Take(list(header.names), header.parents, header.neutral_local, header.fps, np.zeros(1), np.eye(4)[None],
+                np.broadcast_to(np.eye(4), (1, n, 4, 4)).copy(), header.space, source=dict(header.source))

@@ -29,7 +29,7 @@ from ..resample import resample
 from ..skeleton import FrameFK, Skeleton
 from ..take import Take
 from ..transforms import quat_apply, quat_from_matrix
-from .messages import LiveFrame, LiveHeader
+from .messages import LiveFrame, LiveHeader, take_of_header
 
 PRESETS = ("live", "none")
 
@@ -78,9 +78,7 @@ class LivePipeline:
         self.header, self.preset, self.params = header, preset, params or LiveParams()
         self.params.check()
         self.rig_spec, self.root_mode, self.floor_mode = rig, root, floor
-        self._proto = Take(list(header.names), header.parents, header.neutral_local, header.fps, np.zeros(1),
-                           np.eye(4)[None], np.broadcast_to(np.eye(4), (1, len(header.names), 4, 4)).copy(),
-                           header.space)
+        self._proto = take_of_header(header)  # one frame: the conversion's functions run on it
         warnings: list[str] = []
         self.keep = joint_subset(self._proto, joints, warnings)
         self.warnings = warnings
@@ -111,10 +109,13 @@ class LivePipeline:
         """Make the next tracked frame's position and heading the origin."""
         self._want_zero = True
 
-    def _convert(self, frame: LiveFrame) -> tuple[np.ndarray, np.ndarray]:
-        """(K, 4) BVH-space local rotations and (3,) world root position of a frame."""
+    def _load(self, frame: LiveFrame) -> None:
         self._proto.transforms[0] = frame.transforms
         self._proto.anchors = frame.anchor[None]
+
+    def _convert(self, frame: LiveFrame) -> tuple[np.ndarray, np.ndarray]:
+        """(K, 4) BVH-space local rotations and (3,) world root position of a frame."""
+        self._load(frame)
         q, t_local, _ = bvh_rotations(self._proto, self.keep, self.kp_local, self.q_neutral,
                                       np.zeros((1, len(self.keep)), np.int64), frame.anchor[None])
         a = frame.anchor
@@ -122,8 +123,7 @@ class LivePipeline:
 
     def _start(self, frame: LiveFrame) -> None:
         """The skeleton (bones of this frame), the cleaner and the rig."""
-        self._proto.transforms[0] = frame.transforms
-        self._proto.anchors = frame.anchor[None]
+        self._load(frame)
         _, t_bones, _ = bvh_rotations(self._proto, self.keep, self.kp_local, self.q_neutral,
                                       np.zeros((1, len(self.keep)), np.int64), frame.anchor[None], with_bones=True)
         offsets = np.zeros((len(self.keep), 3))
@@ -205,15 +205,14 @@ class LivePipeline:
         self._want_zero = False
         self.origin = root_origin(q[0], root)
         if self.floor_mode == "auto":
-            self._proto.transforms[0] = frame.transforms
-            self._proto.anchors = frame.anchor[None]
+            self._load(frame)
             self.floor = -lowest_foot(self._proto, np.ones(1, bool))
 
     def _calibrate_on(self, frame: LiveFrame) -> None:
         """This frame's pose becomes the rest pose: its local transforms are the new
         neutral ones (the skeleton, cleaner and rig are rebuilt on it)."""
         self._want_calibrate = False
-        self._proto.transforms[0] = frame.transforms
+        self._load(frame)
         local = self._proto.local_transforms()[0]
         self._set_neutral(local)
         self.skeleton, self.last_q, self.last_root = None, None, None

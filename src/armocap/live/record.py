@@ -20,16 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from ..io.take_json import frame_object, take_header
-from ..take import Take
 from ..transforms import to_column_major
-from .messages import LiveFrame, LiveHeader
-
-
-def take_of_header(header: LiveHeader) -> Take:
-    """A one-frame take carrying the header (for ``take_header``)."""
-    n = len(header.names)
-    return Take(list(header.names), header.parents, header.neutral_local, header.fps, np.zeros(1), np.eye(4)[None],
-                np.broadcast_to(np.eye(4), (1, n, 4, 4)), header.space, source=dict(header.source))
+from .messages import LiveFrame, LiveHeader, take_of_header
 
 
 class TakeRecorder:
