@@ -70,12 +70,13 @@ def parse(path):
     return out, frame_time, data
 
 
-def world_positions(path, scale=1.0):
-    """(names, (F, J, 3)) joint positions by forward kinematics, times ``scale``."""
+def world_positions(path, scale=1.0, frames=None):
+    """(names, (F, J, 3)) joint positions by forward kinematics, times ``scale``; only
+    of ``frames`` (indices) when given."""
     joints, _, data = parse(path)
-    n_frames = data.shape[0]
-    out = np.zeros((n_frames, len(joints), 3))
-    for f in range(n_frames):
+    frames = range(data.shape[0]) if frames is None else frames
+    out = np.zeros((len(frames), len(joints), 3))
+    for i, f in enumerate(frames):
         col = 0
         rot = [None] * len(joints)
         pos = [None] * len(joints)
@@ -95,5 +96,5 @@ def world_positions(path, scale=1.0):
                 p = j["parent"]
                 rot[k] = rot[p] @ r
                 pos[k] = pos[p] + rot[p] @ local_t
-            out[f, k] = pos[k] * scale
+            out[i, k] = pos[k] * scale
     return [j["name"] for j in joints], out

@@ -368,8 +368,7 @@ def channel_chunks(motion: Motion, order: str, scale: float, joint_order: list[i
     each joint in ``joint_order``."""
     source = motion.euler_channels
     if source is not None and all(o in (order, None) for o in source.orders):
-        angles = source.angles[:, joint_order]  # the file's own channels, unchanged
-        chunks = ((f0, angles[f0 : f0 + _CHUNK]) for f0 in range(0, motion.n_frames, _CHUNK))
+        chunks = _own_channel_chunks(source.angles[:, joint_order])  # the file's channels, unchanged
     else:
         chunks = euler_chunks(motion.rotations[:, joint_order], order, _CHUNK)
     pos_mask = motion.position_channels[joint_order]
@@ -386,6 +385,15 @@ def channel_chunks(motion: Motion, order: str, scale: float, joint_order: list[i
         if len(pj):
             out[:, pos_cols] = (motion.translations[f0 : f0 + n, pos_joints] * scale).reshape(n, -1)
         yield f0, out
+
+
+def _own_channel_chunks(angles: np.ndarray):
+    """Yield (first frame, (n, J, 3) degrees) chunks of (F, J, 3) channels as they are.
+
+    A function, not a generator expression in ``channel_chunks``: the expression would
+    read ``angles`` late, after the consuming loop had rebound the name to a chunk."""
+    for f0 in range(0, len(angles), _CHUNK):
+        yield f0, angles[f0 : f0 + _CHUNK]
 
 
 def write_bvh(

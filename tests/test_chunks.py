@@ -1,0 +1,144 @@
+"""Every path that works in chunks of frames, on inputs many chunks long, in every branch:
+the result equals the same work done in one piece (or an independent reader's FK)."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from armocap import read_bvh, take_to_motion, write_bvh
+from armocap.io import bvh as bvh_module
+from armocap.io import numtext
+from armocap.motion import Motion
+from conftest import MOCAP
+
+import reference_bvh
+from random_takes import random_take
+
+CMU = MOCAP / "cmu_01_01_forward_jumps_turn.bvh"  # 2,752 frames: two of the writer's chunks
+BANDAI = MOCAP / "bandai1_dash_normal_001.bvh"  # position channels on every joint
+
+
+def _need(path):
+    if not path.exists():
+        pytest.skip(f"shared mocap clip not found at {path}")
+
+
+def _tiled(motion: Motion, n_frames: int) -> Motion:
+    """The motion repeated forward and backward (no jumps) up to ``n_frames`` frames,
+    with its Euler channels kept, as a BVH read keeps them."""
+    idx = np.arange(n_frames) % (2 * motion.n_frames - 2)
+    idx = np.where(idx < motion.n_frames, idx, 2 * motion.n_frames - 2 - idx)
+    euler = motion.euler_channels
+    tiled = type(euler)(euler.angles[idx], list(euler.orders))
+    return Motion(
+        motion.skeleton,
+        motion.fps,
+        None,
+        motion.translations[idx],
+        motion.position_channels,
+        motion.rotation_order,
+        dict(motion.info),
+        euler=tiled,
+    )
+
+
+def _near_boundaries(n_frames: int, chunk: int) -> list[int]:
+    """Frames on both sides of every chunk boundary, the ends, and a spread between."""
+    edges = [b + d for b in range(0, n_frames + 1, chunk) for d in (-2, -1, 0, 1)]
+    spread = np.linspace(0, n_frames - 1, 40).astype(int).tolist()
+    return sorted({f for f in edges + spread if 0 <= f < n_frames})
+
+
+def _fk_error(path_a, path_b, frames, scale_b=1.0) -> float:
+    """Largest distance between the two files' joints in ``frames``, by the test's own
+    FK reader (units of ``path_a``; ``path_b``'s times ``scale_b``)."""
+    names_a, pos_a = reference_bvh.world_positions(path_a, frames=frames)
+    names_b, pos_b = reference_bvh.world_positions(path_b, scale_b, frames=frames)
+    assert names_a == names_b
+    assert pos_a.shape == pos_b.shape
+    return float(np.abs(pos_a - pos_b).max())
+
+
+@pytest.mark.parametrize("chunk", [97, bvh_module._CHUNK])
+@pytest.mark.parametrize("clip", [CMU, BANDAI], ids=["cmu", "bandai-positions-everywhere"])
+@pytest.mark.parametrize("order", ["own", "XYZ", "YZX"])
+def test_bvh_writer_over_many_chunks(tmp_path, monkeypatch, clip, order, chunk):
+    _need(clip)
+    monkeypatch.setattr(bvh_module, "_CHUNK", chunk)
+    motion = read_bvh(clip, units="cm")
+    n = 3 * chunk + 17 if chunk < 1000 else max(motion.n_frames, 2 * chunk + 17)
+    long = _tiled(motion, n)
+    src, out = tmp_path / "src.bvh", tmp_path / "out.bvh"
+    write_bvh(long, src, units="cm")  # own order: the channels as read
+    write_bvh(read_bvh(src, units="cm"), out, rotation_order=None if order == "own" else order, units="cm")
+    assert read_bvh(out, units="cm").n_frames == n
+    assert _fk_error(src, out, _near_boundaries(n, chunk)) < 2e-3  # cm: six decimals of degrees
+
+
+def test_convert_own_order_cli_on_a_long_bvh(tmp_path):
+    """The reported traceback: `armocap convert walk.bvh -o walk2.bvh` on > 2,048 frames."""
+    _need(CMU)
+    out = tmp_path / "walk2.bvh"
+    run = subprocess.run(
+        [sys.executable, "-m", "armocap", "convert", str(CMU), "-o", str(out)], capture_output=True, text=True
+    )
+    assert run.returncode == 0, run.stderr
+    n = read_bvh(CMU).n_frames
+    frames = _near_boundaries(n, bvh_module._CHUNK)
+    # the output is in metres, the file in cgspeed units (0.056444 m)
+    assert _fk_error(CMU, out, frames, 1 / bvh_module.UNITS["cmu"]) < 1e-3
+
+
+def test_take_conversion_chunks_equal_one_piece(monkeypatch):
+    from armocap import convert
+
+    take, _ = random_take(3, n_joints=12, n_frames=700)
+    whole = take_to_motion(take)
+    monkeypatch.setattr(convert, "_CHUNK", 64)
+    parts = take_to_motion(take)
+    assert np.array_equal(whole.rotations, parts.rotations)
+    assert np.array_equal(whole.translations, parts.translations)
+    assert np.array_equal(whole.skeleton.offsets, parts.skeleton.offsets)
+
+
+def test_arkit_take_with_rig_over_many_chunks(tmp_path, monkeypatch):
+    """A full 91-joint take, converted onto a rig and written as BVH with small chunks,
+    equals the same conversion done in one piece."""
+    from armocap import convert, convert_file, sample_take
+
+    take = sample_take(seconds=12.0)
+    assert take.n_frames > 5 * 128
+    a, b = tmp_path / "a.bvh", tmp_path / "b.bvh"
+    convert_file(take, a, rig="unity-humanoid")
+    monkeypatch.setattr(convert, "_CHUNK", 128)
+    monkeypatch.setattr(bvh_module, "_CHUNK", 128)
+    convert_file(take, b, rig="unity-humanoid")
+    assert a.read_bytes() == b.read_bytes()
+
+
+def test_number_formatter_chunks(monkeypatch):
+    rng = np.random.default_rng(0)
+    values = rng.normal(scale=300, size=(5000, 37))
+    values[::7, 3] = -0.0
+    whole = numtext.format_rows(values)
+    monkeypatch.setattr(numtext, "_CHUNK", 1000)  # 27 rows a chunk, not a divisor
+    assert numtext.format_rows(values) == whole
+    lines = whole.decode().splitlines()
+    assert len(lines) == 5000
+    assert lines[10].split()[5] == f"{values[10, 5]:.6f}"
+
+
+def test_detection_median_chunks():
+    from armocap.clean.detect import DetectParams, detect
+
+    rng = np.random.default_rng(1)
+    take, _ = random_take(5, n_joints=10, n_frames=900)
+    motion = take_to_motion(take)
+    motion.rotations = motion.rotations + rng.normal(scale=0.01, size=motion.rotations.shape)
+    motion.rotations /= np.linalg.norm(motion.rotations, axis=-1, keepdims=True)
+    a = detect(motion, params=DetectParams())
+    b = detect(motion, params=DetectParams(chunk=33))
+    assert np.array_equal(a.confidence, b.confidence)
+    assert np.array_equal(a.glitch, b.glitch)
