@@ -13,3 +13,20 @@ def mocap_files():
     if not MOCAP.is_dir():
         return [pytest.param(None, marks=pytest.mark.skip(reason=f"shared mocap folder not found at {MOCAP}"))]
     return [pytest.param(p, id=p.name) for p in sorted(MOCAP.glob("*.bvh"))]
+
+
+# Every armocap command a test runs (subprocesses included) appends the traceback of an
+# internal error (exit status 3) to this log; the session fails if any is there.
+_CRASH_LOG = Path(os.environ.get("PYTEST_CRASH_LOG_DIR", "/tmp")) / f"armocap-test-crashes-{os.getpid()}.log"
+
+
+def pytest_configure(config):
+    _CRASH_LOG.unlink(missing_ok=True)
+    os.environ["ARMOCAP_CRASH_LOG"] = str(_CRASH_LOG)
+
+
+def pytest_sessionfinish(session, exitstatus):
+    if _CRASH_LOG.exists() and _CRASH_LOG.read_text().strip():
+        session.exitstatus = 1
+        print(f"\narmocap internal errors (exit 3) during the tests:\n{_CRASH_LOG.read_text()}")
+    _CRASH_LOG.unlink(missing_ok=True)

@@ -50,6 +50,9 @@ CASES = {
     "short-anchor": (lambda d: d["frames"][4]["anchor"].pop(), ["frame 4", "anchor"]),
     "missing-t": (lambda d: d["frames"][1].pop("t"), ["frame 1", "'t'"]),
     "time-backwards": (lambda d: d["frames"][5].update(t=0.0), ["frame 5", "'t'"]),
+    "time-damaged-last": (lambda d: d["frames"][-1].update(t=1e12), ["frame 11", "'t'", "span"]),
+    "time-damaged-first": (lambda d: d["frames"][0].update(t=-3e9), ["frame 1", "'t'", "span"]),
+    "fps-absurd": (lambda d: d.update(fps=1e30), ["fps"]),
     "bad-tracked": (lambda d: d["frames"][6].update(tracked="yes"), ["frame 6", "tracked"]),
     "no-frames": (lambda d: d.update(frames=[]), ["frames"]),
     "model-and-local": (lambda d: d["frames"][2].update(local=d["frames"][2]["model"]), ["frame 2"]),
@@ -148,3 +151,83 @@ def test_summary_printed(tmp_path):
     r = run("info", out, "--json")
     info = json.loads(r.stdout)
     assert info["frames"] > 400 and info["joints"] == 30
+
+
+@pytest.mark.parametrize("where", ["last", "tail"])
+def test_damaged_time_stamp_in_binary_take(tmp_path, where):
+    """A .take.bin with a huge time stamp once asked numpy for 50 TiB in resampling."""
+    import numpy as np
+
+    from armocap.io.take_bin import read_take_bin
+
+    take = sample_take(seconds=0.5)
+    src = tmp_path / "in.take.bin"
+    save_take(take, src)
+    # find frame k's time stamp by its float32 bytes: the record layout is documented
+    data = bytearray(src.read_bytes())
+    k = take.n_frames - 1 if where == "last" else take.n_frames // 2
+    stamp = np.float32(take.times[k]).tobytes()
+    pos = data.rindex(stamp) if where == "last" else data.index(stamp)
+    data[pos : pos + 4] = np.float32(4e11).tobytes()
+    if where == "tail":  # every later stamp damaged too, so the times still increase
+        rec = (len(data) - pos) // (take.n_frames - k)
+        for i in range(1, take.n_frames - k):
+            data[pos + i * rec : pos + i * rec + 4] = np.float32(4e11 * (1 + 1e-3 * i)).tobytes()
+    src.write_bytes(bytes(data))
+    out = tmp_path / "out.bvh"
+    _check_failure(run("convert", src, "-o", out), out, str(src), "'t'", "span")
+
+
+_BOOM = (
+    "import sys, armocap.api as api\n"
+    "def boom(*a, **k): raise RuntimeError('deliberate bug')\n"
+    "api.convert_file = boom\n"
+    "from armocap.cli import main\n"
+    "sys.argv = ['armocap'] + sys.argv[1:]\n"
+    "main()\n"
+)
+
+
+@pytest.mark.parametrize("debug", [False, True])
+def test_internal_error_is_one_line_and_exit_3(tmp_path, debug):
+    import os
+
+    log = tmp_path / "crash.log"
+    env = {**os.environ, "ARMOCAP_CRASH_LOG": str(log)}  # not the session's log: this bug is meant
+    args = ["convert", "--sample", "-o", str(tmp_path / "x.bvh")] + (["--debug"] if debug else [])
+    r = subprocess.run([sys.executable, "-c", _BOOM, *args], capture_output=True, text=True, env=env)
+    assert r.returncode == 3
+    last = r.stderr.strip().splitlines()[-1]
+    assert last == "armocap: internal error in convert: RuntimeError: deliberate bug; please report it"
+    assert ("Traceback" in r.stderr) == debug
+    if not debug:
+        assert len(r.stderr.strip().splitlines()) == 1
+    assert "deliberate bug" in log.read_text()
+    assert not (tmp_path / "x.bvh").exists()
+
+
+def _gltf(nodes, joints):
+    return json.dumps({"asset": {"version": "2.0"}, "nodes": nodes, "skins": [{"joints": joints}]})
+
+
+RIG_CASES = {  # found by the fuzzer (fuzz/run.py): each was a traceback
+    "json-not-utf8": ("rig.json", b'{"format": "armocap.rig", "name": "\xe6\x28"}', "byte"),
+    "json-a-list": ("rig.json", b"[1, 2]", "format"),
+    "json-bad-source": ("rig.json", json.dumps({"format": "armocap.rig", "joints": [
+        {"name": "a", "position": [0, 0, 0], "source": "elbow"}]}).encode(), "joints[0]"),
+    "gltf-cycle": ("rig.gltf", _gltf([{"children": [1]}, {"children": [0]}], [0, 1]).encode(), "cycle"),
+    "gltf-self-child": ("rig.gltf", _gltf([{"children": [0]}], [0]).encode(), "nodes[0]"),
+    "gltf-joint-out-of-range": ("rig.gltf", _gltf([{}], [3]).encode(), "skins[0].joints"),
+    "gltf-bad-rotation": ("rig.gltf", _gltf([{"rotation": [0, 0, "x", 1]}], [0]).encode(), "nodes[0].rotation"),
+    "gltf-deep-chain": ("rig.gltf", _gltf([{"children": [k + 1]} for k in range(5000)] + [{}],
+                                          list(range(5001))).encode(), "match"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(RIG_CASES))
+def test_bad_rig_file(tmp_path, case):
+    name, data, needle = RIG_CASES[case]
+    rig = tmp_path / name
+    rig.write_bytes(data)
+    out = tmp_path / "out.bvh"
+    _check_failure(run("convert", "--sample", "--rig", rig, "-o", out), out, str(rig), needle)

@@ -33,6 +33,20 @@ def test_round_trip(tmp_path, take, ext, tol):
     assert back.fps == take.fps and back.space == take.space
 
 
+@pytest.mark.parametrize("n_joints", [3, 32, 33])
+@pytest.mark.parametrize("ext", [".take.json", ".take.jsonl", ".take.bin"])
+def test_tracked_bits_of_small_skeletons(tmp_path, ext, n_joints):
+    """Found by the fuzzer's seeds: a binary take of 32 joints or fewer with tracked bits
+    could not be written (one word of bits was not an array)."""
+    from random_takes import random_take
+
+    take, _ = random_take(2, n_joints=n_joints, n_frames=6)
+    take.joint_tracked = np.random.default_rng(0).random((6, n_joints)) > 0.3
+    path = tmp_path / f"t{ext}"
+    save_take(take, path)
+    assert (load(path).joint_tracked == take.joint_tracked).all()
+
+
 def test_json_matrices_are_column_major(tmp_path, take):
     path = tmp_path / "t.take.json"
     save_take(take, path)

@@ -44,7 +44,8 @@ def _report(summary: dict, as_json: bool) -> None:
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="armocap")
-def cli() -> None:
+@click.option("--debug", is_flag=True, help="On an internal error, show the traceback (allowed anywhere on the line).")
+def cli(debug: bool) -> None:
     """Turn ARKit body-tracking takes into correct motion data: BVH, glTF, USD, FBX, tables."""
 
 
@@ -301,10 +302,39 @@ def _units(value: str | None):
         return value
 
 
+def _command_name(args: list[str]) -> str:
+    """The subcommand in ``args`` (the first word that is not an option), for messages."""
+    return next((a for a in args if not a.startswith("-")), "armocap")
+
+
+def _internal_error(args: list[str], error: BaseException, debug: bool) -> None:
+    """A bug, not bad input: one line (the traceback with ``--debug``), exit status 3.
+
+    With ARMOCAP_CRASH_LOG set to a file, the traceback is appended there too (the test
+    suite sets it and fails on any entry)."""
+    import os
+    import traceback
+
+    text = traceback.format_exc()
+    log = os.environ.get("ARMOCAP_CRASH_LOG")
+    if log:
+        with open(log, "a", encoding="utf-8") as f:
+            f.write(f"$ armocap {' '.join(args)}\n{text}\n")
+    if debug:
+        click.echo(text.rstrip(), err=True)
+    what = f"{type(error).__name__}: {error}".splitlines()[0][:300] if str(error) else type(error).__name__
+    click.echo(f"armocap: internal error in {_command_name(args)}: {what}; please report it", err=True)
+    sys.exit(3)
+
+
 def main() -> None:
-    """Entry point: user errors become one line on stderr and exit status 2."""
+    """Entry point: user errors become one line on stderr and exit status 2; a bug
+    becomes one line and exit status 3 (``--debug`` anywhere shows its traceback)."""
+    args = sys.argv[1:]
+    debug = "--debug" in args
+    args = [a for a in args if a != "--debug"]
     try:
-        cli.main(standalone_mode=False)
+        cli.main(args=args, prog_name="armocap", standalone_mode=False)
     except ArmocapError as e:
         click.echo(f"armocap: error: {e}", err=True)
         sys.exit(2)
@@ -320,6 +350,8 @@ def main() -> None:
     except MemoryError:
         click.echo("armocap: error: out of memory", err=True)
         sys.exit(2)
+    except Exception as e:  # noqa: BLE001  (the last resort: no traceback for users)
+        _internal_error(args, e, debug)
 
 
 if __name__ == "__main__":

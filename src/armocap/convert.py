@@ -25,7 +25,7 @@ from .errors import ArmocapError
 from .motion import Motion
 from .resample import resample
 from .skeleton import Skeleton
-from .take import UNTRACKED_TOLERANCE_RAD, Take, lost_gaps
+from .take import MAX_FPS, UNTRACKED_TOLERANCE_RAD, Take, lost_gaps
 from .transforms import quat_apply, quat_from_matrix, quat_inverse, quat_multiply
 
 ROOT_MODES = ("start", "world", "in-place")
@@ -62,8 +62,8 @@ class ConvertOptions:
         ):
             if value not in allowed:
                 raise ArmocapError(f"--{name} must be one of {', '.join(allowed)}, not {value!r}")
-        if self.fps is not None and not (np.isfinite(self.fps) and self.fps > 0):
-            raise ArmocapError(f"--fps must be a positive number, not {self.fps}")
+        if self.fps is not None and not (np.isfinite(self.fps) and 0 < self.fps <= MAX_FPS):
+            raise ArmocapError(f"--fps must be a number in (0, {MAX_FPS:g}], not {self.fps}")
 
 
 def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:

@@ -21,6 +21,17 @@ from .transforms import rigid_inverse
 # (ARKit's frozen joints do not change by a single float bit; float32 noise is ~1e-7)
 UNTRACKED_TOLERANCE_RAD = 1e-5
 
+# Frame rates a take or a motion may claim or be resampled to: ARKit gives 60, BVH files
+# from optical systems up to 480; beyond this a rate is a damaged number, and it would
+# size the resampled grid.
+MAX_FPS = 1000.0
+
+# The time stamps of F frames at ``fps`` may span at most (2 F + fps x SPAN_SLACK_S) / fps
+# seconds: lost tracking can leave holes (half the take, or ten seconds in a short one),
+# but a span beyond that is a damaged stamp, and resampling it would allocate a grid far
+# larger than the data.
+SPAN_SLACK_S = 10.0
+
 
 @dataclass
 class Take:
@@ -140,8 +151,8 @@ def validate_take(take: Take, file: str | None = None) -> Take:
     bad = np.flatnonzero(~np.isfinite(take.neutral_local).all(axis=(1, 2)))
     if len(bad):
         raise ArmocapError("non-finite number", file, f"skeleton.neutral_local, joint {take.names[bad[0]]}")
-    if not np.isfinite(take.fps) or take.fps <= 0:
-        raise ArmocapError(f"fps must be a positive number, not {take.fps}", file, "fps")
+    if not np.isfinite(take.fps) or not 0 < take.fps <= MAX_FPS:
+        raise ArmocapError(f"fps must be a number in (0, {MAX_FPS:g}], not {take.fps}", file, "fps")
     if f == 0:
         raise ArmocapError("the take has no frames", file, "frames")
     if take.anchors.shape != (f, 4, 4) or take.transforms.shape != (f, j, 4, 4):
@@ -157,6 +168,7 @@ def validate_take(take: Take, file: str | None = None) -> Take:
         raise ArmocapError(
             f"time stamps must increase ({take.times[k]} after {take.times[k - 1]})", file, f"frame {k}, field 't'"
         )
+    check_span(take.times, take.fps, file)
     if take.joint_tracked is not None and take.joint_tracked.shape != (f, j):
         raise ArmocapError("joint_tracked does not match the skeleton", file, "frames")
     finite = (
@@ -175,6 +187,22 @@ def validate_take(take: Take, file: str | None = None) -> Take:
             f"{file or 'take'}: {len(lost)} frame(s) with non-finite numbers treated as lost (frames {shown})"
         )
     return take
+
+
+def check_span(times: np.ndarray, fps: float, file: str | None = None) -> None:
+    """Raise ArmocapError when (F,) increasing time stamps (seconds) span more than F
+    frames at ``fps`` can (see SPAN_SLACK_S), naming the frame after the largest step."""
+    span = float(times[-1] - times[0]) if len(times) else 0.0
+    limit = (2 * len(times) + fps * SPAN_SLACK_S) / fps
+    if span > limit:
+        k = int(np.argmax(np.diff(times))) + 1
+        raise ArmocapError(
+            f"time stamps span {span:.6g} s, more than {len(times)} frames at {fps:g} fps can (at most "
+            f"{limit:.6g} s); the largest step is {times[k] - times[k - 1]:.6g} s, from frame {k - 1}: "
+            "a damaged time stamp",
+            file,
+            f"frame {k}, field 't'",
+        )
 
 
 def never_moving(q_local: np.ndarray, valid: np.ndarray) -> np.ndarray:

@@ -27,6 +27,7 @@ from ..errors import ArmocapError
 from ..euler import ROTATION_ORDERS, euler_chunks
 from ..motion import EulerChannels, Motion
 from ..skeleton import Skeleton
+from ..take import MAX_FPS
 from .files import atomic_write, read_bytes
 from .numtext import format_rows
 
@@ -199,8 +200,12 @@ def read_bvh(path: str | os.PathLike, units: str | float | None = None) -> Motio
         frame_time = float(time_tok)
     except ValueError:
         raise ArmocapError("bad 'Frames' or 'Frame Time' value", path, f"line {_line_at(text, pos)}")
-    if n_frames < 0 or not np.isfinite(frame_time) or frame_time <= 0:
-        raise ArmocapError("'Frames' must be >= 0 and 'Frame Time' positive", path, f"line {_line_at(text, pos)}")
+    if n_frames < 0 or not np.isfinite(frame_time) or frame_time < 1.0 / MAX_FPS:
+        raise ArmocapError(
+            f"'Frames' must be >= 0 and 'Frame Time' at least {1.0 / MAX_FPS:g} s ({MAX_FPS:g} fps)",
+            path,
+            f"line {_line_at(text, pos)}",
+        )
     n_channels = sum(len(j.channels) for j in joints)
     body = text[pos:]
     data = _parse_numbers(body, path, _line_at(text, pos), n_channels)

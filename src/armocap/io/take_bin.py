@@ -42,7 +42,7 @@ VERSION = 1
 def _frame_dtype(n_joints: int, with_bits: bool) -> np.dtype:
     fields = [("t", "<f4"), ("scale", "<f4"), ("flags", "<u4"), ("anchor", "<f4", 16), ("joints", "<f4", (n_joints, 16))]
     if with_bits:
-        fields.append(("bits", "<u4", (n_joints + 31) // 32))
+        fields.append(("bits", "<u4", ((n_joints + 31) // 32,)))
     return np.dtype(fields)
 
 

@@ -55,13 +55,18 @@ def load_rig(spec: str | os.PathLike) -> Rig:
     if spec in PRESETS[1:]:
         return _from_json(json.loads(resources.files(__package__).joinpath("presets", f"{spec}.json").read_text()), spec)
     if spec.lower().endswith(".json"):
+        from ..io.files import read_bytes
+
+        data = read_bytes(spec)
         try:
-            with open(spec, encoding="utf-8") as f:
-                return _from_json(json.load(f), spec)
-        except OSError as e:
-            raise ArmocapError(f"cannot read: {e.strerror}", spec)
+            doc = json.loads(data.decode("utf-8"))
+        except UnicodeDecodeError as e:
+            raise ArmocapError("not UTF-8 text", spec, f"byte {e.start}")
         except json.JSONDecodeError as e:
             raise ArmocapError(f"not valid JSON: {e.msg}", spec, f"line {e.lineno}")
+        except RecursionError:
+            raise ArmocapError("not valid JSON: nested too deeply", spec)
+        return _from_json(doc, spec)
     if spec.lower().endswith(".bvh"):
         return _from_bvh(spec)
     if spec.lower().endswith((".glb", ".gltf")):
@@ -69,29 +74,53 @@ def load_rig(spec: str | os.PathLike) -> Rig:
     raise ArmocapError(f"unknown rig {spec!r}: use one of {', '.join(PRESETS)}, or a .json, .bvh or .glb rig file")
 
 
-def _from_json(doc: dict, where: str) -> Rig:
-    if doc.get("format") != "armocap.rig":
+def _checked(rig: Rig, where: str) -> Rig:
+    """The rig, if its names are unique strings, its positions finite and each source
+    an ARKit joint name or None; else ArmocapError naming the joint."""
+    from .. import arkit
+
+    arkit_names = set(arkit.joint_names())
+    seen = set()
+    for k, name in enumerate(rig.names):
+        if not isinstance(name, str) or not name or name in seen:
+            raise ArmocapError(f"joint names must be unique, non-empty strings, not {name!r}", where, f"joints[{k}]")
+        seen.add(name)
+        source = rig.sources[k]
+        if source is not None and source not in arkit_names:
+            raise ArmocapError(f"joint {name}'s source {source!r} is not an ARKit joint", where, f"joints[{k}]")
+    bad = np.flatnonzero(~np.isfinite(rig.positions).all(axis=1))
+    if len(bad):
+        raise ArmocapError("a position is not a finite number", where, f"joints[{bad[0]}]")
+    return rig
+
+
+def _from_json(doc, where: str) -> Rig:
+    if not isinstance(doc, dict) or doc.get("format") != "armocap.rig":
         raise ArmocapError("not an armocap rig file ('format' must be 'armocap.rig')", where, "format")
     joints = doc.get("joints")
-    if not isinstance(joints, list) or not joints:
-        raise ArmocapError("a rig needs a list of joints", where, "joints")
+    if not isinstance(joints, list) or not joints or not all(isinstance(j, dict) for j in joints):
+        raise ArmocapError("a rig needs a list of joints (objects)", where, "joints")
     names = [j.get("name") for j in joints]
-    index = {n: k for k, n in enumerate(names)}
+    index = {n: k for k, n in enumerate(names) if isinstance(n, str)}
     parents = []
     for k, j in enumerate(joints):
         p = j.get("parent")
-        if p is None:
+        if p is None and k == 0:
             parents.append(-1)
-        elif p not in index or index[p] >= k:
-            raise ArmocapError(f"joint {names[k]}'s parent {p!r} must be a joint listed before it", where, f"joints[{k}]")
+        elif not isinstance(p, str) or p not in index or index[p] >= k:
+            raise ArmocapError(f"joint {names[k]}'s parent {p!r} must be a joint listed before it"
+                               + (" (only the first joint is the root)" if p is None else ""), where, f"joints[{k}]")
         else:
             parents.append(index[p])
     try:
         positions = np.array([j["position"] for j in joints], dtype=float).reshape(len(joints), 3)
-    except (KeyError, ValueError, TypeError):
+    except (KeyError, ValueError, TypeError, OverflowError):
         raise ArmocapError("every joint needs a 'position' of 3 numbers", where, "joints")
-    return Rig(doc.get("name", where), names, np.array(parents), positions, [j.get("source") for j in joints],
-               doc.get("rest", "T-pose"))
+    sources = [j.get("source") for j in joints]
+    name = doc.get("name", where)
+    rest = doc.get("rest", "T-pose")
+    return _checked(Rig(name if isinstance(name, str) else where, names, np.array(parents), positions, sources,
+                        rest if isinstance(rest, str) else "T-pose"), where)
 
 
 def _sources_by_name(names: list[str], path: str) -> list[str | None]:
@@ -114,66 +143,119 @@ def _from_bvh(path: str) -> Rig:
 
     m = read_bvh(path)
     names = m.skeleton.names
-    return Rig(os.path.basename(path), names, m.skeleton.parents, m.skeleton.rest_positions(),
-               _sources_by_name(names, path), "BVH rest")
+    return _checked(Rig(os.path.basename(path), names, m.skeleton.parents, m.skeleton.rest_positions(),
+                        _sources_by_name(names, path), "BVH rest"), path)
 
 
 def _from_gltf(path: str) -> Rig:
-    """The first skin of a glTF/GLB file, in the pose its nodes are in (the rest pose)."""
+    """The first skin of a glTF/GLB file, in the pose its nodes are in (the rest pose):
+    joint positions relative to the skin's root joint, metres (glTF's unit, +Y up)."""
     import struct
 
     from ..io.files import read_bytes
-    from ..transforms import quat_apply
 
     data = read_bytes(path)
     try:
         if data[:4] == b"glTF":
             (length,) = struct.unpack_from("<I", data, 12)
-            doc = json.loads(data[20 : 20 + length])
+            doc = json.loads(data[20 : 20 + length].decode("utf-8"))
         else:
-            doc = json.loads(data)
-        skin = doc["skins"][0]
+            doc = json.loads(data.decode("utf-8"))
         nodes = doc["nodes"]
-    except (ValueError, KeyError, IndexError, struct.error):
+        joints = doc["skins"][0]["joints"]
+    except (ValueError, KeyError, IndexError, TypeError, struct.error, RecursionError):
         raise ArmocapError("not a glTF file with a skin", path)
-    joints = skin["joints"]
-    parent_of = {c: k for k, n in enumerate(nodes) for c in n.get("children", [])}
-    order, seen = [], set()
-
-    def visit(k):  # parents before children
-        if k in seen:
-            return
-        p = parent_of.get(k)
-        if p in joints:
-            visit(p)
-        seen.add(k)
-        order.append(k)
-
+    if not isinstance(nodes, list) or not all(isinstance(n, dict) for n in nodes):
+        raise ArmocapError("'nodes' must be a list of objects", path, "nodes")
+    if not isinstance(joints, list) or not joints or not all(_is_index(k, len(nodes)) for k in joints):
+        raise ArmocapError("the skin's joints must be node indices", path, "skins[0].joints")
+    if len(set(joints)) != len(joints):
+        raise ArmocapError("the skin lists a joint twice", path, "skins[0].joints")
+    parent_of: dict[int, int] = {}
+    for k, n in enumerate(nodes):
+        children = n.get("children", [])
+        if not isinstance(children, list) or not all(_is_index(c, len(nodes)) for c in children):
+            raise ArmocapError("children must be node indices", path, f"nodes[{k}].children")
+        for c in children:
+            if c in parent_of or c == k:
+                raise ArmocapError(f"node {c} has more than one parent", path, f"nodes[{k}].children")
+            parent_of[c] = k
+    world = _node_worlds(nodes, parent_of, path)
+    # each joint's parent: its nearest ancestor that is a joint; parents before children
+    in_skin = set(joints)
+    depth, parent = {}, {}
     for k in joints:
-        visit(k)
-    world_q, world_p = {}, {}
-
-    def world(k):
-        if k in world_p:
-            return world_q[k], world_p[k]
-        n = nodes[k]
-        q = np.array(n.get("rotation", [0, 0, 0, 1.0]), float)
-        t = np.array(n.get("translation", [0, 0, 0.0]), float)
-        p = parent_of.get(k)
-        if p is None:
-            world_q[k], world_p[k] = q, t
-        else:
-            pq, pp = world(p)
-            world_q[k], world_p[k] = quat_multiply(pq, q), pp + quat_apply(pq, t)
-        return world_q[k], world_p[k]
-
-    names = [nodes[k].get("name", f"joint{k}") for k in order]
-    parents = np.array([order.index(parent_of[k]) if parent_of.get(k) in order else -1 for k in order])
-    if (parents[1:] < 0).any():
+        a = parent_of.get(k)
+        while a is not None and a not in in_skin:
+            a = parent_of.get(a)
+        parent[k] = a
+    for k in joints:  # depth by walking up joints (the node tree has no cycles: see _node_worlds)
+        chain, a = [], k
+        while a is not None and a not in depth:
+            chain.append(a)
+            a = parent[a]
+        base = -1 if a is None else depth[a]
+        for i, c in enumerate(reversed(chain)):
+            depth[c] = base + 1 + i
+    order = sorted(joints, key=lambda k: (depth[k], joints.index(k)))
+    if sum(parent[k] is None for k in order) != 1:
         raise ArmocapError("the skin's joints do not form one tree", path)
-    positions = np.array([world(k)[1] for k in order])
+    position = {k: i for i, k in enumerate(order)}
+    names = [str(nodes[k].get("name", f"joint{k}")) for k in order]
+    parents = np.array([-1 if parent[k] is None else position[parent[k]] for k in order])
+    positions = np.array([world[k][:3, 3] for k in order])
     positions -= positions[0]
-    return Rig(os.path.basename(path), names, parents, positions, _sources_by_name(names, path), "glTF rest")
+    return _checked(Rig(os.path.basename(path), names, parents, positions, _sources_by_name(names, path),
+                        "glTF rest"), path)
+
+
+def _is_index(k, n: int) -> bool:
+    return isinstance(k, int) and not isinstance(k, bool) and 0 <= k < n
+
+
+def _node_worlds(nodes: list, parent_of: dict, path: str) -> list[np.ndarray]:
+    """Every node's (4, 4) world transform, each composed once from its parent's
+    (iteratively: a deep chain must not exhaust Python's stack); a cycle is an
+    ArmocapError."""
+    world: list[np.ndarray | None] = [None] * len(nodes)
+    for k in range(len(nodes)):
+        chain, on_chain, a = [], set(), k
+        while a is not None and world[a] is None:
+            if a in on_chain:
+                raise ArmocapError("the node hierarchy has a cycle", path, f"nodes[{a}]")
+            on_chain.add(a)
+            chain.append(a)
+            a = parent_of.get(a)
+        m = np.eye(4) if a is None else world[a]
+        for c in reversed(chain):
+            m = world[c] = m @ _node_local(nodes[c], c, path)
+    return world
+
+
+def _node_local(node: dict, k: int, path: str) -> np.ndarray:
+    """A glTF node's local (4, 4) transform: its ``matrix`` (column-major), or T R S."""
+    from ..transforms import from_column_major, quat_to_matrix
+
+    def numbers(key: str, n: int, default: list[float]) -> np.ndarray:
+        v = node.get(key, default)
+        try:
+            a = np.array(v, dtype=float)
+        except (ValueError, TypeError, OverflowError):
+            a = np.zeros(0)
+        if a.shape != (n,) or not np.isfinite(a).all():
+            raise ArmocapError(f"'{key}' must be {n} finite numbers", path, f"nodes[{k}].{key}")
+        return a
+
+    if "matrix" in node:
+        return from_column_major(numbers("matrix", 16, []))
+    q = numbers("rotation", 4, [0.0, 0.0, 0.0, 1.0])
+    norm = np.linalg.norm(q)
+    if not norm > 1e-6:
+        raise ArmocapError("'rotation' must be a unit quaternion", path, f"nodes[{k}].rotation")
+    m = np.eye(4)
+    m[:3, :3] = quat_to_matrix(q / norm) * numbers("scale", 3, [1.0, 1.0, 1.0])  # R S: scale columns
+    m[:3, 3] = numbers("translation", 3, [0.0, 0.0, 0.0])
+    return m
 
 
 def retarget(motion: Motion, rig: Rig | str) -> Motion:

@@ -1,0 +1,113 @@
+"""Seed corpora for the fuzz targets, made by armocap's own writers (and, for .tmocap,
+which armocap only reads, by the test suite's writer from that format's PROTOCOL)."""
+
+from __future__ import annotations
+
+import json
+import os
+import struct
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO / "tests"))
+
+
+def _small_takes():
+    """A few short takes: the built-in sample cut to a few frames and joints subsets,
+    and random trees (model and local spaces, tracked bits, lost frames)."""
+    from armocap import sample_take
+    from random_takes import random_take
+
+    full = sample_take(seconds=0.1)
+    takes = [full]
+    for seed, space in ((1, "model"), (2, "local"), (3, "model")):
+        take, _ = random_take(seed, n_joints=6, n_frames=7, space=space)
+        takes.append(take)
+    lossy, _ = random_take(4, n_joints=5, n_frames=9)
+    lossy.tracked[3:5] = False
+    lossy.joint_tracked = np.ones((9, 5), bool)
+    lossy.joint_tracked[:, 2] = False
+    takes.append(lossy)
+    return takes
+
+
+def _small_motions():
+    from armocap import take_to_motion
+    from armocap.io.bvh import read_bvh
+    from conftest import MOCAP
+
+    motions = [take_to_motion(t) for t in _small_takes()[:2]]
+    for name in ("bandai1_dash_normal_001.bvh", "cmu_01_01_forward_jumps_turn.bvh"):
+        if (MOCAP / name).exists():
+            m = read_bvh(MOCAP / name)
+            from armocap.motion import Motion
+
+            motions.append(Motion(m.skeleton, m.fps, m.rotations[:4], m.translations[:4], m.position_channels,
+                                  m.rotation_order, {}))
+    return motions
+
+
+def write_seeds(root: str | os.PathLike) -> dict[str, int]:
+    """Write every target's seed files under ``root/<target>/``; returns counts."""
+    from armocap.io.bvh import write_bvh
+    from armocap.io.formats import save_take
+    from armocap.io.gltf import write_gltf
+    from armocap.live import tyrax, v1
+    from armocap.rigs import PRESETS, load_rig  # noqa: F401  (presets are files)
+    from test_formats import _tmocap_bytes
+
+    root = Path(root)
+    counts: dict[str, int] = {}
+
+    def put(target: str, name: str, data: bytes) -> None:
+        d = root / target
+        d.mkdir(parents=True, exist_ok=True)
+        (d / name).write_bytes(data)
+        counts[target] = counts.get(target, 0) + 1
+
+    tmp = root / ".work"
+    tmp.mkdir(parents=True, exist_ok=True)
+    takes = _small_takes()
+    for i, take in enumerate(takes):
+        for suffix, target in ((".take.json", "take_json"), (".take.jsonl", "take_jsonl"), (".take.bin", "take_bin")):
+            path = tmp / f"t{i}{suffix}"
+            save_take(take, path)
+            put(target, f"t{i}", path.read_bytes())
+            if suffix == ".take.bin" and i > 0:
+                put("pipeline", f"take{i}", b"\0" + path.read_bytes())
+        put("tmocap", f"t{i}", _tmocap_bytes(take))
+        put("live", f"v1-{i}", _messages([v1.encode_hello(take, "000000"), *v1.encode_frames(take),
+                                          _pack_cmd("calibrate"), _pack_cmd("zero")]))
+        put("live", f"tyrax-{i}", _messages([tyrax.encode_hello("000000"), tyrax.encode_bodyrest(take),
+                                             *tyrax.encode_bodies(take)]))
+    for i, motion in enumerate(_small_motions()):
+        path = tmp / f"m{i}.bvh"
+        write_bvh(motion, path, units="cm" if i % 2 else "m", rotation_order=None if i % 3 else "XYZ")
+        put("bvh", f"m{i}", path.read_bytes())
+        put("rig_bvh", f"m{i}", path.read_bytes())
+        put("pipeline", f"bvh{i}", b"\1" + path.read_bytes())
+        glb = tmp / f"m{i}.glb"
+        write_gltf(motion, glb)
+        put("rig_gltf", f"m{i}", glb.read_bytes())
+    presets = Path(__import__("armocap.rigs", fromlist=["x"]).__file__).parent / "presets"
+    for p in sorted(presets.glob("*.json")):
+        put("rig_json", p.stem, p.read_bytes())
+    return counts
+
+
+def _pack_cmd(cmd: str) -> bytes:
+    from armocap.live.wire import pack
+
+    return pack({"t": "cmd", "cmd": cmd})
+
+
+def _messages(messages: list[bytes]) -> bytes:
+    """A connection as the live target reads it: [u32 length][message] ..."""
+    return b"".join(struct.pack("<I", len(m)) + m for m in messages)
+
+
+if __name__ == "__main__":
+    print(json.dumps(write_seeds(sys.argv[1] if len(sys.argv) > 1 else "fuzz-corpus")))
