@@ -52,7 +52,12 @@ def _child(target: str, libfuzzer_args: list[str], mem_mb: int) -> None:
     def test_one(data: bytes) -> None:
         targets.run_one(target, data)
 
-    atheris.Setup([sys.argv[0], *libfuzzer_args], test_one)
+    extra = {}
+    if target in JSON_TARGETS:
+        import mutate
+
+        extra["custom_mutator"] = lambda data, max_size, seed: mutate.mutate(data, max_size, seed, atheris.Mutate)
+    atheris.Setup([sys.argv[0], *libfuzzer_args], test_one, **extra)
     atheris.Fuzz()
 
 
@@ -83,6 +88,7 @@ def _run_target(target: str, work: Path, runs: int | None, seconds: float | None
 
 TARGET_NAMES = ("take_json", "take_jsonl", "take_bin", "tmocap", "bvh", "rig_json", "rig_bvh", "rig_gltf",
                 "pipeline", "live")  # targets.TARGETS' keys: armocap is imported only under instrumentation
+JSON_TARGETS = ("take_json", "take_jsonl", "rig_json", "rig_gltf")  # mutated as JSON half the time (mutate.py)
 
 
 def main() -> int:

@@ -53,6 +53,11 @@ CASES = {
     "time-damaged-last": (lambda d: d["frames"][-1].update(t=1e12), ["frame 11", "'t'", "span"]),
     "time-damaged-first": (lambda d: d["frames"][0].update(t=-3e9), ["frame 1", "'t'", "span"]),
     "fps-absurd": (lambda d: d.update(fps=1e30), ["fps"]),
+    # found by the fuzzer (fuzz/run.py): each was a traceback
+    "parent-huge": (lambda d: d["skeleton"]["parents"].__setitem__(2, 2**70), ["skeleton.parents[2]"]),
+    "number-beyond-float": (lambda d: d["frames"][2]["anchor"].__setitem__(3, 10**400), ["frame 2", "anchor"]),
+    "neutral-beyond-float": (lambda d: d["skeleton"]["neutral_local"][1].__setitem__(0, -(10**400)),
+                             ["skeleton.neutral_local"]),
     "bad-tracked": (lambda d: d["frames"][6].update(tracked="yes"), ["frame 6", "tracked"]),
     "no-frames": (lambda d: d.update(frames=[]), ["frames"]),
     "model-and-local": (lambda d: d["frames"][2].update(local=d["frames"][2]["model"]), ["frame 2"]),

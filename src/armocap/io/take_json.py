@@ -93,9 +93,11 @@ def _parse_header(doc: dict, path: str) -> dict:
     names, parents = sk.get("joints"), sk.get("parents")
     if not isinstance(names, list) or not isinstance(parents, list):
         raise ArmocapError("'skeleton' needs 'joints' and 'parents' lists", path, "skeleton")
-    if not all(isinstance(p, int) and not isinstance(p, bool) for p in parents):
-        k = next(i for i, p in enumerate(parents) if not isinstance(p, int) or isinstance(p, bool))
-        raise ArmocapError("parent indices must be integers", path, f"skeleton.parents[{k}]")
+    bad = [i for i, p in enumerate(parents)
+           if not isinstance(p, int) or isinstance(p, bool) or not -1 <= p < len(parents)]
+    if bad:
+        raise ArmocapError(f"parent indices must be integers from -1 to {len(parents) - 1}", path,
+                           f"skeleton.parents[{bad[0]}]")
     n = len(names)
     neutral_local = _matrices(sk.get("neutral_local"), n, path, "skeleton.neutral_local", names)
     neutral_model = None
@@ -115,7 +117,7 @@ def _matrices(value: Any, n: int, path: str, where: str, names: list) -> np.ndar
         raise ArmocapError(f"expected {n} matrices of 16 numbers, found {got}", path, where)
     try:
         arr = np.array(value, dtype=np.float64)
-    except (ValueError, TypeError):
+    except (ValueError, TypeError, OverflowError):  # OverflowError: an integer beyond float range
         arr = None
     if arr is None or arr.shape != (n, 16):
         for j, m in enumerate(value):
@@ -126,8 +128,14 @@ def _matrices(value: Any, n: int, path: str, where: str, names: list) -> np.ndar
     return from_column_major(arr)
 
 
+_LARGEST_FLOAT_INT = int(np.finfo(np.float64).max)
+
+
 def _is_number(x: Any) -> bool:
-    return (isinstance(x, (int, float)) and not isinstance(x, bool)) or x is None
+    """A JSON number a float64 can hold, or null (read as NaN: a lost frame)."""
+    if isinstance(x, int) and not isinstance(x, bool):
+        return abs(x) <= _LARGEST_FLOAT_INT
+    return isinstance(x, float) or x is None
 
 
 def _build(header: dict, frames: list, path: str, warnings: list[str], where) -> Take:
@@ -153,7 +161,7 @@ def _build(header: dict, frames: list, path: str, warnings: list[str], where) ->
         times = np.array([fr["t"] for fr in frames], dtype=np.float64)
         anchors = np.array([fr["anchor"] for fr in frames], dtype=np.float64)
         joints = np.array([fr[space] for fr in frames], dtype=np.float64)
-    except (ValueError, TypeError):
+    except (ValueError, TypeError, OverflowError):  # OverflowError: an integer beyond float range
         times = anchors = joints = None
     if joints is None or anchors.shape != (len(frames), 16) or joints.shape != (len(frames), n, 16):
         _locate_frame_error(frames, space, names, path, where)
