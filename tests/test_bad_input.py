@@ -236,3 +236,49 @@ def test_bad_rig_file(tmp_path, case):
     rig.write_bytes(data)
     out = tmp_path / "out.bvh"
     _check_failure(run("convert", "--sample", "--rig", rig, "-o", out), out, str(rig), needle)
+
+
+def _bvh_with_joints(n: int, frames_line: str | None = None) -> str:
+    """A flat BVH: a root with n - 1 children, one frame of zeros."""
+    body = "".join(f"JOINT j{k}\n{{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Xrotation Yrotation\nEnd Site\n{{\nOFFSET 0 1 0\n}}\n}}\n"
+                   for k in range(1, n))
+    values = " ".join(["0"] * (6 + 3 * (n - 1)))
+    return (f"HIERARCHY\nROOT r\n{{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+            f"{body}}}\nMOTION\n{frames_line or 'Frames: 1'}\nFrame Time: 0.1\n{values}\n")
+
+
+RESOURCE_CASES = {  # inputs that once cost seconds, gigabytes or a traceback; each is a clear error now
+    "json-nested-deep": ("in.take.json", "[" * 200_000 + "]" * 200_000, "nested too deeply"),
+    "jsonl-nested-deep": ("in.take.jsonl", "[" * 200_000 + "]" * 200_000, "line 1"),
+    "bvh-too-many-joints": ("in.bvh", _bvh_with_joints(10_001), "more than 10000 joints"),
+    "bvh-frames-beyond-the-file": ("in.bvh", _bvh_with_joints(3, "Frames: 1000000000"), "1000000000 frames"),
+    "bvh-frame-time-absurd": ("in.bvh", _bvh_with_joints(3).replace("Frame Time: 0.1", "Frame Time: 1e-12"),
+                              "Frame Time"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(RESOURCE_CASES))
+def test_resource_bounds(tmp_path, case):
+    name, text, needle = RESOURCE_CASES[case]
+    src = tmp_path / name
+    src.write_text(text)
+    out = tmp_path / "out.bvh"
+    _check_failure(run("convert", src, "-o", out), out, str(src), needle)
+
+
+def test_binary_header_claiming_a_billion_frames_reads_the_frames_there(tmp_path):
+    """.tmocap's header carries a frame count: a damaged one sizes nothing."""
+    import struct
+
+    from test_formats import _tmocap_bytes
+
+    take = sample_take(seconds=0.1)
+    data = bytearray(_tmocap_bytes(take))
+    struct.pack_into("<I", data, 20, 10**9)  # the header's frame count
+    src = tmp_path / "in.tmocap"
+    src.write_bytes(bytes(data))
+    out = tmp_path / "out.bvh"
+    r = run("convert", src, "-o", out)
+    assert r.returncode == 0, r.stderr
+    assert "promises 1000000000 frames" in r.stderr
+    assert f"frames: {take.n_frames}" in r.stdout

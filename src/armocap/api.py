@@ -50,7 +50,7 @@ def convert_file(
     options.check()
     out_kind = kind_of(output)
     data = input if isinstance(input, (Take, Motion)) else load(input, units=input_units)
-    warnings = list(data.warnings) if isinstance(data, Take) else []
+    warnings = list(data.warnings) if isinstance(data, Take) else list(data.info.get("warnings", []))
     if isinstance(data, Take):
         if out_kind in TAKE_WRITERS:
             save_take(data, output)

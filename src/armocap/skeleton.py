@@ -71,11 +71,18 @@ def depth_levels(parents: np.ndarray) -> list[np.ndarray]:
     return [np.flatnonzero(depth == d) for d in range(depth.max() + 1)]
 
 
+# More joints than any skeleton has (ARKit 91, a full-body rig with fingers and face a few
+# hundred): a count beyond it is a damaged file, refused before it sizes any array.
+MAX_JOINTS = 10_000
+
+
 def validate_tree(names: list[str], parents: np.ndarray, file: str | None = None) -> None:
     """Raise ArmocapError unless names are unique and parents form one tree with the
-    root first and every parent before its child."""
+    root first and every parent before its child, of at most MAX_JOINTS joints."""
     if len(names) == 0:
         raise ArmocapError("skeleton has no joints", file, "skeleton.joints")
+    if len(names) > MAX_JOINTS:
+        raise ArmocapError(f"{len(names)} joints; at most {MAX_JOINTS} are read", file, "skeleton.joints")
     if len(parents) != len(names):
         raise ArmocapError(
             f"skeleton has {len(names)} joint names but {len(parents)} parents", file, "skeleton.parents"

@@ -1,10 +1,13 @@
 """BVH (Biovision Hierarchy) reading and writing, vectorized over frames and joints.
 
-Conventions, as Blender's importer, three.js's BVHLoader and MotionBuilder read them:
+Conventions, as Blender's importer and MotionBuilder read them:
 - rotation channels are intrinsic in the order they are listed: ``Zrotation
   Xrotation Yrotation`` means R = Rz @ Rx @ Ry (column vectors), in degrees;
-- a joint's position channels replace its OFFSET (files that put position channels
-  on every joint, such as Bandai Namco's, repeat the offset in them);
+- a joint's position channels replace its OFFSET, as Blender's importer reads them
+  (files that put position channels on every joint, such as Bandai Namco's, repeat
+  the offset in them). Readers disagree here: three.js's BVHLoader (r187) adds them
+  to the OFFSET instead. armocap follows Blender and warns once per file that has
+  position channels on a joint other than the root;
 - rest frames are world-aligned: zero on every rotation channel is the rest pose;
 - an End Site closes every leaf.
 Files carry no unit: the reader scales to metres (``units``), the writer from them.
@@ -26,12 +29,13 @@ import numpy as np
 from ..errors import ArmocapError
 from ..euler import ROTATION_ORDERS, euler_chunks
 from ..motion import EulerChannels, Motion
-from ..skeleton import Skeleton
+from ..skeleton import MAX_JOINTS, Skeleton
 from ..take import MAX_FPS
 from .files import atomic_write, read_bytes
 from .numtext import format_rows
 
 _CHUNK = 2048  # frames per chunk
+_MAX_INDENT = 32  # tabs: deeper joints are indented no further (a chain of 10,000 would write 50 MB of tabs)
 
 # metres per file unit
 UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "in": 0.0254, "cmu": 0.056444}
@@ -98,6 +102,8 @@ def _parse_hierarchy(text: bytes, path: str) -> tuple[list[_Joint], int]:
             if parent == -2:
                 stack.append(-2)
             else:
+                if len(joints) == MAX_JOINTS:
+                    raise ArmocapError(f"more than {MAX_JOINTS} joints", path, f"line {line_of(pos)}")
                 joints.append(_Joint(name, parent, [0.0, 0.0, 0.0], []))
                 stack.append(len(joints) - 1)
         elif tok == b"}":
@@ -263,6 +269,14 @@ def read_bvh(path: str | os.PathLike, units: str | float | None = None) -> Motio
     translations *= scale
     skeleton = Skeleton(names, parents, offsets * scale, {k: e * scale for k, e in ends.items()})
     used = set(o for o in orders if o)
+    warnings = []
+    if has_pos[1:].any():
+        moved = [names[k] for k in np.flatnonzero(has_pos[1:]) + 1]
+        warnings.append(
+            f"{path}: {len(moved)} joint(s) besides the root have position channels ({', '.join(moved[:3])}"
+            f"{' ...' if len(moved) > 3 else ''}); they are read as Blender reads them, in place of the OFFSET"
+            " (three.js adds them to it)"
+        )
     return Motion(
         skeleton=skeleton,
         fps=1.0 / frame_time,
@@ -270,7 +284,7 @@ def read_bvh(path: str | os.PathLike, units: str | float | None = None) -> Motio
         translations=translations,
         position_channels=has_pos,
         rotation_order=used.pop() if len(used) == 1 else None,
-        info={"units": unit_name, "frame_time": frame_time, "source": path},
+        info={"units": unit_name, "frame_time": frame_time, "source": path, "warnings": warnings},
         euler=EulerChannels(angles, orders),
     )
 
@@ -291,8 +305,12 @@ def _parse_numbers(body: bytes, path: str, first_line: int, n_channels: int) -> 
         except ValueError:
             pass
     try:
-        return np.fromstring(body, dtype=np.float64, sep=" ")  # also splits on newlines
-    except ValueError:
+        with warnings.catch_warnings():
+            # numpy warns (and will raise) when it stops at a token that is not a number:
+            # the scan below then names the token's line
+            warnings.simplefilter("error", DeprecationWarning)
+            return np.fromstring(body, dtype=np.float64, sep=" ")  # also splits on newlines
+    except (ValueError, DeprecationWarning):
         pass
     for i, line in enumerate(body.split(b"\n")):
         for tok in line.split():
@@ -337,9 +355,9 @@ def bvh_text_header(motion: Motion, order: str, scale: float) -> tuple[str, list
     for j in order_idx:
         p = int(sk.parents[j])
         while open_stack and open_stack[-1] != p:
-            lines.append("\t" * depth[open_stack.pop()] + "}")
+            lines.append("\t" * min(depth[open_stack.pop()], _MAX_INDENT) + "}")
         d = depth[j] = len(open_stack)
-        ind = "\t" * d
+        ind = "\t" * min(d, _MAX_INDENT)
         lines.append(f"{ind}{'ROOT' if p < 0 else 'JOINT'} {sk.names[j]}")
         lines.append(ind + "{")
         off = sk.offsets[j] * scale if p >= 0 else np.zeros(3)
@@ -355,7 +373,7 @@ def bvh_text_header(motion: Motion, order: str, scale: float) -> tuple[str, list
             lines += [f"{ind}\tEnd Site", f"{ind}\t{{", f"{ind}\t\tOFFSET {' '.join(_fmt(v) for v in end * scale)}", f"{ind}\t}}"]
         open_stack.append(j)
     while open_stack:
-        lines.append("\t" * depth[open_stack.pop()] + "}")
+        lines.append("\t" * min(depth[open_stack.pop()], _MAX_INDENT) + "}")
     lines += ["MOTION", f"Frames: {motion.n_frames}", f"Frame Time: {1.0 / motion.fps:.10g}"]
     return "\n".join(lines) + "\n", order_idx
 

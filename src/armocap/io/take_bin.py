@@ -30,6 +30,7 @@ import struct
 import numpy as np
 
 from ..errors import ArmocapError
+from ..skeleton import MAX_JOINTS
 from ..take import Take, validate_take
 from ..transforms import from_column_major, to_column_major
 from .files import atomic_write, read_bytes
@@ -57,7 +58,7 @@ def read_take_bin(path: str | os.PathLike) -> Take:
     version, flags, fps, n_joints = cur.unpack("IIfI", "the header")
     if version != VERSION:
         raise ArmocapError(f"unsupported version {version}", path, "byte 8")
-    if n_joints == 0 or n_joints > 10000:
+    if n_joints == 0 or n_joints > MAX_JOINTS:
         raise ArmocapError(f"implausible joint count {n_joints}", path, "byte 20")
     names, parents = cur.joints(n_joints)
     (src_len,) = cur.unpack("I", "the source length")

@@ -31,6 +31,9 @@ def _read_text(path: str) -> str:
         raise ArmocapError(f"not UTF-8 text (byte {e.start})", path)
 
 
+_TOO_DEEP = "not a take: JSON nested too deeply"
+
+
 def read_take_json(path: str | os.PathLike) -> Take:
     """Read a ``*.take.json`` file into a validated Take."""
     path = os.fspath(path)
@@ -39,6 +42,8 @@ def read_take_json(path: str | os.PathLike) -> Take:
         doc = json.loads(text)
     except json.JSONDecodeError as e:
         raise ArmocapError(f"not valid JSON: {e.msg}", path, f"line {e.lineno}, column {e.colno}")
+    except RecursionError:
+        raise ArmocapError(_TOO_DEEP, path)
     if not isinstance(doc, dict):
         raise ArmocapError("the file must hold one JSON object", path)
     header = _parse_header(doc, path)
@@ -64,6 +69,8 @@ def read_take_jsonl(path: str | os.PathLike) -> Take:
     for pos, (lineno, line) in enumerate(numbered):
         try:
             objects.append((lineno, json.loads(line)))
+        except RecursionError:
+            raise ArmocapError(_TOO_DEEP, path, f"line {lineno}")
         except json.JSONDecodeError as e:
             is_tail = pos == len(numbered) - 1 and not text.endswith("\n") and pos > 0
             if is_tail:

@@ -15,6 +15,7 @@ import os
 import numpy as np
 
 from ..errors import ArmocapError
+from ..skeleton import MAX_JOINTS
 from ..take import Take, validate_take
 from ..transforms import from_column_major
 from .files import read_bytes
@@ -32,7 +33,7 @@ def read_tmocap(path: str | os.PathLike) -> Take:
     version, _flags, fps, n_joints, n_frames, _duration = cur.unpack("IIfIIf", "the header")
     if version != 1:
         raise ArmocapError(f"unsupported .tmocap version {version}", path, "byte 4")
-    if n_joints == 0 or n_joints > 10000:
+    if n_joints == 0 or n_joints > MAX_JOINTS:
         raise ArmocapError(f"implausible joint count {n_joints}", path, "byte 16")
     names, parents = cur.joints(n_joints)
     rest = from_column_major(cur.floats(16 * n_joints, "the rest pose").reshape(n_joints, 16))

@@ -1,0 +1,88 @@
+"""Truncation at every byte: a take in each form, and a BVH, cut at every byte offset,
+reads as a clear ArmocapError or as the frames that were complete - never a traceback."""
+
+import numpy as np
+import pytest
+
+from armocap import load, save_take, take_to_motion, write_bvh
+from armocap.errors import ArmocapError
+
+from random_takes import random_take
+from test_formats import _tmocap_bytes
+
+
+@pytest.fixture(scope="module")
+def take():
+    t, _ = random_take(11, n_joints=4, n_frames=4)
+    t.joint_tracked = np.ones((4, 4), bool)
+    t.joint_tracked[2, 1] = False
+    return t
+
+
+def _every_cut(tmp_path, data: bytes, suffix: str, check) -> dict:
+    """Load every prefix of ``data``; ``check(obj)`` judges the ones that load."""
+    path = tmp_path / f"cut{suffix}"
+    counts = {"error": 0, "read": 0}
+    for n in range(len(data)):
+        path.write_bytes(data[:n])
+        try:
+            obj = load(path)
+        except ArmocapError as e:
+            assert str(path) in str(e)
+            counts["error"] += 1
+            continue
+        check(obj, n)
+        counts["read"] += 1
+    return counts
+
+
+def _frames_equal_prefix(full):
+    def check(back, n):
+        k = back.n_frames
+        assert 1 <= k <= full.n_frames, n
+        assert np.allclose(back.times, full.times[:k], atol=1e-6)
+        assert np.allclose(back.transforms, full.transforms[:k], atol=1e-5)
+        assert np.allclose(back.anchors, full.anchors[:k], atol=1e-5)
+        assert back.names == full.names
+
+    return check
+
+
+@pytest.mark.parametrize("suffix", [".take.json", ".take.jsonl", ".take.bin"])
+def test_take_cut_at_every_byte(tmp_path, take, suffix):
+    src = tmp_path / f"full{suffix}"
+    save_take(take, src)
+    data = src.read_bytes()
+    full = load(src)
+    counts = _every_cut(tmp_path, data, suffix, _frames_equal_prefix(full))
+    assert counts["error"] > 0
+    if suffix != ".take.json":  # a recorder's forms keep the whole frames of a cut file
+        assert counts["read"] > 0
+
+
+def test_tmocap_cut_at_every_byte(tmp_path, take):
+    data = _tmocap_bytes(take)
+    (tmp_path / "full.tmocap").write_bytes(data)
+    full = load(tmp_path / "full.tmocap")
+    counts = _every_cut(tmp_path, data, ".tmocap", _frames_equal_prefix(full))
+    assert counts["read"] > 0 and counts["error"] > 0
+
+
+def test_bvh_cut_at_every_byte(tmp_path, take):
+    src = tmp_path / "full.bvh"
+    write_bvh(take_to_motion(take), src)
+    data = src.read_bytes()
+    full = load(src)
+
+    last_number = data.rstrip().rindex(b" ") + 1
+
+    def check(back, n):
+        # A cut inside the last number leaves a shorter number, which no reader can tell
+        # from a whole one (files may end without a newline); every other cut is an error.
+        assert n > last_number, n
+        assert back.n_frames == full.n_frames
+        assert np.abs(back.rotations[:-1] - full.rotations[:-1]).max() < 1e-12
+
+    counts = _every_cut(tmp_path, data, ".bvh", check)
+    assert counts["read"] <= len(data) - last_number
+    assert counts["error"] >= last_number
