@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import struct
 import tempfile
+import time
 import warnings
 
 import numpy as np
@@ -106,8 +107,20 @@ TARGETS = {
 }
 
 
+READERS = ("take_json", "take_jsonl", "take_bin", "tmocap", "bvh", "rig_json", "rig_bvh", "rig_gltf")
+# A reader may take a second per megabyte, and this long for any input however small
+# (the fixed cost of a call; seeds read in 1-5 ms).
+MIN_BUDGET_S = 0.25
+
+
+class TooSlow(Exception):
+    """A reader ran longer than its budget: a crash for the fuzzer."""
+
+
 def run_one(target: str, data: bytes) -> None:
-    """Run ``target`` on ``data``; ArmocapError is the expected way to refuse it."""
+    """Run ``target`` on ``data``; ArmocapError is the expected way to refuse it. A
+    reader that takes longer than max(MIN_BUDGET_S, 1 s per MB) raises TooSlow."""
+    t0 = time.perf_counter()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         np.seterr(all="ignore")
@@ -115,3 +128,6 @@ def run_one(target: str, data: bytes) -> None:
             TARGETS[target](data)
         except ArmocapError:
             pass
+    took = time.perf_counter() - t0
+    if target in READERS and took > max(MIN_BUDGET_S, len(data) / 1e6):
+        raise TooSlow(f"{target} took {took:.3f} s for {len(data)} bytes")

@@ -229,15 +229,6 @@ RIG_CASES = {  # found by the fuzzer (fuzz/run.py): each was a traceback
 }
 
 
-@pytest.mark.parametrize("case", sorted(RIG_CASES))
-def test_bad_rig_file(tmp_path, case):
-    name, data, needle = RIG_CASES[case]
-    rig = tmp_path / name
-    rig.write_bytes(data)
-    out = tmp_path / "out.bvh"
-    _check_failure(run("convert", "--sample", "--rig", rig, "-o", out), out, str(rig), needle)
-
-
 def _bvh_with_joints(n: int, frames_line: str | None = None) -> str:
     """A flat BVH: a root with n - 1 children, one frame of zeros."""
     body = "".join(f"JOINT j{k}\n{{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Xrotation Yrotation\nEnd Site\n{{\nOFFSET 0 1 0\n}}\n}}\n"
@@ -257,13 +248,16 @@ RESOURCE_CASES = {  # inputs that once cost seconds, gigabytes or a traceback; e
 }
 
 
-@pytest.mark.parametrize("case", sorted(RESOURCE_CASES))
-def test_resource_bounds(tmp_path, case):
-    name, text, needle = RESOURCE_CASES[case]
+@pytest.mark.parametrize("case", sorted(RIG_CASES) + sorted(RESOURCE_CASES))
+def test_damaged_file_is_one_line(tmp_path, case):
+    """A rig file (``--rig``) or an input from the tables above: one line naming it."""
+    is_rig = case in RIG_CASES
+    name, data, needle = RIG_CASES[case] if is_rig else RESOURCE_CASES[case]
     src = tmp_path / name
-    src.write_text(text)
+    src.write_bytes(data if isinstance(data, bytes) else data.encode())
     out = tmp_path / "out.bvh"
-    _check_failure(run("convert", src, "-o", out), out, str(src), needle)
+    args = ("convert", "--sample", "--rig", src, "-o", out) if is_rig else ("convert", src, "-o", out)
+    _check_failure(run(*args), out, str(src), needle)
 
 
 def test_binary_header_claiming_a_billion_frames_reads_the_frames_there(tmp_path):

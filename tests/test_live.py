@@ -286,23 +286,14 @@ def test_calibrate_makes_the_current_pose_the_rest_pose(take):
     assert 2 * np.degrees(np.arccos(np.clip(np.abs(before.raw_q[1:, 3]), 0, 1))).max() > 10
 
 
-CHROMIUM = "/usr/bin/chromium"
-
-
 def test_monitor_page_draws_and_updates(take):
-    playwright = pytest.importorskip("playwright.sync_api", reason="playwright is not installed (pip install playwright)")
-    if not os.path.exists(CHROMIUM):
-        pytest.skip("Chromium is not installed (Debian: apt-get install chromium)")
+    from browser import chromium_page
+
     long_take = regular_take(seconds=8.0)
     with running_server(vmc=[]) as server:
         first, frames = tyrax_messages(long_take)
         thread = threading.Thread(target=play, args=(server.port, first, frames), kwargs={"pace_s": 1 / 60})
-        with playwright.sync_playwright() as pw:
-            browser = pw.chromium.launch(executable_path=CHROMIUM, args=["--no-sandbox"])
-            page = browser.new_page()
-            errors = []
-            page.on("console", lambda m: m.type == "error" and errors.append(m.text))
-            page.on("pageerror", lambda e: errors.append(str(e)))
+        with chromium_page() as (page, errors):
             page.goto(f"http://127.0.0.1:{server.port}/")
             thread.start()
             page.wait_for_function("() => Number(document.getElementById('canvas').dataset.drawn) > 20", timeout=10000)
@@ -311,7 +302,6 @@ def test_monitor_page_draws_and_updates(take):
                                    timeout=10000)
             assert "streaming" in page.inner_text("#state")
             assert float(page.inner_text("#fps").split()[0]) > 30
-            browser.close()
         thread.join()
     assert errors == []
 

@@ -50,31 +50,57 @@ def convert_file(
     options.check()
     out_kind = kind_of(output)
     data = input if isinstance(input, (Take, Motion)) else load(input, units=input_units)
-    warnings = list(data.warnings) if isinstance(data, Take) else list(data.info.get("warnings", []))
-    if isinstance(data, Take):
-        if out_kind in TAKE_WRITERS:
-            save_take(data, output)
-            summary = take_summary(data)
-        elif out_kind in MOTION_KINDS + WRITE_ONLY_KINDS:
-            motion = _on_rig(take_to_motion(data, options), rig)
-            warnings = motion.info.get("warnings", warnings)
-            _write_motion(motion, output, rotation_order, units, progress)
-            summary = motion_summary(motion)
-        else:
-            raise ArmocapError(f"cannot write {out_kind} from a take", os.fspath(output))
+    if isinstance(data, Take) and out_kind in TAKE_WRITERS:
+        save_take(data, output)
+        summary = take_summary(data)
+        summary["warnings"] = list(data.warnings)
+    elif out_kind in MOTION_KINDS + WRITE_ONLY_KINDS:
+        motion = make_motion(data, options, rig=rig)
+        write_motion(motion, output, rotation_order, units, progress)
+        summary = summary_of(motion)
+    elif isinstance(data, Take):
+        raise ArmocapError(f"cannot write {out_kind} from a take", os.fspath(output))
     else:
-        if out_kind not in MOTION_KINDS + WRITE_ONLY_KINDS:
-            raise ArmocapError(
-                f"a BVH holds a motion, not a take: it can be written as {', '.join(MOTION_KINDS + WRITE_ONLY_KINDS)} only",
-                os.fspath(output),
-            )
-        motion = _on_rig(data, rig)
+        raise ArmocapError(
+            f"a BVH holds a motion, not a take: it can be written as {', '.join(MOTION_KINDS + WRITE_ONLY_KINDS)} only",
+            os.fspath(output),
+        )
+    summary["output"] = os.fspath(output)
+    return summary
+
+
+def make_motion(data: Take | Motion, options: ConvertOptions | None = None, clean_options=None,
+                rig: str | None = None) -> Motion:
+    """The motion ``convert`` (and with ``clean_options``, ``clean``) writes for a loaded
+    take or BVH motion: converted (takes), cleaned, on the rig, at ``options.fps``.
+    Its ``info["warnings"]`` holds the reading's and the conversion's warnings."""
+    options = options or ConvertOptions()
+    if clean_options is not None:
+        from .clean.pipeline import clean, clean_take
+
+        clean_options.check()
+        if isinstance(data, Take):
+            motion = clean_take(data, clean_options, options)  # keeps the conversion's info (gaps, ...)
+        else:
+            motion = clean(data, options=clean_options)
+    elif isinstance(data, Take):
+        motion = take_to_motion(data, options)
+    else:
+        motion = data
         if options.fps is not None and options.fps != motion.fps:
             motion = resample(motion, np.arange(motion.n_frames) / motion.fps, options.fps)
-        _write_motion(motion, output, rotation_order, units, progress)
-        summary = motion_summary(motion)
-    summary["warnings"] = warnings
-    summary["output"] = os.fspath(output)
+    return _on_rig(motion, rig)
+
+
+def summary_of(motion: Motion) -> dict:
+    """A written motion's summary: motion_summary, what cleaning did (``cleaning``, when
+    it ran) and the ``warnings``."""
+    summary = motion_summary(motion)
+    if "cleaning" in motion.info:
+        report = dict(motion.info["cleaning"])
+        report.pop("confidence", None)
+        summary["cleaning"] = report
+    summary["warnings"] = list(motion.info.get("warnings", []))
     return summary
 
 
@@ -86,8 +112,10 @@ def _on_rig(motion: Motion, rig: str | None) -> Motion:
     return retarget(motion, rig)
 
 
-def _write_motion(motion: Motion, output, rotation_order, units, progress) -> None:
-    """Write a motion in the kind its file name asks for (BVH or a table)."""
+def write_motion(motion: Motion, output, rotation_order: str | None = None, units: str = "m",
+                 progress: Callable[[int, int], None] | None = None) -> None:
+    """Write a motion (metres) in the kind its file name asks for: BVH (in ``units``,
+    ``rotation_order``), glTF, USD, FBX or a table; atomically."""
     from .io.gltf import write_gltf
     from .io.tables import write_csv, write_parquet
 
@@ -219,28 +247,21 @@ def report_file(input, output, reference=None, cleaned=None, png=None, input_uni
 
 def clean_file(input, output, clean_options=None, options: ConvertOptions | None = None, rotation_order=None,
                units: str = "m", input_units=None, progress=None, rig: str | None = None) -> dict:
-    """Clean a take (or a BVH) and write the result (BVH), atomically.
+    """Clean a take (or a BVH) and write the result in the kind ``output`` names (BVH,
+    glTF, USD, FBX or a table), atomically.
 
     Returns the summary with what cleaning did (``cleaning``)."""
-    from .clean.pipeline import CleanOptions, clean, clean_take
+    from .clean.pipeline import CleanOptions
 
     clean_options = clean_options or CleanOptions()
-    clean_options.check()
     options = options or ConvertOptions()
     options.check()
     if kind_of(output) not in MOTION_KINDS + WRITE_ONLY_KINDS:
-        raise ArmocapError("cleaned motion is written as BVH (.bvh) or a table (.csv, .parquet)", os.fspath(output))
+        raise ArmocapError(f"a cleaned motion is written as {', '.join(MOTION_KINDS + WRITE_ONLY_KINDS)}",
+                           os.fspath(output))
     data = input if isinstance(input, (Take, Motion)) else load(input, units=input_units)
-    if isinstance(data, Take):
-        motion = clean_take(data, clean_options, options)  # keeps the conversion's info (gaps, ...)
-    else:
-        motion = clean(data, options=clean_options)
-    motion = _on_rig(motion, rig)
-    _write_motion(motion, output, rotation_order, units, progress)
-    summary = motion_summary(motion)
-    report = dict(motion.info.get("cleaning", {}))
-    report.pop("confidence", None)
-    summary["cleaning"] = report
-    summary["warnings"] = list(motion.info.get("warnings", []))
+    motion = make_motion(data, options, clean_options, rig)
+    write_motion(motion, output, rotation_order, units, progress)
+    summary = summary_of(motion)
     summary["output"] = os.fspath(output)
     return summary

@@ -49,48 +49,81 @@ def cli(debug: bool) -> None:
     """Turn ARKit body-tracking takes into correct motion data: BVH, glTF, USD, FBX, tables."""
 
 
+def _options(*decorators):
+    """Several click options as one decorator: a group shared by commands."""
+
+    def apply(f):
+        for d in reversed(decorators):
+            f = d(f)
+        return f
+
+    return apply
+
+
+CONVERSION_OPTIONS = _options(
+    click.option("--root", type=click.Choice(ROOT_MODES), default="start", show_default=True,
+                 help="Root motion: relative to the first tracked frame, as captured, or without horizontal travel."),
+    click.option("--floor", type=click.Choice(FLOOR_MODES), default="auto", show_default=True,
+                 help="auto: lowest foot or toe over the take touches y = 0; none: keep ARKit's heights."),
+    click.option("--units", type=click.Choice(["m", "cm"]), default="m", show_default=True, help="BVH output unit."),
+    click.option("--rotation-order", type=click.Choice(ROTATION_ORDERS, case_sensitive=False), default=None,
+                 help="BVH Euler order [default: ZXY for takes, the input's own for BVH]."),
+    click.option("--joints", type=click.Choice(JOINT_SETS), default="body", show_default=True,
+                 help="body: solved joints and what reaches them; all: the 91 joints."),
+    click.option("--freeze-untracked", is_flag=True, help="Write joints that never move as zero rotation."),
+    click.option("--fps", type=float, default=None, help="Output frame rate [default: the take's]."),
+    click.option("--input-units", default=None,
+                 help="Unit of an input BVH: m, cm, mm, in, cmu or metres per unit [default: guessed]."),
+    click.option("--rig", default="arkit", show_default=True,
+                 help="Target rig: arkit, mixamo, unity-humanoid, ue5-mannequin, smpl, or a rig file (.json, .bvh, .glb)."),
+)
+
+CLEANING_OPTIONS = _options(
+    click.option("--preset", type=click.Choice(["offline", "live", "none"]), default="offline", show_default=True,
+                 help="offline: whole-take, zero-phase; live: frame by frame (causal); none: unchanged."),
+    click.option("--delay-frames", type=int, default=0, show_default=True,
+                 help="With --preset live: frames of look-ahead (latency) for the fixed-lag smoother."),
+    click.option("--no-detect", is_flag=True, help="Skip glitch detection."),
+    click.option("--no-fill", is_flag=True, help="Do not bridge lost frames and glitches."),
+    click.option("--no-smooth", is_flag=True, help="Do not smooth."),
+    click.option("--no-feet", is_flag=True, help="Do not lock the feet."),
+    click.option("--max-gap", type=float, default=1.0, show_default=True,
+                 help="Longest gap (s) bridged; longer ones are held."),
+)
+
+
+def _conversion(root, floor, joints, freeze_untracked, fps, **_) -> ConvertOptions:
+    return ConvertOptions(root=root, floor=floor, joints=joints, freeze_untracked=freeze_untracked, fps=fps)
+
+
+def _cleaning(preset, delay_frames, no_detect, no_fill, no_smooth, no_feet, max_gap, **_):
+    from .clean.pipeline import CleanOptions
+
+    return CleanOptions(preset=preset, detect=not no_detect, fill=not no_fill, smooth=not no_smooth,
+                        feet=not no_feet, max_gap_s=max_gap, delay_frames=delay_frames)
+
+
 @cli.command()
 @click.argument("input", required=False)
 @click.option("-o", "--output", required=True,
               help="Output file; its ending picks the kind: .bvh, .gltf/.glb, .usda/.usdc/.usdz, .fbx, .csv, .parquet, "
                    "or a take form (.take.json, .take.jsonl, .take.bin).")
 @click.option("--sample", is_flag=True, help="Use the built-in synthetic sample take as INPUT.")
-@click.option("--root", type=click.Choice(ROOT_MODES), default="start", show_default=True,
-              help="Root motion: relative to the first tracked frame, as captured, or without horizontal travel.")
-@click.option("--floor", type=click.Choice(FLOOR_MODES), default="auto", show_default=True,
-              help="auto: lowest foot or toe over the take touches y = 0; none: keep ARKit's heights.")
-@click.option("--units", type=click.Choice(["m", "cm"]), default="m", show_default=True, help="BVH output unit.")
-@click.option("--rotation-order", type=click.Choice(ROTATION_ORDERS, case_sensitive=False), default=None,
-              help="BVH Euler order [default: ZXY for takes, the input's own for BVH].")
-@click.option("--joints", type=click.Choice(JOINT_SETS), default="body", show_default=True,
-              help="body: solved joints and what reaches them; all: the 91 joints.")
-@click.option("--freeze-untracked", is_flag=True, help="Write joints that never move as zero rotation.")
-@click.option("--fps", type=float, default=None, help="Output frame rate [default: the take's].")
-@click.option("--input-units", default=None, help="Unit of an input BVH: m, cm, mm, in, cmu or metres per unit [default: guessed].")
+@CONVERSION_OPTIONS
+@click.option("--clean", "do_clean", is_flag=True, help="Clean the motion too (the cleaning options below apply).")
+@CLEANING_OPTIONS
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
-@click.option("--clean", "do_clean", is_flag=True, help="Clean the motion too (see `armocap clean`), default preset offline.")
-@click.option("--rig", default="arkit", show_default=True,
-              help="Target rig: arkit, mixamo, unity-humanoid, ue5-mannequin, smpl, or a rig file (.json, .bvh).")
-@click.option("--preset", type=click.Choice(["offline", "live", "none"]), default="offline", show_default=True,
-              help="With --clean: the cleaning preset.")
-@click.option("--delay-frames", type=int, default=0, show_default=True,
-              help="With --clean --preset live: frames of look-ahead for the fixed-lag smoother.")
-def convert(input, output, sample, root, floor, units, rotation_order, joints, freeze_untracked, fps, input_units, as_json,
-            do_clean, rig, preset, delay_frames):
+def convert(input, output, sample, do_clean, as_json, **o):
     """Convert INPUT (a take or a BVH) to OUTPUT, and print a short summary."""
     if sample == (input is not None):
         raise ArmocapError("give either INPUT or --sample")
     source = api.sample_take() if sample else input
-    options = ConvertOptions(root=root, floor=floor, joints=joints, freeze_untracked=freeze_untracked, fps=fps)
+    common = dict(rotation_order=o["rotation_order"], units=o["units"], input_units=_units(o["input_units"]),
+                  progress=_progress_bar("writing"), rig=o["rig"])
     if do_clean:
-        from .clean.pipeline import CleanOptions
-
-        summary = api.clean_file(source, output, CleanOptions(preset=preset, delay_frames=delay_frames), options,
-                                 rotation_order, units,
-                                 _units(input_units), progress=_progress_bar("writing"), rig=rig)
+        summary = api.clean_file(source, output, _cleaning(**o), _conversion(**o), **common)
     else:
-        summary = api.convert_file(source, output, options, rotation_order=rotation_order, units=units,
-                                   input_units=_units(input_units), progress=_progress_bar("writing"), rig=rig)
+        summary = api.convert_file(source, output, _conversion(**o), **common)
     _report(summary, as_json)
     if not as_json:
         click.echo(f"wrote {output}")
@@ -98,34 +131,14 @@ def convert(input, output, sample, root, floor, units, rotation_order, joints, f
 
 @cli.command()
 @click.argument("input")
-@click.option("-o", "--output", required=True, help="The cleaned motion (.bvh).")
-@click.option("--preset", type=click.Choice(["offline", "live", "none"]), default="offline", show_default=True,
-              help="offline: whole-take, zero-phase; live: frame by frame (causal); none: unchanged.")
-@click.option("--no-detect", is_flag=True, help="Skip glitch detection.")
-@click.option("--no-fill", is_flag=True, help="Do not bridge lost frames and glitches.")
-@click.option("--no-smooth", is_flag=True, help="Do not smooth.")
-@click.option("--no-feet", is_flag=True, help="Do not lock the feet.")
-@click.option("--max-gap", type=float, default=1.0, show_default=True, help="Longest gap (s) bridged; longer ones are held.")
-@click.option("--root", type=click.Choice(ROOT_MODES), default="start", show_default=True)
-@click.option("--floor", type=click.Choice(FLOOR_MODES), default="auto", show_default=True)
-@click.option("--units", type=click.Choice(["m", "cm"]), default="m", show_default=True)
-@click.option("--rotation-order", type=click.Choice(ROTATION_ORDERS, case_sensitive=False), default=None)
-@click.option("--joints", type=click.Choice(JOINT_SETS), default="body", show_default=True)
-@click.option("--fps", type=float, default=None)
-@click.option("--input-units", default=None, help="Unit of an input BVH [default: guessed].")
+@click.option("-o", "--output", required=True, help="The cleaned motion (.bvh, .glb, .usdz, .fbx, .csv, ...).")
+@CLEANING_OPTIONS
+@CONVERSION_OPTIONS
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
-@click.option("--delay-frames", type=int, default=0, show_default=True,
-              help="With --preset live: frames of look-ahead (latency) for the fixed-lag smoother.")
-def clean(input, output, preset, no_detect, no_fill, no_smooth, no_feet, max_gap, root, floor, units, rotation_order,
-          joints, fps, input_units, as_json, delay_frames):
+def clean(input, output, as_json, **o):
     """Clean a take or BVH: reject misdetections, fill gaps, smooth, plant the feet."""
-    from .clean.pipeline import CleanOptions
-
-    co = CleanOptions(preset=preset, detect=not no_detect, fill=not no_fill, smooth=not no_smooth, feet=not no_feet,
-                      max_gap_s=max_gap, delay_frames=delay_frames)
-    options = ConvertOptions(root=root, floor=floor, joints=joints, fps=fps)
-    summary = api.clean_file(input, output, co, options, rotation_order, units, _units(input_units),
-                             progress=_progress_bar("writing"))
+    summary = api.clean_file(input, output, _cleaning(**o), _conversion(**o), o["rotation_order"], o["units"],
+                             _units(o["input_units"]), progress=_progress_bar("writing"), rig=o["rig"])
     _report(summary, as_json)
     if not as_json:
         c = summary["cleaning"]
@@ -135,6 +148,50 @@ def clean(input, output, preset, no_detect, no_fill, no_smooth, no_feet, max_gap
         if "contact_frames" in feet:
             click.echo(f"feet: floor at {feet['floor_m']:.3f} m, contact frames {feet['contact_frames']}")
         click.echo(f"wrote {output}")
+
+
+@cli.command()
+@click.argument("inputs", nargs=-1, required=True)
+@click.option("-o", "--output", "outdir", required=True, help="Output folder; names mirror the input tree.")
+@click.option("--to", "to", default="bvh", show_default=True,
+              help="Output kinds, comma-separated: bvh, glb, gltf, usdz, usda, usdc, fbx, csv, parquet.")
+@CONVERSION_OPTIONS
+@click.option("--clean", "do_clean", is_flag=True, help="Clean every motion (the cleaning options below apply).")
+@CLEANING_OPTIONS
+@click.option("--report", "with_report", is_flag=True,
+              help="Write each take's report page and OUTPUT/index.html over the batch.")
+@click.option("--jobs", type=int, default=None, help="Processes [default: the cores].")
+@click.option("--scheduler", default=None,
+              help="Run on a Dask cluster: its scheduler's address (tcp://HOST:8786), or 'local' for a local one.")
+@click.option("--force", is_flag=True, help="Redo every input, also those done before.")
+@click.option("--json", "as_json", is_flag=True, help="Print the records as JSON lines instead of a table.")
+def batch(inputs, outdir, to, do_clean, with_report, jobs, scheduler, force, as_json, **o):
+    """Convert (and clean) many takes and BVH files: files, folders, globs or URLs.
+
+    A re-run skips what is done and redoes what changed or failed; the manifest
+    OUTPUT/armocap-batch.json (and .csv) holds one record per input. Exit status 1
+    when any input failed."""
+    import os
+
+    from .batch import Settings, output_kinds, run_batch
+    from .batch.terminal import print_table, progress_bar
+
+    options = _conversion(**o)
+    options.check()
+    cleaning = _cleaning(**o) if do_clean else None
+    if cleaning is not None:
+        cleaning.check()
+    settings = Settings(tuple(output_kinds(to)), options, cleaning, None if o["rig"] == "arkit" else o["rig"],
+                        o["rotation_order"], o["units"], _units(o["input_units"]), with_report,
+                        os.path.abspath(outdir))
+    bar = progress_bar()
+    try:
+        result = run_batch(list(inputs), settings, jobs, scheduler, force, progress=bar)
+    finally:
+        bar.close()
+    print_table(result, outdir, as_json, echo=click.echo)
+    if result.failed:
+        sys.exit(1)
 
 
 @cli.command()

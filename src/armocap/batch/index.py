@@ -1,0 +1,30 @@
+"""``OUTDIR/index.html`` (``armocap batch --report``): one sortable row per take with its
+quality figures and a small timeline of lost tracking and glitches, linking to each
+take's own report page. Self-contained: no outside scripts."""
+
+from __future__ import annotations
+
+import html
+import json
+import os
+from importlib import resources
+
+from ..io.files import atomic_write
+
+
+def write_index(records: list[dict], outdir: str | os.PathLike, title: str = "armocap batch") -> str:
+    """Write the index page of ``records`` (manifest records) in ``outdir``; its path."""
+    rows = []
+    for r in records:
+        report = next((o for o in r.get("outputs") or [] if o.endswith(".report.html")), None)
+        name = r["input"].replace("\\", "/").rsplit("/", 1)[-1]
+        rows.append({**{k: r.get(k) for k in ("status", "error", "frames", "duration_s", "gaps", "lost_frames",
+                                              "glitch_frames", "never_moving", "seconds", "timeline")},
+                     "name": name, "report": report if r.get("status") == "ok" else None})
+    page = resources.files(__package__).joinpath("index.html").read_text(encoding="utf-8")
+    payload = json.dumps(rows, separators=(",", ":")).replace("</", "<\\/")
+    page = page.replace("__TITLE__", html.escape(title)).replace("__DATA__", payload)
+    path = os.path.join(os.fspath(outdir), "index.html")
+    with atomic_write(path) as f:
+        f.write(page.encode("utf-8"))
+    return path
