@@ -1,13 +1,15 @@
 """The yardstick: raw ARKit-like captures and filters against ground truth.
 
-    python bench/accuracy.py [--seeds 3] [--clips PATTERN] [--azimuth DEG] [--preset live [--delay-frames N]]
+    python bench/accuracy.py [--seeds 3] [--clips PATTERN] [--azimuths 0,90] [--preset live [--delay-frames N]]
+                             [--jobs N | --scheduler tcp://HOST:8786 | --scheduler local]
 
 For every clip in ../shared/mocap (CMU, Bandai Namco): retarget it onto ARKit's
 skeleton (the truth), simulate ARKit-like captures with a few seeds, convert, and
 evaluate against the truth: the raw capture, the seed report's centred moving
 average, a zero-phase Butterworth low-pass at 6 Hz and a One Euro filter (each on
-rotations, not Euler channels), and armocap's cleaner when it is there. Prints one
-table of means over clips and seeds.
+rotations, not Euler channels), and armocap's cleaner. Prints one table of means over
+clips, seeds and azimuths. The captures fan out over the batch engine (armocap.lab.
+yardstick.score per capture): all cores by default, or a Dask cluster.
 """
 
 from __future__ import annotations
@@ -21,71 +23,47 @@ from pathlib import Path
 
 import numpy as np
 
-from armocap import ConvertOptions, read_bvh, take_to_motion
-from armocap.clean import smooth
-from armocap.clean.detect import detect
-from armocap.lab.evaluate import evaluate
-from armocap.lab.reference import retarget_reference
-from armocap.lab.simulate import FLAWLESS, SimParams, simulate
+from armocap.batch.engines import default_jobs, fan_out
+from armocap.lab.yardstick import METHODS, METRICS, Task, score
 
 SHARED = Path(os.environ.get("ARMOCAP_SHARED", Path(__file__).resolve().parents[1].parent / "shared"))
-COLUMNS = [("MPJPE mm", "mpjpe_mm"), ("PA-MPJPE mm", "pa_mpjpe_mm"), ("MPJAE deg", "mpjae_deg"),
-           ("limbs deg", "mpjae_limbs_deg"), ("jitter x truth", "jitter_ratio"), ("foot skate mm", "foot_skate_mm")]
-
-
-def methods(preset: str = "offline", delay_frames: int = 0):
-    out = {
-        "raw capture": lambda m, cap: m,
-        "moving average (5)": lambda m, cap: smooth.moving_average(m, 5),
-        "Butterworth 6 Hz": lambda m, cap: smooth.butterworth(m, 6.0),
-        "One Euro": lambda m, cap: smooth.one_euro(m),
-    }
-    from armocap.clean.pipeline import CleanOptions, clean_take
-
-    options = CleanOptions(preset=preset, delay_frames=delay_frames)
-    out["armocap clean"] = lambda m, cap: clean_take(cap, options)
-    return out
+COLUMNS = list(zip(("MPJPE mm", "PA-MPJPE mm", "MPJAE deg", "limbs deg", "jitter x truth", "foot skate mm"), METRICS))
 
 
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--clips", default="*.bvh")
-    ap.add_argument("--azimuth", type=float, default=0.0,
-                    help="where the phone stands, degrees from the performer's first facing")
+    ap.add_argument("--azimuths", default="0",
+                    help="where the phone stands, degrees from the performer's first facing (comma-separated)")
     ap.add_argument("--preset", choices=["offline", "live"], default="offline",
                     help="the cleaner measured: offline (whole take) or live (frame by frame, as served)")
     ap.add_argument("--delay-frames", type=int, default=0, help="with --preset live: frames of look-ahead")
+    ap.add_argument("--jobs", type=int, default=None, help="processes [default: the cores]")
+    ap.add_argument("--scheduler", default=None, help="a Dask scheduler address, or 'local' (see docs/batch.md)")
     args = ap.parse_args()
     folder = SHARED / "mocap"
     if not folder.is_dir():
         print(f"skipped: shared mocap folder not found at {folder}")
         return 0
     clips = [p for p in sorted(folder.glob("*.bvh")) if fnmatch.fnmatch(p.name, args.clips) and "bvhio" not in p.name]
-    table = {name: [] for name in methods(args.preset, args.delay_frames)}
-    hits = np.zeros(3, int)  # detected glitch frames: true positives, false positives, misses
-    harm = []
+    azimuths = [float(a) for a in args.azimuths.split(",")]
+    tasks = [Task(str(clip), seed, az, args.preset, args.delay_frames) for clip in clips for az in azimuths
+             for seed in range(1, args.seeds + 1)]
+    tasks += [Task(str(clip), 0, az, args.preset, args.delay_frames, flawless=True) for clip in clips for az in azimuths]
+    results = [None] * len(tasks)
     t0 = time.perf_counter()
-    for clip in clips:
-        truth = retarget_reference(read_bvh(clip)).truth
-        if "armocap clean" in table:  # no harm: the truth as a flawless ARKit capture gives it
-            flawless, _ = simulate(truth, SimParams(**FLAWLESS, camera_azimuth_deg=args.azimuth), seed=1)
-            harm.append(evaluate(methods(args.preset, args.delay_frames)["armocap clean"](None, flawless),
-                                 truth).values["mpjpe_mm"])
-        for seed in range(1, args.seeds + 1):
-            capture, labels = simulate(truth, SimParams(camera_azimuth_deg=args.azimuth), seed=seed)
-            raw = take_to_motion(capture, ConvertOptions(root="world", floor="none", joints="all"))
-            for name, method in methods(args.preset, args.delay_frames).items():
-                v = evaluate(method(raw, capture), truth).values
-                v["jitter_ratio"] = v["jitter"] / max(v["jitter_reference"], 1e-9)
-                table[name].append([v[k] for _, k in COLUMNS])
-            found = detect(raw, lost=_lost(capture, raw), camera=np.zeros(3)).glitch_frames()
-            n = min(len(found), len(labels.glitch_frames()))
-            want = labels.glitch_frames()[:n]
-            found = found[:n]
-            hits += [(found & want).sum(), (found & ~want).sum(), (~found & want).sum()]
-        print(f"  {clip.name}: done", file=sys.stderr)
-    print(f"\n{len(clips)} clips x {args.seeds} seeds, {time.perf_counter() - t0:.0f} s\n")
+    for i, result, error in fan_out(score, tasks, args.jobs, args.scheduler):
+        if error:
+            print(f"  {Path(tasks[i].clip).name} seed {tasks[i].seed}: {error}", file=sys.stderr)
+            return 1
+        results[i] = result
+        print(f"  {Path(tasks[i].clip).name} seed {tasks[i].seed} azimuth {tasks[i].azimuth_deg:g}: done", file=sys.stderr)
+    table = {name: [r["metrics"][name] for r in results if "metrics" in r] for name in METHODS}
+    hits = np.sum([r["hits"] for r in results if "hits" in r], axis=0)
+    harm = [r["harm_mm"] for r in results if "harm_mm" in r]
+    print(f"\n{len(clips)} clips x {args.seeds} seeds x {len(azimuths)} azimuths, {time.perf_counter() - t0:.0f} s"
+          f" ({args.scheduler or f'{args.jobs or default_jobs()} processes'})\n")
     print(f"{'method':<22}" + "".join(f"{c:>15}" for c, _ in COLUMNS))
     means = {}
     for name, rows in table.items():
@@ -122,12 +100,6 @@ def main() -> int:
             shown = f"{value:.1%}" if target < 1 and "recall" not in label and "precision" not in label else f"{value:.3f}"
             print(f"  {'ok    ' if ok else 'MISSED'} {label}: {shown}")
     return 0
-
-
-def _lost(capture, motion) -> np.ndarray:
-    grid = capture.times[0] + np.arange(motion.n_frames) / motion.fps
-    idx = np.clip(np.searchsorted(capture.times, grid), 0, capture.n_frames - 1)
-    return ~capture.tracked[idx]
 
 
 if __name__ == "__main__":

@@ -54,6 +54,7 @@ CASES = {
     "time-damaged-first": (lambda d: d["frames"][0].update(t=-3e9), ["frame 1", "'t'", "span"]),
     "fps-absurd": (lambda d: d.update(fps=1e30), ["fps"]),
     # found by the fuzzer (fuzz/run.py): each was a traceback
+    "fps-beyond-float": (lambda d: d.update(fps=10**400), ["fps"]),
     "parent-huge": (lambda d: d["skeleton"]["parents"].__setitem__(2, 2**70), ["skeleton.parents[2]"]),
     "number-beyond-float": (lambda d: d["frames"][2]["anchor"].__setitem__(3, 10**400), ["frame 2", "anchor"]),
     "neutral-beyond-float": (lambda d: d["skeleton"]["neutral_local"][1].__setitem__(0, -(10**400)),
@@ -276,3 +277,23 @@ def test_binary_header_claiming_a_billion_frames_reads_the_frames_there(tmp_path
     assert r.returncode == 0, r.stderr
     assert "promises 1000000000 frames" in r.stderr
     assert f"frames: {take.n_frames}" in r.stdout
+
+
+def test_bvh_without_frames_reads_as_a_rest_pose(tmp_path):
+    """Found by the fuzzer: 'Frames: 0' was a reshape error. A BVH of no frames is a
+    skeleton (a rig file, say): it reads, as a rig and as a motion of no frames."""
+    from armocap import read_bvh
+    from armocap.rigs import load_rig
+
+    src = tmp_path / "rest.bvh"
+    assert run("convert", "--sample", "-o", src).returncode == 0
+    text = src.read_text()
+    head = text[: text.index("Frames:")]
+    src.write_text(head + "Frames: 0\nFrame Time: 0.0166667\n")
+    motion = read_bvh(src)
+    assert motion.n_frames == 0 and motion.skeleton.n_joints > 20
+    rig = load_rig(str(src))
+    assert len(rig.names) == motion.skeleton.n_joints
+    for command, ending in (("convert", ".glb"), ("convert", ".csv"), ("convert", ".bvh"), ("clean", ".bvh")):
+        out = tmp_path / f"out{ending}"
+        _check_failure(run(command, src, "-o", out), out, str(src), "no frames")

@@ -75,6 +75,9 @@ def make_motion(data: Take | Motion, options: ConvertOptions | None = None, clea
     take or BVH motion: converted (takes), cleaned, on the rig, at ``options.fps``.
     Its ``info["warnings"]`` holds the reading's and the conversion's warnings."""
     options = options or ConvertOptions()
+    if isinstance(data, Motion) and data.n_frames == 0:
+        raise ArmocapError("the motion has no frames (a BVH of no frames is a skeleton: it serves as a --rig)",
+                           data.info.get("source"))
     if clean_options is not None:
         from .clean.pipeline import clean, clean_take
 

@@ -263,9 +263,10 @@ def read_bvh(path: str | os.PathLike, units: str | float | None = None) -> Motio
         col += len(j.channels)
     rotating = np.array([o is not None for o in orders])
     angles = np.zeros((n_frames, len(joints), 3))
-    angles[:, rotating] = data[:, rot_cols[rotating].ravel()].reshape(n_frames, -1, 3)
+    # explicit sizes: with no frames, -1 cannot be inferred
+    angles[:, rotating] = data[:, rot_cols[rotating].ravel()].reshape(n_frames, int(rotating.sum()), 3)
     translations = np.broadcast_to(offsets, (n_frames, len(joints), 3)).copy()
-    translations[:, has_pos] = data[:, pos_cols[has_pos].ravel()].reshape(n_frames, -1, 3)
+    translations[:, has_pos] = data[:, pos_cols[has_pos].ravel()].reshape(n_frames, int(has_pos.sum()), 3)
     translations *= scale
     skeleton = Skeleton(names, parents, offsets * scale, {k: e * scale for k, e in ends.items()})
     used = set(o for o in orders if o)

@@ -92,7 +92,7 @@ def _parse_header(doc: dict, path: str) -> dict:
     if doc.get("version") != VERSION:
         raise ArmocapError(f"unsupported version {doc.get('version')!r} (this reader knows {VERSION})", path, "version")
     fps = doc.get("fps")
-    if not isinstance(fps, (int, float)) or isinstance(fps, bool) or not np.isfinite(fps) or fps <= 0:
+    if not _is_number(fps) or fps is None or not np.isfinite(float(fps)) or fps <= 0:
         raise ArmocapError(f"'fps' must be a positive number, not {fps!r}", path, "fps")
     sk = doc.get("skeleton")
     if not isinstance(sk, dict):

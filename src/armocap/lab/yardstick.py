@@ -1,0 +1,90 @@
+"""The yardstick's unit of work: one simulated capture of one clip (a seed, a phone
+azimuth), scored for every method against the truth. ``bench/accuracy.py`` fans these
+out over the batch engines (cores or a Dask cluster) and averages them.
+
+Each task is a plain value and ``score`` a module-level function, so a Dask worker
+that has armocap installed and sees the clip's path can run it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+METHODS = ("raw capture", "moving average (5)", "Butterworth 6 Hz", "One Euro", "armocap clean")
+METRICS = ("mpjpe_mm", "pa_mpjpe_mm", "mpjae_deg", "mpjae_limbs_deg", "jitter_ratio", "foot_skate_mm")
+
+
+@dataclass(frozen=True)
+class Task:
+    """One capture: the clip (a BVH path), the simulator's seed, where the phone stands
+    (degrees from the performer's first facing), the cleaner measured (``offline`` or
+    ``live`` with ``delay_frames``), and whether it is the flawless capture that checks
+    cleaning does no harm (seed ignored)."""
+
+    clip: str
+    seed: int
+    azimuth_deg: float = 0.0
+    preset: str = "offline"
+    delay_frames: int = 0
+    flawless: bool = False
+
+
+@lru_cache(maxsize=8)
+def _truth(clip: str):
+    from ..io.bvh import read_bvh
+    from .reference import retarget_reference
+
+    return retarget_reference(read_bvh(clip)).truth
+
+
+def _method(name: str, raw, capture, task: Task):
+    from ..clean import smooth
+    from ..clean.pipeline import CleanOptions, clean_take
+
+    if name == "raw capture":
+        return raw
+    if name == "moving average (5)":
+        return smooth.moving_average(raw, 5)
+    if name == "Butterworth 6 Hz":
+        return smooth.butterworth(raw, 6.0)
+    if name == "One Euro":
+        return smooth.one_euro(raw)
+    return clean_take(capture, CleanOptions(preset=task.preset, delay_frames=task.delay_frames))
+
+
+def lost_on_grid(capture, motion) -> np.ndarray:
+    """(F,) bools: the capture's untracked frames on the motion's constant-rate grid."""
+    grid = capture.times[0] + np.arange(motion.n_frames) / motion.fps
+    idx = np.clip(np.searchsorted(capture.times, grid), 0, capture.n_frames - 1)
+    return ~capture.tracked[idx]
+
+
+def score(task: Task) -> dict:
+    """``{"metrics": {method: [value per METRICS]}, "hits": [tp, fp, fn]}`` (detected
+    glitch frames against the simulator's labels), or for a flawless task
+    ``{"harm_mm": MPJPE of armocap clean on it}``."""
+    from ..convert import ConvertOptions, take_to_motion
+    from ..clean.detect import detect
+    from .evaluate import evaluate
+    from .simulate import FLAWLESS, SimParams, simulate
+
+    truth = _truth(task.clip)
+    if task.flawless:
+        capture, _ = simulate(truth, SimParams(**FLAWLESS, camera_azimuth_deg=task.azimuth_deg), seed=1)
+        return {"harm_mm": evaluate(_method("armocap clean", None, capture, task), truth).values["mpjpe_mm"]}
+    capture, labels = simulate(truth, SimParams(camera_azimuth_deg=task.azimuth_deg), seed=task.seed)
+    raw = take_to_motion(capture, ConvertOptions(root="world", floor="none", joints="all"))
+    metrics = {}
+    for name in METHODS:
+        v = evaluate(_method(name, raw, capture, task), truth).values
+        v["jitter_ratio"] = v["jitter"] / max(v["jitter_reference"], 1e-9)
+        metrics[name] = [float(v[k]) for k in METRICS]
+    found = detect(raw, lost=lost_on_grid(capture, raw), camera=np.zeros(3)).glitch_frames()
+    want = labels.glitch_frames()
+    n = min(len(found), len(want))
+    found, want = found[:n], want[:n]
+    return {"metrics": metrics, "hits": [int((found & want).sum()), int((found & ~want).sum()),
+                                         int((~found & want).sum())]}
