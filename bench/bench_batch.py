@@ -43,8 +43,16 @@ def main() -> int:
         print(f"{'engine':<26}{'files/min':>10}{'x jobs 1':>10}{'overhead ms/file':>18}{'capture s per core s':>22}")
         base = None
         engines = [("processes, --jobs 1", 1, None), ("processes, --jobs 2", 2, None)]
+        cluster = None
         if not args.no_dask:
-            engines.append(("Dask LocalCluster, 2 workers", 2, "local"))
+            # started here, as a running cluster would be: its start-up is printed apart
+            from distributed import LocalCluster
+
+            t0 = time.perf_counter()
+            cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   dashboard_address=None)
+            startup = time.perf_counter() - t0
+            engines.append(("Dask, 2 worker processes", 2, cluster.scheduler_address))
         for label, jobs, scheduler in engines:
             out = work / f"out-{jobs}-{scheduler}"
             settings = Settings(tuple(output_kinds(args.to)), ConvertOptions(), CleanOptions() if args.clean else None,
@@ -58,6 +66,9 @@ def main() -> int:
             base = base or rate
             overhead_ms = 1000 * (jobs * wall - busy) / args.files
             print(f"{label:<26}{rate:>10.0f}{rate / base:>10.2f}{overhead_ms:>18.1f}{capture_s / busy:>22.0f}")
+        if cluster is not None:
+            cluster.close()
+            print(f"(the local Dask cluster took {startup:.1f} s to start; `--scheduler local` pays it once a batch)")
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return 0

@@ -206,3 +206,22 @@ def test_evaluate_cli_json_keys(tmp_path):
     for key in ("mpjpe_mm", "pa_mpjpe_mm", "mpjae_deg", "accel_error", "jitter", "foot_skate_mm", "frames"):
         assert key in doc
     assert len(doc["per_frame"]["mpjpe_mm"]) == doc["frames"]
+
+
+def test_yardstick_fans_out_with_equal_results():
+    """bench/accuracy.py's captures on the batch engine: two processes give what one gives."""
+    from conftest import MOCAP
+
+    from armocap.batch.engines import fan_out
+    from armocap.lab.yardstick import Task, score
+
+    clip = MOCAP / "bandai1_bow_normal_001.bvh"
+    if not clip.exists():
+        pytest.skip(f"shared mocap clip not found at {clip}")
+    tasks = [Task(str(clip), seed, az) for seed in (1, 2) for az in (0.0, 90.0)] + [Task(str(clip), 0, flawless=True)]
+    one = {i: r for i, r, e in fan_out(score, tasks, jobs=1)}
+    two = {i: (r, e) for i, r, e in fan_out(score, tasks, jobs=2)}
+    assert all(e is None for _, e in two.values())
+    assert {i: r for i, (r, _) in two.items()} == one
+    assert one[0]["metrics"]["armocap clean"][0] < one[0]["metrics"]["raw capture"][0]
+    assert one[4]["harm_mm"] < 5.0
