@@ -122,25 +122,38 @@ def test_results_equal_convert_file_by_file(tmp_path, options):
             assert (out / (stem + kind)).read_bytes() == single.read_bytes(), stem + kind
 
 
-def test_sigkill_mid_run_then_rerun_completes(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["kill-9", "ctrl-c"])
+def test_killed_mid_run_then_rerun_completes(tmp_path, sig):
     src = tmp_path / "in"
     _takes(src, 16, seconds=3.0, broken=False)
     reference = tmp_path / "reference"
     assert run("batch", src, "-o", reference, "--jobs", "1", "--clean").returncode == 0
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "armocap", "batch", str(src), "-o", str(out), "--jobs", "2",
-                             "--clean"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                             "--clean"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
     journal = out / "armocap-batch.jsonl"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
         if journal.exists() and len(journal.read_text().splitlines()) >= 4:
             break
         time.sleep(0.05)
-    proc.send_signal(signal.SIGKILL)
-    proc.wait(timeout=10)
-    recorded = [json.loads(line)["input"] for line in journal.read_text().splitlines() if line.endswith("}")]
-    assert 4 <= len(recorded) < len(list(src.rglob("*.take.*"))) + 2, "the batch ended before it was killed"
-    time.sleep(1.0)  # the orphaned pool workers see their parent gone and stop
+    if sig == signal.SIGKILL:
+        proc.send_signal(sig)  # the batch process alone: its workers must die with it
+    else:
+        os.killpg(proc.pid, sig)  # Ctrl-C reaches the whole process group
+    _, err = proc.communicate(timeout=30)
+    manifest = out / ("armocap-batch.jsonl" if sig == signal.SIGKILL else "armocap-batch.json")
+    if sig == signal.SIGKILL:
+        recorded = [json.loads(line)["input"] for line in manifest.read_text().splitlines() if line.endswith("}")]
+    else:
+        assert proc.returncode == 130
+        assert err.strip().splitlines()[-1].startswith("armocap batch: interrupted;"), err
+        assert "Traceback" not in err
+        recorded = list(_manifest(out))
+    n_inputs = len(list(src.rglob("*.take.*"))) + len(list(src.rglob("*.bvh")))
+    assert 4 <= len(recorded) < n_inputs, "the batch ended before it was stopped"
+    time.sleep(0.5)
     again = run("batch", src, "-o", out, "--jobs", "2", "--clean")
     assert again.returncode == 0, again.stderr
     assert f"{len(recorded)} skipped" in again.stdout  # nothing recorded is done twice

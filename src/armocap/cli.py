@@ -187,6 +187,11 @@ def batch(inputs, outdir, to, do_clean, with_report, jobs, scheduler, force, as_
     bar = progress_bar()
     try:
         result = run_batch(list(inputs), settings, jobs, scheduler, force, progress=bar)
+    except KeyboardInterrupt:
+        bar.close()
+        click.echo(f"armocap batch: interrupted; {bar.done} inputs are recorded in {outdir}/armocap-batch.json"
+                   " (run the same command again to finish)", err=True)
+        sys.exit(130)
     finally:
         bar.close()
     print_table(result, outdir, as_json, echo=click.echo)

@@ -11,6 +11,7 @@ report page).
 
 from __future__ import annotations
 
+import contextlib
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -51,7 +52,8 @@ def run_batch(inputs: list[str], settings: Settings, jobs: int | None = None, sc
     manifest = Manifest(settings.outdir).open()
     key = settings.key()
     records: list[dict] = []
-    try:
+    with contextlib.ExitStack() as stack:
+        stack.callback(manifest.close)
         todo: list[Job] = []
         for job in jobs_found:
             if not force and manifest.done(job, key, output_paths(job, settings)):
@@ -61,7 +63,9 @@ def run_batch(inputs: list[str], settings: Settings, jobs: int | None = None, sc
             else:
                 todo.append(job)
         tasks = [(job, settings) for job in todo]
-        for i, record, error in fan_out(process, tasks, jobs, scheduler):
+        results = fan_out(process, tasks, jobs, scheduler)
+        stack.callback(results.close)  # on Ctrl-C: stop the engine now (queued tasks cancelled)
+        for i, record, error in results:
             job = todo[i]
             if error is not None:
                 error = error if job.input in error else f"{job.input}: {error}"  # every line names its file
@@ -71,8 +75,6 @@ def run_batch(inputs: list[str], settings: Settings, jobs: int | None = None, sc
             records.append(record)
             if progress:
                 progress(len(records), len(jobs_found), record)
-    finally:
-        manifest.close()
     index = None
     if settings.report:
         from .index import write_index

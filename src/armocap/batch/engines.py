@@ -61,12 +61,14 @@ def fan_out(fn: Callable, items: Sequence, jobs: int | None = None, scheduler: s
         yield from _pool(fn, items, jobs, max_pool_restarts)
 
 
-def _die_with_parent() -> None:
-    """A pool worker's initializer: on Linux, be killed when the batch process dies
-    (a SIGKILLed batch must not leave workers writing into its folder)."""
+def _worker_init() -> None:
+    """A pool worker's initializer: Ctrl-C is the batch's to handle (a worker finishes
+    the file it is writing), and on Linux the worker is killed when the batch process
+    dies (a SIGKILLed batch must not leave workers writing into its folder)."""
     import ctypes
     import signal
 
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
         ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
     except (OSError, AttributeError):
@@ -76,7 +78,10 @@ def _die_with_parent() -> None:
 def _pool(fn, items, jobs: int, restarts: int):
     todo = list(range(len(items)))
     while todo:
-        with ProcessPoolExecutor(max_workers=jobs, initializer=_die_with_parent) as pool:
+        pool = ProcessPoolExecutor(max_workers=jobs, initializer=_worker_init)
+        # on Ctrl-C (or the consumer stopping) the queued tasks are cancelled and only the
+        # ones in flight finish: shutdown's default would run the whole queue first
+        try:
             running = {pool.submit(_call, fn, items[i]): i for i in todo}
             todo = []
             broken = False
@@ -91,12 +96,14 @@ def _pool(fn, items, jobs: int, restarts: int):
                         todo.append(i)
                         continue
                     yield i, result, error
-            if broken:
-                if restarts == 0:
-                    for i in todo:
-                        yield i, None, "a worker process died (killed, or out of memory) three times"
-                    return
-                restarts -= 1
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+        if broken:
+            if restarts == 0:
+                for i in todo:
+                    yield i, None, "a worker process died (killed, or out of memory) three times"
+                return
+            restarts -= 1
 
 
 def _dask(fn, items, jobs: int, scheduler: str):

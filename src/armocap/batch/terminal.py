@@ -15,10 +15,12 @@ class progress_bar:
 
     def __init__(self):
         self.bar = None
+        self.done = 0
 
     def __call__(self, done: int, total: int, record: dict) -> None:
         from tqdm import tqdm
 
+        self.done = done
         if self.bar is None:
             self.bar = tqdm(total=total, unit="file", desc="batch", disable=not sys.stderr.isatty(), file=sys.stderr,
                             smoothing=0.1)
@@ -29,6 +31,7 @@ class progress_bar:
     def close(self) -> None:
         if self.bar is not None:
             self.bar.close()
+            self.bar = None
 
 
 def print_table(result, outdir: str, as_json: bool, echo=print) -> None:
