@@ -39,3 +39,40 @@ def random_take(seed, n_joints=8, n_frames=5, space="model", fps=30.0):
     times = np.arange(n_frames) / fps
     take = Take(names, parents, neutral_local, fps, times, anchors, model if space == "model" else local, space)
     return take, world[..., :3, 3]
+
+
+def scaled_take(seed, n_joints=8, n_frames=5, space="model", fps=30.0):
+    """random_take with scale in every basis, as ARKit's transforms carry it with
+    automatic skeleton scale estimation: each frame's joint bases scaled by a uniform
+    factor in 0.8-1.25 (per joint and frame; translations unchanged), the anchor's basis
+    by one factor in that range (which scales the whole figure, as anchor @ model says),
+    the neutral pose's bases as well.
+
+    Returns (take, expected world joint positions (F, J, 3) = anchor @ model, with the
+    scaled matrices)."""
+    take, _ = random_take(seed, n_joints, n_frames, "model", fps)
+    rng = np.random.default_rng(seed + 7919)
+    model = take.transforms.copy()
+    model[..., :3, :3] *= rng.uniform(0.8, 1.25, (n_frames, n_joints))[..., None, None]
+    anchors = take.anchors.copy()
+    anchors[:, :3, :3] *= rng.uniform(0.8, 1.25)  # one scale: a changing one changes the bones' lengths
+    neutral_model = model_from_local_ref(take.parents, take.neutral_local)
+    neutral_model[:, :3, :3] *= rng.uniform(0.8, 1.25, n_joints)[:, None, None]
+    neutral_local = neutral_model.copy()
+    for j in range(1, n_joints):
+        neutral_local[j] = np.linalg.inv(neutral_model[take.parents[j]]) @ neutral_model[j]
+    transforms = model
+    if space == "local":
+        transforms = model.copy()
+        for j in range(1, n_joints):
+            transforms[:, j] = np.linalg.inv(model[:, take.parents[j]]) @ model[:, j]
+    scaled = Take(take.names, take.parents, neutral_local, fps, take.times, anchors, transforms, space)
+    return scaled, (anchors[:, None] @ model)[..., :3, 3]
+
+
+def model_from_local_ref(parents, local):
+    """(J, 4, 4) locals -> models, by plain loops (full 4x4 products)."""
+    model = np.empty_like(local)
+    for j in range(len(parents)):
+        model[j] = local[j] if parents[j] < 0 else model[parents[j]] @ local[j]
+    return model

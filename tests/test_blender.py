@@ -46,17 +46,23 @@ def blender_positions(path, frames, target="OBJECT"):
     return names, out, fps
 
 
-def test_blender_places_our_bvh_on_the_take(tmp_path):
+@pytest.mark.parametrize("scaled", [False, True], ids=["rigid", "scaled-bases"])
+def test_blender_places_our_bvh_on_the_take(tmp_path, scaled):
     take = sample_take(seconds=2.0)
     take.times = np.arange(take.n_frames) / take.fps  # on the grid: BVH frame k is take frame k
     # Blender works in float32: keep the figure near its origin (as `--root start` does),
     # not 2.5 m from the phone, so its rounding stays well below the 0.01 mm checked
     take.anchors[:, :3, 3] += [0.0, 0.95, 0.0] - take.anchors[0, :3, 3]
+    if scaled:  # as ARKit with skeleton scale estimation: scale in every basis, a scaled anchor
+        rng = np.random.default_rng(3)
+        take.transforms = take.transforms.copy()
+        take.transforms[..., :3, :3] *= rng.uniform(0.8, 1.25, take.transforms.shape[:2])[..., None, None]
+        take.anchors[:, :3, :3] *= 1.08
+    world = (take.anchors[:, None] @ take.model_transforms())[..., :3, 3]
     motion = take_to_motion(take, ConvertOptions(root="world", floor="none", joints="all"))
     path = tmp_path / "take.bvh"
     write_bvh(motion, path)
     frames = np.linspace(0, motion.n_frames - 1, 12).astype(int)
-    world = (take.anchors[:, None] @ take.model_transforms())[..., :3, 3]
     names, pos, fps = blender_positions(path, frames)
     idx = [take.names.index(n) for n in names]
     assert len(names) == 91

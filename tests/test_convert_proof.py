@@ -57,3 +57,36 @@ def test_seed_formula_is_wrong_for_non_identity_rest():
     seed_q = Rotation.from_matrix(lr @ nr.T)
     ours = Rotation.from_quat(motion.rotations[:, 2])
     assert (seed_q.inv() * ours).magnitude().max() > 1e-3
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31), n_joints=st.integers(2, 14), n_frames=st.integers(1, 6),
+       order=st.sampled_from(ROTATION_ORDERS), space=st.sampled_from(["model", "local"]))
+def test_bvh_fk_reproduces_capture_with_scaled_bases(tmp_path_factory, seed, n_joints, n_frames, order, space):
+    """ARKit's matrices carry scale in their bases (automatic skeleton scale estimation):
+    a uniform scale per joint and frame in 0.8-1.25, and a scaled anchor. The joints
+    still land on anchor @ model within 0.01 mm, and the summary reports the scale."""
+    from random_takes import scaled_take
+
+    take, expected = scaled_take(seed, n_joints, n_frames, space)
+    motion = take_to_motion(take, EXACT)
+    assert np.abs(motion.positions() - expected).max() < TOL_M
+    found = motion.info["basis_scale"]
+    assert 0.79 < found["joints"][0] <= found["joints"][1] < 1.26
+    path = tmp_path_factory.mktemp("fk") / "out.bvh"
+    write_bvh(motion, path, rotation_order=order)
+    names, positions = reference_bvh.world_positions(path)
+    order = [names.index(n) for n in take.names]
+    assert np.abs(positions[:, order] - expected).max() < TOL_M
+
+
+@pytest.mark.parametrize("space", ["model", "local"])
+def test_live_path_removes_basis_scale_too(space):
+    """Frame by frame (what armocap serve does with protocol v1's model transforms), a
+    take with scaled bases lands where the whole-take conversion puts it."""
+    from armocap.live.pipeline import run_live
+    from random_takes import scaled_take
+
+    take, expected = scaled_take(11, 9, 40, space)
+    live = run_live(take, preset="none", joints="all", root="world", floor="none")
+    assert np.abs(live.positions() - expected).max() < TOL_M

@@ -25,7 +25,7 @@ from .errors import ArmocapError
 from .motion import Motion
 from .resample import resample
 from .skeleton import Skeleton
-from .take import MAX_FPS, UNTRACKED_TOLERANCE_RAD, Take, lost_gaps
+from .take import MAX_FPS, UNTRACKED_TOLERANCE_RAD, Take, lost_gaps, remove_basis_scale
 from .transforms import quat_apply, quat_from_matrix, quat_inverse, quat_multiply
 
 ROOT_MODES = ("start", "world", "in-place")
@@ -80,10 +80,12 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
         ``untracked`` (names of output joints that never move), ``frozen``
         (those written as zero rotation), ``floor_shift_m``, ``bone_length_spread_m``
         (largest change of a bone's length over the take: how far FK can stray from
-        the capture), ``joint_set``, ``source_frames``, ``warnings``.
+        the capture), ``joint_set``, ``source_frames``, ``warnings``, ``basis_scale`` (the
+            scale found in the take's matrices and removed, or None).
     """
     options = options or ConvertOptions()
     options.check()
+    take = remove_basis_scale(take)  # rigid bases: rotations and offsets from scaled ones are wrong
     warnings = list(take.warnings)
     names, parents = take.names, take.parents
     keep = joint_subset(take, options.joints, warnings)
@@ -179,6 +181,7 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
         "joint_set": options.joints if len(keep) < take.n_joints or options.joints == "all" else "all",
         "source_frames": take.n_frames,
         "warnings": warnings,
+        "basis_scale": take.basis_scale,
     }
     return motion
 

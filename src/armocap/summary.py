@@ -29,6 +29,7 @@ def take_summary(take: Take) -> dict:
         "gaps": lost_gaps(take.tracked, take.times),
         "untracked": [take.names[j] for j in np.flatnonzero(frozen)],
         "scale": float(np.median(take.scale[take.tracked])) if take.tracked.any() else 1.0,
+        "basis_scale": take.basis_scale,
     }
 
 
@@ -42,7 +43,7 @@ def motion_summary(motion: Motion) -> dict:
         "fps": motion.fps,
         "joints": motion.skeleton.n_joints,
     }
-    for key in ("gaps", "untracked", "frozen", "units", "floor_shift_m", "lost_frames"):
+    for key in ("gaps", "untracked", "frozen", "units", "floor_shift_m", "lost_frames", "basis_scale"):
         if key in motion.info:
             out[key] = motion.info[key]
     return out
@@ -76,6 +77,11 @@ def format_summary(summary: dict) -> list[str]:
             lines.append("never-moving joints: none")
     if summary.get("frozen"):
         lines.append(f"written as zero rotation (--freeze-untracked): {len(summary['frozen'])} joints")
+    if summary.get("basis_scale"):
+        b = summary["basis_scale"]
+        lines.append("scale in the matrices' bases (removed; positions kept): "
+                     + ", ".join(f"{k} {lo:.3g}-{hi:.3g}" if abs(hi - lo) > 5e-4 else f"{k} {lo:.3g}"
+                                 for k, (lo, hi) in b.items()))
     if summary.get("floor_shift_m"):
         lines.append(f"floor: moved up {summary['floor_shift_m']:.3f} m so the lowest foot touches y = 0")
     return lines

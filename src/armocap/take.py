@@ -7,14 +7,14 @@ the files' column-major numbers into these). World space is ARKit's: right-hande
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from .errors import ArmocapError
 from .intervals import true_runs
 from .skeleton import depth_levels, validate_tree
-from .transforms import rigid_inverse
+from .transforms import DISTORTION_WARN, SCALE_TOLERANCE, rigid_inverse, split_scale
 
 
 # a joint whose local rotation never strays this far from its first value is "untracked"
@@ -53,6 +53,9 @@ class Take:
         joint_tracked: (F, J) bool or None (ARSkeleton.isJointTracked).
         source: free-form facts about the recorder (app, device, settings).
         warnings: what the reader found and worked around (lost frames, a cut tail).
+        basis_scale: the scale the reader found in the matrices' bases and removed
+            ({"anchor", "joints", "neutral"}: (min, max)), or None (see
+            ``remove_basis_scale``).
     """
 
     names: list[str]
@@ -68,6 +71,7 @@ class Take:
     joint_tracked: np.ndarray | None = None
     source: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    basis_scale: dict | None = None
 
     def __post_init__(self) -> None:
         self.parents = np.asarray(self.parents, dtype=np.int64)
@@ -186,7 +190,57 @@ def validate_take(take: Take, file: str | None = None) -> Take:
         take.warnings.append(
             f"{file or 'take'}: {len(lost)} frame(s) with non-finite numbers treated as lost (frames {shown})"
         )
-    return take
+    return remove_basis_scale(take, file)
+
+
+def remove_basis_scale(take: Take, file: str | None = None, with_neutral: bool = True) -> Take:
+    """``take`` with every transform rigid (a new Take; the same one when it has no
+    scale to remove), keeping each joint's world
+    position ``anchor @ model`` exactly: ARKit's matrices carry the skeleton's estimated
+    scale in their bases (tyrax-mocap normalizes the columns for that reason), and a
+    rotation taken from a scaled basis, or an offset measured in a scaled parent frame,
+    is wrong.
+
+    Bases: the rotation nearest each 3x3 (transforms.split_scale). The anchor's scale is
+    folded into the model translations (R_a^T A_3 t: the world position a + A_3 t is
+    unchanged); local takes are composed to model space with their full matrices first,
+    and the neutral pose likewise. A take without scale is left untouched. What was
+    found goes to ``take.basis_scale`` ({"anchor", "joints", "neutral"}: (min, max)),
+    and a warning names shear or clearly non-uniform scale. ``with_neutral`` False
+    leaves the neutral pose as it is (the live link normalizes it once, not per frame)."""
+    anchors, s_anchor, d_anchor = split_scale(take.anchors)
+    stored, s_stored, d_stored = split_scale(take.transforms)  # rigid parts compose to rigid models: check these first
+    neutral_rigid = not with_neutral or (split_scale(take.neutral_local)[1] == 1).all()
+    if (s_anchor == 1).all() and (s_stored == 1).all() and neutral_rigid:
+        return take
+    model_in = take.model_transforms()
+    model, s_joint, d_joint = (stored, s_stored, d_stored) if take.space == "model" else split_scale(model_in)
+    neutral_local, s_neutral, d_neutral = take.neutral_local, np.ones(1), np.zeros(1)
+    if with_neutral:
+        neutral_model, s_neutral, d_neutral = split_scale(take.neutral_model())
+        if (s_neutral != 1).any():
+            neutral_local = local_from_model(take.parents, neutral_model[None])[0]
+    # the anchor's basis beyond its rotation, applied to the model translations instead
+    fold = np.einsum("fki,fkj->fij", anchors[:, :3, :3], take.anchors[:, :3, :3])  # R_a^T A_3
+    if not np.allclose(fold, np.eye(3), atol=SCALE_TOLERANCE):
+        model = model.copy() if model is model_in else model
+        model[..., :3, 3] = np.einsum("fij,fkj->fki", fold, model_in[..., :3, 3])
+    distorted = sum(int((d > DISTORTION_WARN).sum()) for d in (d_anchor, d_joint, d_neutral))
+    warnings = list(take.warnings)
+    if distorted:
+        warnings.append(
+            f"{file or 'take'}: {distorted} matrices have shear or non-uniform scale in their bases; "
+            "each was taken as its nearest rotation (polar decomposition)"
+        )
+    return replace(
+        take,
+        anchors=anchors,
+        transforms=model if take.space == "model" else local_from_model(take.parents, model),
+        neutral_local=neutral_local,
+        basis_scale={name: (float(s.min()), float(s.max()))
+                     for name, s in (("anchor", s_anchor), ("joints", s_joint), ("neutral", s_neutral))},
+        warnings=warnings,
+    )
 
 
 def check_span(times: np.ndarray, fps: float, file: str | None = None) -> None:

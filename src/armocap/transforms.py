@@ -48,6 +48,51 @@ def rigid_inverse(m: np.ndarray) -> np.ndarray:
 # Euler angles, where conventions bite, stay with scipy (euler.py).
 
 
+SCALE_TOLERANCE = 1e-4  # bases this close to orthonormal are left as they are (float32 noise ~1e-7)
+DISTORTION_WARN = 0.01  # shear or non-uniform scale beyond 1 %: worth a warning
+
+
+def split_scale(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Split (..., 4, 4) affine transforms into their rigid part and the scale of their
+    bases: the rotation is the nearest one to the 3x3 part (its polar decomposition),
+    the translation is kept.
+
+    Returns (rigid (..., 4, 4), scale (...,) the basis' mean scale (cube root of the
+    product of its singular values, 1 for a rotation), distortion (...,) how far the
+    basis is from a scaled rotation (0 for uniform scale; shear or non-uniform scale
+    show here)). Matrices whose bases are orthonormal within SCALE_TOLERANCE come back
+    unchanged, bit for bit; a uniformly scaled basis is divided by its scale; only
+    distorted ones pay for an SVD.
+
+    >>> m = np.eye(4); m[:3, :3] *= 1.08; m[:3, 3] = [1, 2, 3]
+    >>> rigid, scale, distortion = split_scale(m)
+    >>> np.allclose(rigid[:3, :3], np.eye(3)), float(scale.round(6)), float(distortion.round(6))
+    (True, 1.08, 0.0)
+    """
+    m = np.asarray(m, dtype=np.float64)
+    a = m[..., :3, :3]
+    gram = np.einsum("...ki,...kj->...ij", a, a)  # a^T a: s^2 I for a scaled rotation
+    s2 = np.trace(gram, axis1=-2, axis2=-1) / 3.0
+    s2 = np.where(s2 > 0, s2, 1.0)
+    distortion = np.abs(gram / s2[..., None, None] - np.eye(3)).max(axis=(-2, -1))
+    scale = np.sqrt(s2)
+    uniform = distortion < SCALE_TOLERANCE
+    needs = ~(uniform & (np.abs(scale - 1.0) < SCALE_TOLERANCE))
+    if not needs.any():
+        return m, np.ones(m.shape[:-2]), distortion
+    rigid = m.copy()
+    fix = needs & uniform
+    rigid[fix, :3, :3] = a[fix] / scale[fix][:, None, None]
+    skew = needs & ~uniform
+    if skew.any():
+        u, sv, vt = np.linalg.svd(a[skew])
+        flip = np.linalg.det(u @ vt) < 0  # a reflection: the nearest proper rotation flips the weakest axis
+        u[flip, :, -1] *= -1
+        rigid[skew, :3, :3] = u @ vt
+        scale[skew] = np.cbrt(np.prod(sv, axis=-1))
+    return rigid, np.where(needs, scale, 1.0), distortion
+
+
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product a * b of broadcastable (..., 4) quats (rotation b first, then a)."""
     a = np.asarray(a, dtype=np.float64)

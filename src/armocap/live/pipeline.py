@@ -27,7 +27,7 @@ from ..errors import ArmocapError
 from ..motion import Motion
 from ..resample import resample
 from ..skeleton import FrameFK, Skeleton
-from ..take import Take
+from ..take import Take, remove_basis_scale
 from ..transforms import quat_apply, quat_from_matrix
 from .messages import LiveFrame, LiveHeader, take_of_header
 
@@ -95,6 +95,8 @@ class LivePipeline:
 
     def _set_neutral(self, neutral_local: np.ndarray) -> None:
         self._proto.neutral_local = neutral_local
+        # the neutral pose's bases made rigid once (each frame's are in _load)
+        self._proto.neutral_local = remove_basis_scale(self._proto).neutral_local
         neutral_model = self._proto.neutral_model()
         self.q_neutral = quat_from_matrix(neutral_model[self.keep, :3, :3])
         remap = -np.ones(len(self.header.names), np.int64)
@@ -109,23 +111,25 @@ class LivePipeline:
         """Make the next tracked frame's position and heading the origin."""
         self._want_zero = True
 
-    def _load(self, frame: LiveFrame) -> None:
+    def _load(self, frame: LiveFrame) -> Take:
+        """The frame as a one-frame take, its bases rigid (ARKit's carry scale)."""
         self._proto.transforms[0] = frame.transforms
         self._proto.anchors = frame.anchor[None]
+        return remove_basis_scale(self._proto, with_neutral=False)
 
     def _convert(self, frame: LiveFrame) -> tuple[np.ndarray, np.ndarray]:
         """(K, 4) BVH-space local rotations and (3,) world root position of a frame."""
-        self._load(frame)
-        q, t_local, _ = bvh_rotations(self._proto, self.keep, self.kp_local, self.q_neutral,
-                                      np.zeros((1, len(self.keep)), np.int64), frame.anchor[None])
-        a = frame.anchor
+        take = self._load(frame)
+        q, t_local, _ = bvh_rotations(take, self.keep, self.kp_local, self.q_neutral,
+                                      np.zeros((1, len(self.keep)), np.int64), take.anchors)
+        a = take.anchors[0]
         return q[0], a[:3, 3] + a[:3, :3] @ t_local[0, 0]
 
     def _start(self, frame: LiveFrame) -> None:
         """The skeleton (bones of this frame), the cleaner and the rig."""
-        self._load(frame)
-        _, t_bones, _ = bvh_rotations(self._proto, self.keep, self.kp_local, self.q_neutral,
-                                      np.zeros((1, len(self.keep)), np.int64), frame.anchor[None], with_bones=True)
+        take = self._load(frame)
+        _, t_bones, _ = bvh_rotations(take, self.keep, self.kp_local, self.q_neutral,
+                                      np.zeros((1, len(self.keep)), np.int64), take.anchors, with_bones=True)
         offsets = np.zeros((len(self.keep), 3))
         offsets[1:] = quat_apply(self.q_neutral[self.kp_local], t_bones[0, 1:])
         self.skeleton = output_skeleton(self._proto, self.keep, offsets)
@@ -205,16 +209,13 @@ class LivePipeline:
         self._want_zero = False
         self.origin = root_origin(q[0], root)
         if self.floor_mode == "auto":
-            self._load(frame)
-            self.floor = -lowest_foot(self._proto, np.ones(1, bool))
+            self.floor = -lowest_foot(self._load(frame), np.ones(1, bool))
 
     def _calibrate_on(self, frame: LiveFrame) -> None:
         """This frame's pose becomes the rest pose: its local transforms are the new
         neutral ones (the skeleton, cleaner and rig are rebuilt on it)."""
         self._want_calibrate = False
-        self._load(frame)
-        local = self._proto.local_transforms()[0]
-        self._set_neutral(local)
+        self._set_neutral(self._load(frame).local_transforms()[0])
         self.skeleton, self.last_q, self.last_root = None, None, None
 
 
