@@ -71,18 +71,14 @@ def split_scale(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
     m = np.asarray(m, dtype=np.float64)
     a = m[..., :3, :3]
-    gram = np.einsum("...ki,...kj->...ij", a, a)  # a^T a: s^2 I for a scaled rotation
-    s2 = np.trace(gram, axis1=-2, axis2=-1) / 3.0
-    s2 = np.where(s2 > 0, s2, 1.0)
-    distortion = np.abs(gram / s2[..., None, None] - np.eye(3)).max(axis=(-2, -1))
+    s2, distortion = _row_gram(m)
     scale = np.sqrt(s2)
     uniform = distortion < SCALE_TOLERANCE
     needs = ~(uniform & (np.abs(scale - 1.0) < SCALE_TOLERANCE))
     if not needs.any():
         return m, np.ones(m.shape[:-2]), distortion
     rigid = m.copy()
-    fix = needs & uniform
-    rigid[fix, :3, :3] = a[fix] / scale[fix][:, None, None]
+    rigid[..., :3, :3] /= np.where(needs & uniform, scale, 1.0)[..., None, None]  # no fancy indexing: a whole take
     skew = needs & ~uniform
     if skew.any():
         u, sv, vt = np.linalg.svd(a[skew])
@@ -91,6 +87,26 @@ def split_scale(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         rigid[skew, :3, :3] = u @ vt
         scale[skew] = np.cbrt(np.prod(sv, axis=-1))
     return rigid, np.where(needs, scale, 1.0), distortion
+
+
+def _row_gram(m: np.ndarray, chunk: int = 16384) -> tuple[np.ndarray, np.ndarray]:
+    """For (..., 4, 4) matrices: the mean squared scale s^2 of the 3x3 part a and how far
+    a a^T / s^2 is from the identity (0 for a scaled rotation), from the six dot products
+    of a's rows, in chunks (a batched 3x3 matmul costs ten times more here)."""
+    flat = m.reshape(-1, 16)
+    s2 = np.empty(len(flat))
+    dev = np.empty(len(flat))
+    for i in range(0, len(flat), chunk):
+        f = flat[i : i + chunk]
+        r0, r1, r2 = f[:, 0:3], f[:, 4:7], f[:, 8:11]
+        g = [np.einsum("ij,ij->i", x, y) for x, y in ((r0, r0), (r1, r1), (r2, r2), (r0, r1), (r0, r2), (r1, r2))]
+        mean = (g[0] + g[1] + g[2]) / 3.0
+        mean = np.where(mean > 0, mean, 1.0)
+        d = np.maximum(np.abs(g[0] - mean), np.abs(g[1] - mean))
+        d = np.maximum(d, np.abs(g[2] - mean))
+        d = np.maximum(np.maximum(d, np.abs(g[3])), np.maximum(np.abs(g[4]), np.abs(g[5])))
+        s2[i : i + chunk], dev[i : i + chunk] = mean, d / mean
+    return s2.reshape(m.shape[:-2]), dev.reshape(m.shape[:-2])
 
 
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
