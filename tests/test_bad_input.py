@@ -55,6 +55,8 @@ CASES = {
     "fps-absurd": (lambda d: d.update(fps=1e30), ["fps"]),
     # found by the fuzzer (fuzz/run.py): each was a traceback
     "fps-beyond-float": (lambda d: d.update(fps=10**400), ["fps"]),
+    "t-a-list": (lambda d: [f.update(t=[f["t"], 1]) for f in d["frames"]], ["frame 0", "'t'"]),
+    "neutral-huge": (lambda d: d["skeleton"]["neutral_local"][2].__setitem__(13, 3e38), ["neutral_local"]),
     "parent-huge": (lambda d: d["skeleton"]["parents"].__setitem__(2, 2**70), ["skeleton.parents[2]"]),
     "number-beyond-float": (lambda d: d["frames"][2]["anchor"].__setitem__(3, 10**400), ["frame 2", "anchor"]),
     "neutral-beyond-float": (lambda d: d["skeleton"]["neutral_local"][1].__setitem__(0, -(10**400)),
@@ -297,3 +299,40 @@ def test_bvh_without_frames_reads_as_a_rest_pose(tmp_path):
     for command, ending in (("convert", ".glb"), ("convert", ".csv"), ("convert", ".bvh"), ("clean", ".bvh")):
         out = tmp_path / f"out{ending}"
         _check_failure(run(command, src, "-o", out), out, str(src), "no frames")
+
+
+def test_huge_finite_numbers_are_lost_frames_not_nan(tmp_path):
+    """Found by the fuzzer: float32 numbers near 3e38 are finite, but overflow once
+    multiplied, and came out of cleaning as NaN rotations. Beyond 1e6 they are damage:
+    the frame is lost tracking, with a warning."""
+    import numpy as np
+
+    from armocap import load
+
+    take = sample_take(seconds=0.5)
+    take.anchors[5, 0, 1] = 3e38
+    src = tmp_path / "in.take.bin"
+    save_take(take, src)
+    assert not load(src).tracked[5]
+    out = tmp_path / "out.bvh"
+    r = run("clean", src, "-o", out)
+    assert r.returncode == 0 and "beyond" in r.stderr, r.stderr
+    from armocap import read_bvh
+
+    assert np.isfinite(read_bvh(out).rotations).all()
+
+
+def test_live_hello_with_huge_neutral_is_denied():
+    """Found by the fuzzer: such a hello once sent numpy's SVD into an endless loop."""
+    import numpy as np
+
+    from armocap.live import v1
+    from armocap.live.wire import ProtocolError, unpack
+
+    take = sample_take(seconds=0.1)
+    take.neutral_local = take.neutral_local.copy()
+    take.neutral_local[3, 0, 0] = 3e38
+    hello, trailer = unpack(v1.encode_hello(take, "000000"))
+    with pytest.raises(ProtocolError, match="implausibly large"):
+        v1.decode_hello(hello, trailer)
+    assert np.isfinite(take.neutral_local).all()

@@ -59,3 +59,38 @@ def test_rotvec_round_trip():
     assert np.abs(quat_to_rotvec(R1.as_quat()) - v).max() < 1e-9
     tiny = np.array([[1e-10, 0, 0], [0, 0, 0]])
     assert np.abs(quat_to_rotvec(quat_from_rotvec(tiny)) - tiny).max() < 1e-15
+
+
+def test_split_scale_against_the_polar_decomposition():
+    """split_scale's rotation is the polar factor of the basis (scipy's polar), for
+    uniform scale, non-uniform scale with shear, and reflections; rigid matrices come
+    back bit for bit; non-finite ones are left as they are (LAPACK's SVD can loop for
+    ever on them)."""
+    from scipy.linalg import polar
+    from scipy.spatial.transform import Rotation
+
+    from armocap.transforms import split_scale
+
+    rng = np.random.default_rng(4)
+    r = Rotation.random(50, random_state=rng).as_matrix()
+    m = np.tile(np.eye(4), (50, 1, 1))
+    m[:, :3, :3] = r
+    m[:, :3, 3] = rng.normal(size=(50, 3))
+    same, scale, _ = split_scale(m)
+    assert same is m and (scale == 1).all()
+    scaled = m.copy()
+    scaled[:25, :3, :3] *= rng.uniform(0.8, 1.25, 25)[:, None, None]
+    scaled[25:, :3, :3] = r[25:] @ (np.eye(3) + 0.1 * rng.normal(size=(25, 3, 3)))  # shear, non-uniform
+    rigid, scale, distortion = split_scale(scaled)
+    for k in range(50):
+        u, p = polar(scaled[k, :3, :3])
+        if np.linalg.det(u) > 0:
+            assert np.allclose(rigid[k, :3, :3], u, atol=1e-9)
+        assert np.allclose(rigid[k, :3, :3] @ rigid[k, :3, :3].T, np.eye(3), atol=1e-9)
+        assert np.linalg.det(rigid[k, :3, :3]) > 0
+    assert np.array_equal(rigid[:, :3, 3], scaled[:, :3, 3])
+    assert (distortion[:25] < 1e-9).all() and (distortion[25:] > 0.01).all()
+    bad = scaled.copy()
+    bad[3, 0, 0], bad[30, 1, 1] = np.nan, np.inf
+    out, _, _ = split_scale(bad)  # returns (no endless SVD)
+    assert np.isnan(out[3, 0, 0]) and np.isinf(out[30, 1, 1])

@@ -21,6 +21,10 @@ from .transforms import DISTORTION_WARN, SCALE_TOLERANCE, rigid_inverse, split_s
 # (ARKit's frozen joints do not change by a single float bit; float32 noise is ~1e-7)
 UNTRACKED_TOLERANCE_RAD = 1e-5
 
+# Numbers in a take's matrices beyond this (metres; a rotation's entries are at most 1) are
+# damage, not data: finite float32 values near 3e38 overflow once multiplied.
+MAX_ABS_VALUE = 1e6
+
 # Frame rates a take or a motion may claim or be resampled to: ARKit gives 60, BVH files
 # from optical systems up to 480; beyond this a rate is a damaged number, and it would
 # size the resampled grid.
@@ -53,6 +57,17 @@ class Take:
         joint_tracked: (F, J) bool or None (ARSkeleton.isJointTracked).
         source: free-form facts about the recorder (app, device, settings).
         warnings: what the reader found and worked around (lost frames, a cut tail).
+        camera: (F, 4, 4) the phone's camera in ARKit's world per frame
+            (ARFrame.camera.transform: world from camera, looking along its -Z), NaN
+            where a frame did not say; None when the take does not carry it (a tripod
+            at the session's origin is then assumed).
+        intrinsics: (F, 3, 3) ARFrame.camera.intrinsics (pixels), NaN where unknown, or None.
+        tracking_state, tracking_reason: (F,) ARCamera.trackingState per frame
+            ("normal", "limited", "notAvailable"; the reason of a limited state:
+            "initializing", "excessiveMotion", "insufficientFeatures",
+            "relocalizing"), "" where unknown, or None.
+        vision: (F,) reserved for Vision hand and face observations: kept as read
+            (JSON values, None where absent), not interpreted yet; or None.
         basis_scale: the scale the reader found in the matrices' bases and removed
             ({"anchor", "joints", "neutral"}: (min, max)), or None (see
             ``remove_basis_scale``).
@@ -72,6 +87,11 @@ class Take:
     source: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     basis_scale: dict | None = None
+    camera: np.ndarray | None = None
+    intrinsics: np.ndarray | None = None
+    tracking_state: list[str] | None = None
+    tracking_reason: list[str] | None = None
+    vision: list | None = None
 
     def __post_init__(self) -> None:
         self.parents = np.asarray(self.parents, dtype=np.int64)
@@ -95,6 +115,21 @@ class Take:
     @property
     def duration(self) -> float:
         return float(self.times[-1] - self.times[0]) if self.n_frames else 0.0
+
+    def camera_positions(self) -> np.ndarray | None:
+        """(F, 3) the camera's position in ARKit's world per frame, frames without one
+        holding the nearest known one; None when no frame has one."""
+        if self.camera is None:
+            return None
+        pos = self.camera[:, :3, 3]
+        known = np.isfinite(pos).all(axis=1)
+        if not known.any():
+            return None
+        idx = np.flatnonzero(known)
+        nearest = idx[np.clip(np.searchsorted(idx, np.arange(len(pos))), 0, len(idx) - 1)]
+        before = idx[np.clip(np.searchsorted(idx, np.arange(len(pos))) - 1, 0, len(idx) - 1)]
+        take_before = np.abs(before - np.arange(len(pos))) < np.abs(nearest - np.arange(len(pos)))
+        return pos[np.where(known, np.arange(len(pos)), np.where(take_before, before, nearest))]
 
     def neutral_model(self) -> np.ndarray:
         """(J, 4, 4) neutral transforms relative to the root, by forward kinematics."""
@@ -140,6 +175,11 @@ def local_from_model(parents: np.ndarray, model: np.ndarray) -> np.ndarray:
     return local
 
 
+def plausible(values: np.ndarray) -> np.ndarray:
+    """Elementwise: finite and within MAX_ABS_VALUE."""
+    return np.abs(values) <= MAX_ABS_VALUE  # False for NaN and infinities too
+
+
 def validate_take(take: Take, file: str | None = None) -> Take:
     """Check a take read from ``file``: structure errors raise ArmocapError; frames
     with non-finite numbers are marked lost (tracked False) with a warning.
@@ -152,9 +192,10 @@ def validate_take(take: Take, file: str | None = None) -> Take:
         raise ArmocapError(
             f"neutral_local has {take.neutral_local.shape[0]} matrices for {j} joints", file, "skeleton.neutral_local"
         )
-    bad = np.flatnonzero(~np.isfinite(take.neutral_local).all(axis=(1, 2)))
+    bad = np.flatnonzero(~plausible(take.neutral_local).all(axis=(1, 2)))
     if len(bad):
-        raise ArmocapError("non-finite number", file, f"skeleton.neutral_local, joint {take.names[bad[0]]}")
+        raise ArmocapError(f"non-finite number, or one beyond {MAX_ABS_VALUE:g}", file,
+                           f"skeleton.neutral_local, joint {take.names[bad[0]]}")
     if not np.isfinite(take.fps) or not 0 < take.fps <= MAX_FPS:
         raise ArmocapError(f"fps must be a number in (0, {MAX_FPS:g}], not {take.fps}", file, "fps")
     if f == 0:
@@ -173,12 +214,18 @@ def validate_take(take: Take, file: str | None = None) -> Take:
             f"time stamps must increase ({take.times[k]} after {take.times[k - 1]})", file, f"frame {k}, field 't'"
         )
     check_span(take.times, take.fps, file)
+    for name, value, shape in (("camera", take.camera, (f, 4, 4)), ("intrinsics", take.intrinsics, (f, 3, 3))):
+        if value is not None and np.shape(value) != shape:
+            raise ArmocapError(f"{name} does not match the frames", file, "frames")
+    for name, value in (("state", take.tracking_state), ("reason", take.tracking_reason), ("vision", take.vision)):
+        if value is not None and len(value) != f:
+            raise ArmocapError(f"{name} does not match the frames", file, "frames")
     if take.joint_tracked is not None and take.joint_tracked.shape != (f, j):
         raise ArmocapError("joint_tracked does not match the skeleton", file, "frames")
     finite = (
-        np.isfinite(take.anchors).all(axis=(1, 2))
-        & np.isfinite(take.transforms).all(axis=(1, 2, 3))
-        & np.isfinite(take.scale)
+        plausible(take.anchors).all(axis=(1, 2))
+        & plausible(take.transforms).all(axis=(1, 2, 3))
+        & plausible(take.scale)
     )
     lost = np.flatnonzero(~finite)
     if len(lost):
@@ -188,7 +235,8 @@ def validate_take(take: Take, file: str | None = None) -> Take:
         take.scale[lost] = 1.0
         shown = ", ".join(str(k) for k in lost[:5]) + (" ..." if len(lost) > 5 else "")
         take.warnings.append(
-            f"{file or 'take'}: {len(lost)} frame(s) with non-finite numbers treated as lost (frames {shown})"
+            f"{file or 'take'}: {len(lost)} frame(s) with non-finite numbers (or beyond {MAX_ABS_VALUE:g}) treated as"
+            f" lost (frames {shown})"
         )
     return remove_basis_scale(take, file)
 

@@ -79,7 +79,8 @@ def split_scale(m: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return m, np.ones(m.shape[:-2]), distortion
     rigid = m.copy()
     rigid[..., :3, :3] /= np.where(needs & uniform, scale, 1.0)[..., None, None]  # no fancy indexing: a whole take
-    skew = needs & ~uniform
+    # LAPACK's SVD can loop for ever on non-finite input: those are left as they are
+    skew = needs & ~uniform & np.isfinite(a).all(axis=(-2, -1))
     if skew.any():
         u, sv, vt = np.linalg.svd(a[skew])
         flip = np.linalg.det(u @ vt) < 0  # a reflection: the nearest proper rotation flips the weakest axis

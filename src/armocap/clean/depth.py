@@ -34,8 +34,10 @@ DEPTH_LIMBS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("arm",
 def resolve_depth(motion: Motion, camera: np.ndarray, near_cos: float = 0.5, prior: float = 0.005
                   ) -> tuple[Motion, np.ndarray]:
     """The motion with reflected limb bones reflected back, and the (F, J) mask of the
-    frames and joints that were (``near_cos``: the bone within acos of the ray;
-    ``prior``: radians a frame that believing a reflection costs)."""
+    frames and joints that were (``camera``: the camera's position in the motion's
+    world, metres, (3,) for a phone that stood still or (F, 3) per frame; ``near_cos``:
+    the bone within acos of the ray; ``prior``: radians a frame that believing a
+    reflection costs)."""
     names, parents = motion.skeleton.names, motion.skeleton.parents
     mask = np.zeros((motion.n_frames, len(names)), bool)
     limbs = [names.index(n) for n in DEPTH_LIMBS if n in names]

@@ -71,7 +71,7 @@ class CleanOptions:
 def clean(motion: Motion, lost: np.ndarray | None = None, options: CleanOptions | None = None,
           camera: np.ndarray | None = None) -> Motion:
     """Clean a motion (BVH-space rotations, metres). ``lost``: (F,) frames without
-    tracking; ``camera``: (3,) the camera's position in the motion's world, when known
+    tracking; ``camera``: (3,) or per frame (F, 3) the camera's position in the motion's world, when known
     (ARKit's world origin is the phone), which lets limbs mirrored in depth be
     mirrored back. The result's ``info["cleaning"]`` says what each stage did."""
     o = options or CleanOptions()
@@ -135,7 +135,7 @@ def clean(motion: Motion, lost: np.ndarray | None = None, options: CleanOptions 
 
 
 def camera_plausible(motion: Motion, camera: np.ndarray) -> bool:
-    """Whether ``camera`` (3,) can be where the phone was: the performer's root is at
+    """Whether ``camera`` ((3,) or per frame (F, 3)) can be where the phone was: the performer's root is at
     least MIN_CAMERA_DISTANCE_M from it on most frames. A take whose world is not
     ARKit's (converted from studio mocap, say) has the performer at the origin."""
     distance = np.linalg.norm(motion.translations[:, 0] - np.asarray(camera, float), axis=-1)
@@ -145,8 +145,9 @@ def camera_plausible(motion: Motion, camera: np.ndarray) -> bool:
 def clean_take(take: Take, options: CleanOptions | None = None, convert: ConvertOptions | None = None) -> Motion:
     """Convert a take and clean it; lost tracking comes from the take's flags.
 
-    Cleaning runs in ARKit's world (the root as captured: the phone at the origin,
-    which the depth test needs); the root mode and floor of ``convert`` are applied
+    Cleaning runs in ARKit's world (the root as captured), where the depth test needs
+    the phone: its pose per frame when the take carries it (a hand-held phone), else
+    the session's origin (a tripod); the root mode and floor of ``convert`` are applied
     afterwards, with ``floor="auto"`` using the floor fitted to the planted feet."""
     convert = convert or ConvertOptions(root="world", floor="none", joints="all")
     o = options or CleanOptions()
@@ -163,7 +164,8 @@ def clean_take(take: Take, options: CleanOptions | None = None, convert: Convert
     idx = np.clip(np.searchsorted(take.times, grid - 0.5 / motion.fps), 0, take.n_frames - 1)
     idx2 = np.clip(idx + 1, 0, take.n_frames - 1)
     lost = ~take.tracked[idx] | ~take.tracked[idx2]
-    out = clean(motion, lost=lost, options=options, camera=np.zeros(3))
+    cameras = take.camera_positions()  # the phone's true place per frame, when the take has it
+    out = clean(motion, lost=lost, options=options, camera=np.zeros(3) if cameras is None else cameras[idx])
     q, tr = out.rotations, out.translations
     if convert.floor == "auto":
         feet = out.info.get("cleaning", {}).get("feet", {})

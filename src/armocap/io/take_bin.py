@@ -3,9 +3,10 @@
 Little-endian, no padding, float32; documented in docs/take-format.md:
 
     header   8s  magic "ARMOTAKE"
-             u32 version (1)
+             u32 version (2; version 1 files, without bit 2, still read)
              u32 flags: bit 0 frames hold local transforms (else model),
-                        bit 1 frames carry per-joint tracked bits
+                        bit 1 frames carry per-joint tracked bits,
+                        bit 2 frames carry the camera (version 2)
              f32 fps
              u32 joint count J
              J x (u16 name length, UTF-8 name, i16 parent)
@@ -16,6 +17,9 @@ Little-endian, no padding, float32; documented in docs/take-format.md:
              16 f32 anchor, J x 16 f32 joint transforms (column-major),
              if flags bit 1: ceil(J / 32) u32 words of tracked bits (joint j in
              word j // 32, bit j % 32)
+             if flags bit 2: 16 f32 camera transform (world from camera), 9 f32
+             intrinsics (both column-major; all zero: unknown), u8 tracking state
+             (STATES), u8 reason (REASONS), 2 bytes of padding
 
 There is no frame count: a recorder appends frames as they come, and a reader
 keeps every whole frame of a file cut off mid-record.
@@ -37,13 +41,18 @@ from .files import atomic_write, read_bytes
 from .binary import Cursor, frame_records, pack_joints
 
 MAGIC = b"ARMOTAKE"
-VERSION = 1
+VERSION = 2  # 2: flags bit 2, the camera per frame
+READS = (1, 2)
+STATES = ("", "normal", "limited", "notAvailable")  # ARCamera.TrackingState, code = index ("" unknown)
+REASONS = ("", "initializing", "excessiveMotion", "insufficientFeatures", "relocalizing")
 
 
-def _frame_dtype(n_joints: int, with_bits: bool) -> np.dtype:
+def _frame_dtype(n_joints: int, with_bits: bool, with_camera: bool = False) -> np.dtype:
     fields = [("t", "<f4"), ("scale", "<f4"), ("flags", "<u4"), ("anchor", "<f4", 16), ("joints", "<f4", (n_joints, 16))]
     if with_bits:
         fields.append(("bits", "<u4", ((n_joints + 31) // 32,)))
+    if with_camera:
+        fields += [("camera", "<f4", 16), ("intrinsics", "<f4", 9), ("state", "u1"), ("reason", "u1"), ("pad", "u1", (2,))]
     return np.dtype(fields)
 
 
@@ -56,7 +65,7 @@ def read_take_bin(path: str | os.PathLike) -> Take:
     if magic != MAGIC:
         raise ArmocapError("not an armocap binary take (bad magic)", path, "byte 0")
     version, flags, fps, n_joints = cur.unpack("IIfI", "the header")
-    if version != VERSION:
+    if version not in READS:
         raise ArmocapError(f"unsupported version {version}", path, "byte 8")
     if n_joints == 0 or n_joints > MAX_JOINTS:
         raise ArmocapError(f"implausible joint count {n_joints}", path, "byte 20")
@@ -68,8 +77,8 @@ def read_take_bin(path: str | os.PathLike) -> Take:
         raise ArmocapError("the source block is not UTF-8 JSON", path, f"byte {cur.pos}")
     cur.pos += src_len
     neutral = from_column_major(cur.floats(16 * n_joints, "the neutral pose").reshape(n_joints, 16))
-    with_bits = bool(flags & 2)
-    records, warnings = frame_records(data, cur.pos, _frame_dtype(n_joints, with_bits), path)
+    with_bits, with_camera = bool(flags & 2), bool(flags & 4)
+    records, warnings = frame_records(data, cur.pos, _frame_dtype(n_joints, with_bits, with_camera), path)
     if len(records) == 0:
         raise ArmocapError("the take has no frames", path, f"byte {cur.pos}")
     joint_tracked = None
@@ -87,18 +96,28 @@ def read_take_bin(path: str | os.PathLike) -> Take:
         scale=records["scale"].astype(np.float64),
         joint_tracked=joint_tracked, source=source if isinstance(source, dict) else {}, warnings=warnings,
     )
+    if with_camera:
+        cam = records["camera"].astype(np.float64)
+        cam[~cam.any(axis=1)] = np.nan  # all zero: the frame did not say
+        intr = records["intrinsics"].astype(np.float64)
+        intr[~intr.any(axis=1)] = np.nan
+        take.camera = from_column_major(cam)
+        take.intrinsics = intr.reshape(-1, 3, 3).transpose(0, 2, 1)
+        take.tracking_state = [STATES[c] if c < len(STATES) else "" for c in records["state"]]
+        take.tracking_reason = [REASONS[c] if c < len(REASONS) else "" for c in records["reason"]]
     return validate_take(take, path)
 
 
 def write_take_bin(take: Take, path: str | os.PathLike) -> None:
     """Write a ``*.take.bin`` file atomically (float32: ARKit's own precision)."""
     with_bits = take.joint_tracked is not None
-    flags = (1 if take.space == "local" else 0) | (2 if with_bits else 0)
+    with_camera = take.camera is not None or take.intrinsics is not None or take.tracking_state is not None
+    flags = (1 if take.space == "local" else 0) | (2 if with_bits else 0) | (4 if with_camera else 0)
     src = json.dumps(take.source).encode() if take.source else b""
     head = MAGIC + struct.pack("<IIfI", VERSION, flags, take.fps, take.n_joints)
     head += pack_joints(take.names, take.parents) + struct.pack("<I", len(src)) + src
     head += to_column_major(take.neutral_local).astype("<f4").tobytes()
-    rec = np.zeros(take.n_frames, _frame_dtype(take.n_joints, with_bits))
+    rec = np.zeros(take.n_frames, _frame_dtype(take.n_joints, with_bits, with_camera))
     rec["t"] = take.times
     rec["scale"] = take.scale
     rec["flags"] = take.tracked.astype(np.uint32)
@@ -110,6 +129,15 @@ def write_take_bin(take: Take, path: str | os.PathLike) -> None:
         words = np.zeros((take.n_frames, (take.n_joints + 31) // 32), np.uint32)
         np.add.at(words, (slice(None), j // 32), bits)
         rec["bits"] = words
+    if with_camera:  # unknown: all zero
+        if take.camera is not None:
+            rec["camera"] = np.nan_to_num(to_column_major(take.camera), nan=0.0)
+        if take.intrinsics is not None:
+            rec["intrinsics"] = np.nan_to_num(take.intrinsics.transpose(0, 2, 1).reshape(-1, 9), nan=0.0)
+        for key, names in (("state", STATES), ("reason", REASONS)):
+            values = take.tracking_state if key == "state" else take.tracking_reason
+            if values is not None:
+                rec[key] = [names.index(v) if v in names else 0 for v in values]
     with atomic_write(path) as f:
         f.write(head)
         f.write(rec.tobytes())

@@ -20,7 +20,8 @@ from ..transforms import from_column_major, to_column_major
 from .files import atomic_write, read_bytes
 
 FORMAT = "armocap.take"
-VERSION = 1
+VERSION = 2  # 2: optional per-frame camera, intrinsics, state, reason, vision
+READS = (1, 2)  # version 1 takes (without them) still read
 _DIGITS = 8  # decimals written: 10 nm, well below ARKit's float32 precision
 
 
@@ -89,8 +90,9 @@ def read_take_jsonl(path: str | os.PathLike) -> Take:
 def _parse_header(doc: dict, path: str) -> dict:
     if doc.get("format") != FORMAT:
         raise ArmocapError(f"'format' must be {FORMAT!r}, not {doc.get('format')!r}", path, "format")
-    if doc.get("version") != VERSION:
-        raise ArmocapError(f"unsupported version {doc.get('version')!r} (this reader knows {VERSION})", path, "version")
+    if doc.get("version") not in READS:
+        raise ArmocapError(f"unsupported version {doc.get('version')!r} (this reader knows {', '.join(map(str, READS))})",
+                           path, "version")
     fps = doc.get("fps")
     if not _is_number(fps) or fps is None or not np.isfinite(float(fps)) or fps <= 0:
         raise ArmocapError(f"'fps' must be a positive number, not {fps!r}", path, "fps")
@@ -170,7 +172,8 @@ def _build(header: dict, frames: list, path: str, warnings: list[str], where) ->
         joints = np.array([fr[space] for fr in frames], dtype=np.float64)
     except (ValueError, TypeError, OverflowError):  # OverflowError: an integer beyond float range
         times = anchors = joints = None
-    if joints is None or anchors.shape != (len(frames), 16) or joints.shape != (len(frames), n, 16):
+    if (joints is None or times.shape != (len(frames),) or anchors.shape != (len(frames), 16)
+            or joints.shape != (len(frames), n, 16)):
         _locate_frame_error(frames, space, names, path, where)
     tracked = np.array([fr.get("tracked", True) for fr in frames], dtype=object)
     bad = [k for k, v in enumerate(tracked) if not isinstance(v, bool)]
@@ -187,6 +190,11 @@ def _build(header: dict, frames: list, path: str, warnings: list[str], where) ->
         if bad:
             raise ArmocapError(f"'joint_tracked' must be {n} booleans", path, f"{where(bad[0])}, field 'joint_tracked'")
         joint_tracked = np.array(jt, bool)
+    camera = _optional_matrices(frames, "camera", 16, path, where)
+    intrinsics = _optional_matrices(frames, "intrinsics", 9, path, where)
+    tracking_state = _optional_strings(frames, "state", path, where)
+    tracking_reason = _optional_strings(frames, "reason", path, where)
+    vision = [fr.get("vision") for fr in frames] if any("vision" in fr for fr in frames) else None
     take = Take(
         names=list(names),
         parents=header["parents"],
@@ -201,6 +209,11 @@ def _build(header: dict, frames: list, path: str, warnings: list[str], where) ->
         joint_tracked=joint_tracked,
         source=header["source"],
         warnings=warnings,
+        camera=camera,
+        intrinsics=intrinsics,
+        tracking_state=tracking_state,
+        tracking_reason=tracking_reason,
+        vision=vision,
     )
     if header["neutral_model"] is not None:
         fk = take.neutral_model()
@@ -215,10 +228,39 @@ def _build(header: dict, frames: list, path: str, warnings: list[str], where) ->
     return validate_take(take, path)
 
 
+def _optional_matrices(frames: list, key: str, size: int, path: str, where) -> np.ndarray | None:
+    """The frames' optional ``key`` (``size`` numbers, column-major; absent or null:
+    unknown, NaN) as (F, n, n) matrices, or None when no frame has it."""
+    if not any(fr.get(key) is not None for fr in frames):
+        return None
+    n = int(round(size**0.5))
+    out = np.full((len(frames), size), np.nan)
+    for k, fr in enumerate(frames):
+        v = fr.get(key)
+        if v is None:
+            continue
+        if not isinstance(v, list) or len(v) != size or not all(_is_number(x) and x is not None for x in v):
+            raise ArmocapError(f"'{key}' must be {size} numbers or null", path, f"{where(k)}, field '{key}'")
+        out[k] = v
+    return from_column_major(out) if n == 4 else out.reshape(-1, n, n).transpose(0, 2, 1)
+
+
+def _optional_strings(frames: list, key: str, path: str, where) -> list[str] | None:
+    if not any(key in fr for fr in frames):
+        return None
+    out = []
+    for k, fr in enumerate(frames):
+        v = fr.get(key, "")
+        if not isinstance(v, str):
+            raise ArmocapError(f"'{key}' must be a string", path, f"{where(k)}, field '{key}'")
+        out.append(v[:64])
+    return out
+
+
 def _locate_frame_error(frames: list, space: str, names: list, path: str, where) -> None:
     n = len(names)
     for k, fr in enumerate(frames):
-        if not _is_number(fr["t"]):
+        if not _is_number(fr["t"]) or fr["t"] is None:
             raise ArmocapError("'t' must be a number", path, f"{where(k)}, field 't'")
         a = fr["anchor"]
         if not isinstance(a, list) or len(a) != 16 or not all(_is_number(x) for x in a):
@@ -264,9 +306,21 @@ def frame_object(t: float, anchor: np.ndarray, transforms: np.ndarray, space: st
 
 def _frame_objects(take: Take):
     jt = take.joint_tracked
+    cam = None if take.camera is None else np.round(to_column_major(take.camera), _DIGITS)
+    intr = None if take.intrinsics is None else np.round(take.intrinsics.transpose(0, 2, 1).reshape(-1, 9), 6)
     for k in range(take.n_frames):
+        extra = {}
+        if cam is not None and np.isfinite(cam[k]).all():
+            extra["camera"] = cam[k].tolist()
+        if intr is not None and np.isfinite(intr[k]).all():
+            extra["intrinsics"] = intr[k].tolist()
+        for key, values in (("state", take.tracking_state), ("reason", take.tracking_reason)):
+            if values is not None and values[k]:
+                extra[key] = values[k]
+        if take.vision is not None and take.vision[k] is not None:
+            extra["vision"] = take.vision[k]
         yield frame_object(take.times[k], take.anchors[k], take.transforms[k], take.space, take.tracked[k],
-                           take.scale[k], None if jt is None else jt[k])
+                           take.scale[k], None if jt is None else jt[k], **extra)
 
 
 def write_take_json(take: Take, path: str | os.PathLike) -> None:

@@ -50,11 +50,13 @@ def build_report_data(raw: Take | Motion, reference: Take | Motion | None = None
     detect_on, camera = base, None
     if isinstance(raw, Take):
         grid = np.arange(base.n_frames) / base.fps + raw.times[0]
-        lost = ~raw.tracked[np.clip(np.searchsorted(raw.times, grid), 0, raw.n_frames - 1)]
-        # as the cleaner does: in ARKit's world, where the phone (the origin) tells
-        # limbs reflected in depth from real motion
+        on_grid = np.clip(np.searchsorted(raw.times, grid), 0, raw.n_frames - 1)
+        lost = ~raw.tracked[on_grid]
+        # as the cleaner does: in ARKit's world, where the phone (its pose per frame, or
+        # the origin) tells limbs reflected in depth from real motion
         detect_on = take_to_motion(raw, ConvertOptions(root="world", floor="none", joints="body"))
-        camera = np.zeros(3)
+        cameras = raw.camera_positions()
+        camera = np.zeros(3) if cameras is None else cameras[on_grid]
     detection = detect(detect_on, lost=lost, camera=camera)
     never = base.info.get("untracked", [])
 

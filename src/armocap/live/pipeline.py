@@ -58,8 +58,9 @@ def header_of(take: Take) -> LiveHeader:
 def frame_of(take: Take, k: int) -> LiveFrame:
     """Frame k of a take as a live frame."""
     jt = None if take.joint_tracked is None else take.joint_tracked[k]
+    camera = None if take.camera is None or not np.isfinite(take.camera[k]).all() else take.camera[k]
     return LiveFrame(float(take.times[k]), take.anchors[k], take.transforms[k], bool(take.tracked[k]), jt,
-                     float(take.scale[k]))
+                     float(take.scale[k]), camera=camera)
 
 
 class LivePipeline:

@@ -33,7 +33,7 @@ def decode_bodyrest(message: dict, trailer: bytes) -> LiveHeader:
     rest = floats(trailer, 7 * n, "bodyrest")
     pos, quat = rest[: 3 * n].reshape(n, 3), rest[3 * n :].reshape(n, 4)
     norm = np.linalg.norm(quat, axis=-1, keepdims=True)
-    if not np.isfinite(rest).all() or (np.abs(norm - 1) > 1e-3).any():
+    if (np.abs(norm - 1) > 1e-3).any():
         raise ProtocolError("bodyrest: the rest pose needs finite positions and unit quaternions")
     neutral = compose(quat_to_matrix(quat / norm), pos)
     return LiveHeader(names, parents, neutral, 60.0, "local", protocol="tyrax")
@@ -45,7 +45,7 @@ def decode_body(message: dict, trailer: bytes, header: LiveHeader) -> LiveFrame:
     n = len(header.names)
     quat = floats(trailer, 4 * n, "body").reshape(n, 4)
     norm = np.linalg.norm(quat, axis=-1, keepdims=True)
-    if not np.isfinite(quat).all() or (np.abs(norm - 1) > 1e-3).any():
+    if (np.abs(norm - 1) > 1e-3).any():
         raise ProtocolError("body: the trailer must hold unit quaternions")
     anchor_q = vector(message, "r", 4, [0.0, 0.0, 0.0, 1.0])
     if abs(np.linalg.norm(anchor_q) - 1) > 1e-3:

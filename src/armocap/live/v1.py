@@ -43,8 +43,6 @@ def decode_hello(message: dict, trailer: bytes) -> LiveHeader:
     names, parents = skeleton(message, "hello")
     n = len(names)
     neutral = floats(trailer, 16 * n, "hello").reshape(n, 16)
-    if not np.isfinite(neutral).all():
-        raise ProtocolError("hello: the neutral transforms must be finite")
     fps = number(message, "fps", 60.0)
     if not 0 < fps <= 1000:
         raise ProtocolError(f"hello: fps {fps} out of range")
@@ -60,8 +58,6 @@ def decode_frame(message: dict, trailer: bytes, header: LiveHeader) -> LiveFrame
     if len(trailer) != frame_size(n):
         raise ProtocolError(f"frame: trailer of {len(trailer)} bytes, {frame_size(n)} expected for {n} joints")
     values = floats(trailer, 41 + 16 * n, "frame")
-    if not np.isfinite(values).all():
-        raise ProtocolError("frame: non-finite numbers in the trailer")
     flags = np.frombuffer(trailer, np.uint8, n, 4 * (41 + 16 * n))
     if (flags > 1).any():
         raise ProtocolError("frame: tracked flags must be 0 or 1")

@@ -57,10 +57,16 @@ def unpack(data: bytes | bytearray | memoryview) -> tuple[dict, bytes]:
 
 
 def floats(trailer: bytes, count: int, where: str) -> np.ndarray:
-    """The first ``count`` little-endian float32 of ``trailer`` as float64, or ProtocolError."""
+    """The first ``count`` little-endian float32 of ``trailer`` as float64, or
+    ProtocolError (also for a number that is not finite or beyond take.MAX_ABS_VALUE)."""
+    from ..take import plausible
+
     if len(trailer) < 4 * count:
         raise ProtocolError(f"{where}: the trailer holds {len(trailer)} bytes, {4 * count} needed")
-    return np.frombuffer(trailer, "<f4", count).astype(np.float64)
+    values = np.frombuffer(trailer, "<f4", count).astype(np.float64)
+    if not plausible(values).all():
+        raise ProtocolError(f"{where}: a number in the trailer is not finite or implausibly large")
+    return values
 
 
 def number(message: dict, key: str, default: float | None = None) -> float:
