@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from armocap.batch.engines import default_jobs, fan_out
-from armocap.lab.yardstick import METHODS, METRICS, Task, score
+from armocap.lab.yardstick import METHODS, METRICS, TRIPOD, Task, score
 
 SHARED = Path(os.environ.get("ARMOCAP_SHARED", Path(__file__).resolve().parents[1].parent / "shared"))
 COLUMNS = list(zip(("MPJPE mm", "PA-MPJPE mm", "MPJAE deg", "limbs deg", "jitter x truth", "foot skate mm"), METRICS))
@@ -39,6 +39,9 @@ def main() -> int:
     ap.add_argument("--preset", choices=["offline", "live"], default="offline",
                     help="the cleaner measured: offline (whole take) or live (frame by frame, as served)")
     ap.add_argument("--delay-frames", type=int, default=0, help="with --preset live: frames of look-ahead")
+    ap.add_argument("--handheld", action="store_true", help="the phone in the hand (its pose per frame in the take)")
+    ap.add_argument("--tripod-too", action="store_true",
+                    help="also score armocap clean with the phone assumed at the session's origin")
     ap.add_argument("--jobs", type=int, default=None, help="processes [default: the cores]")
     ap.add_argument("--scheduler", default=None, help="a Dask scheduler address, or 'local' (see docs/batch.md)")
     args = ap.parse_args()
@@ -48,9 +51,10 @@ def main() -> int:
         return 0
     clips = [p for p in sorted(folder.glob("*.bvh")) if fnmatch.fnmatch(p.name, args.clips) and "bvhio" not in p.name]
     azimuths = [float(a) for a in args.azimuths.split(",")]
-    tasks = [Task(str(clip), seed, az, args.preset, args.delay_frames) for clip in clips for az in azimuths
-             for seed in range(1, args.seeds + 1)]
-    tasks += [Task(str(clip), 0, az, args.preset, args.delay_frames, flawless=True) for clip in clips for az in azimuths]
+    tasks = [Task(str(clip), seed, az, args.preset, args.delay_frames, handheld=args.handheld,
+                  tripod_too=args.tripod_too) for clip in clips for az in azimuths for seed in range(1, args.seeds + 1)]
+    tasks += [Task(str(clip), 0, az, args.preset, args.delay_frames, flawless=True, handheld=args.handheld)
+              for clip in clips for az in azimuths]
     results = [None] * len(tasks)
     t0 = time.perf_counter()
     for i, result, error in fan_out(score, tasks, args.jobs, args.scheduler):
@@ -59,16 +63,17 @@ def main() -> int:
             return 1
         results[i] = result
         print(f"  {Path(tasks[i].clip).name} seed {tasks[i].seed} azimuth {tasks[i].azimuth_deg:g}: done", file=sys.stderr)
-    table = {name: [r["metrics"][name] for r in results if "metrics" in r] for name in METHODS}
+    table = {name: [r["metrics"][name] for r in results if "metrics" in r]
+             for name in METHODS + ((TRIPOD,) if args.tripod_too else ())}
     hits = np.sum([r["hits"] for r in results if "hits" in r], axis=0)
     harm = [r["harm_mm"] for r in results if "harm_mm" in r]
     print(f"\n{len(clips)} clips x {args.seeds} seeds x {len(azimuths)} azimuths, {time.perf_counter() - t0:.0f} s"
           f" ({args.scheduler or f'{args.jobs or default_jobs()} processes'})\n")
-    print(f"{'method':<22}" + "".join(f"{c:>15}" for c, _ in COLUMNS))
+    print(f"{'method':<30}" + "".join(f"{c:>15}" for c, _ in COLUMNS))
     means = {}
     for name, rows in table.items():
         means[name] = np.mean(rows, axis=0)
-        print(f"{name:<22}" + "".join(f"{v:>15.1f}" for v in means[name]))
+        print(f"{name:<30}" + "".join(f"{v:>15.1f}" for v in means[name]))
     tp, fp, fn = hits
     recall, precision = tp / max(tp + fn, 1), tp / max(tp + fp, 1)
     print(f"\nglitch frames found (armocap detect): recall {recall:.3f}, precision {precision:.3f}")

@@ -225,3 +225,51 @@ def test_yardstick_fans_out_with_equal_results():
     assert {i: r for i, (r, _) in two.items()} == one
     assert one[0]["metrics"]["armocap clean"][0] < one[0]["metrics"]["raw capture"][0]
     assert one[4]["harm_mm"] < 5.0
+
+
+def test_handheld_phone_pose_is_in_the_take_and_the_depth_stage_uses_it(truth, tmp_path):
+    """simulate --handheld: the phone's pose per frame is recorded (ARKit's convention:
+    it looks along its -Z at the performer), survives the take files, and the depth stage
+    reads it: cleaning with it differs from cleaning with the phone assumed at the origin.
+    On a tripod the recorded pose is the origin (to 1e-16 m), so both agree."""
+    from dataclasses import replace
+
+    from armocap import load, save_take
+    from armocap.clean.pipeline import clean_take
+
+    cap, _ = simulate(truth, SimParams(handheld=True), seed=3)
+    pos = cap.camera[:, :3, 3]
+    assert np.allclose(pos[0], 0, atol=1e-9)  # ARKit's world starts at the phone
+    travel = np.linalg.norm(pos - pos[0], axis=-1).max()
+    assert 0.2 < travel < 4.0
+    # each frame's camera looks at the performer: the root is ahead, along its -Z
+    root = (cap.anchors[:, :3, 3] + np.einsum("fij,fj->fi", cap.anchors[:, :3, :3], cap.transforms[:, 0, :3, 3]))
+    to_root = root - pos
+    forward = -cap.camera[:, :3, 2]
+    cos = np.sum(forward * to_root, -1) / np.linalg.norm(to_root, axis=-1)
+    assert np.median(cos) > 0.9
+    for ext in (".take.json", ".take.bin"):
+        save_take(cap, tmp_path / f"h{ext}")
+        assert np.allclose(load(tmp_path / f"h{ext}").camera, cap.camera, atol=1e-5)
+    with_pose = clean_take(cap)
+    assumed = clean_take(replace(cap, camera=None))
+    assert not np.allclose(with_pose.rotations, assumed.rotations)
+
+    tripod, _ = simulate(truth, SimParams(), seed=3)
+    assert np.allclose(tripod.camera[:, :3, 3], 0, atol=1e-9)
+    assert np.allclose(clean_take(tripod).rotations, clean_take(replace(tripod, camera=None)).rotations, atol=1e-9)
+
+
+def test_simulate_cli_handheld(truth, tmp_path):
+    import subprocess
+    import sys
+
+    from armocap import load
+
+    src = MOCAP / "bandai1_kick_normal_001.bvh"
+    out = tmp_path / "h.take.jsonl"
+    r = subprocess.run([sys.executable, "-m", "armocap", "simulate", str(src), "-o", str(out), "--handheld"],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    cap = load(out)
+    assert cap.camera is not None and np.ptp(cap.camera[:, :3, 3], axis=0).max() > 0.1

@@ -246,14 +246,16 @@ def retarget_reference(reference, output, fps, input_units, as_json):
 @click.option("--camera-distance", type=float, default=None, help="Metres from the performer [default 3].")
 @click.option("--camera-height", type=float, default=None, help="Metres above the floor [default 1].")
 @click.option("--camera-azimuth", type=float, default=None, help="Degrees round the performer [default 0: in front].")
+@click.option("--handheld", is_flag=True,
+              help="A phone in the hand: it walks and sways round the performer (its pose is in the take per frame).")
 @click.option("--input-units", default=None, help="Unit of the reference BVH [default: guessed].")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
 def simulate(reference, output, truth_output, labels_output, seed, strength, camera_distance, camera_height,
-             camera_azimuth, input_units, as_json):
+             camera_azimuth, handheld, input_units, as_json):
     """An ARKit-like capture of a reference BVH, with labelled failures."""
     from .lab.simulate import SimParams
 
-    params = SimParams().scaled(strength)
+    params = SimParams(handheld=handheld).scaled(strength)
     for attr, value in (("camera_distance", camera_distance), ("camera_height", camera_height),
                         ("camera_azimuth_deg", camera_azimuth)):
         if value is not None:

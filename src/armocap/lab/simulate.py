@@ -87,6 +87,10 @@ class SimParams:
     camera_height: float = 1.0
     camera_azimuth_deg: float = 0.0  # 0: in front of the performer's first-frame facing
     time_jitter_s: float = 0.001
+    handheld: bool = False  # a phone in the hand: it walks and sways round the performer
+    handheld_arc_deg: float = 50.0  # how far round the performer it wanders (peak, either way)
+    handheld_distance_m: float = 0.5  # nearer and farther by up to this
+    handheld_sway_m: float = 0.04  # the hand's sway and the walk's bob
 
     def scaled(self, strength: float) -> "SimParams":
         """All failure strengths and rates times ``strength`` (camera unchanged)."""
@@ -158,7 +162,9 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
     solved = np.array([j_of[n] for n in arkit.SOLVED_JOINTS if n in j_of and n != "root"])
 
     world_q, pos = forward_kinematics(parents, q, motion.translations)
-    cam = _camera(p, root, world_q[:, 0])
+    cam = _camera(p, root, world_q[:, 0])  # (3,) on a tripod ...
+    if p.handheld:
+        cam = _handheld(p, cam, root, fps, rng)  # ... (F, 3) in the hand
     speed = quat_step_angles(q) * fps  # rad/s, from the frame before
 
     # lag of fast motions (first, on the truth: later glitches are
@@ -261,8 +267,10 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
 
     capture = take_from_rotations(names, parents, truth.neutral_local, q, root, truth.times.copy(), truth.fps)
     # ARKit's world: the phone at the origin, looking along -Z at the session's start
-    to_phone = _phone_frame(cam, pos[0, 0])
+    cams = np.broadcast_to(cam, (n_frames, 3))
+    to_phone = _phone_frame(cams[0], pos[0, 0])
     capture.anchors = to_phone[None] @ capture.anchors
+    capture.camera = to_phone[None] @ _camera_poses(cams, true_pos[:, 0])  # ARFrame.camera.transform
     tracked = np.ones(n_frames, bool)
     for s, e in _events(rng, n_frames, fps, p.lost_rate, p.lost_frames):
         tracked[s:e] = False
@@ -273,6 +281,7 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
         else:  # ... or sends garbage
             capture.anchors[s:e, :3, 3] += rng.normal(0, 0.5, (e - s, 3))
     capture.tracked = tracked
+    capture.tracking_state = ["normal"] * n_frames
     capture.times = truth.times + rng.uniform(-p.time_jitter_s, p.time_jitter_s, n_frames)
     capture.times[0] = truth.times[0]
     capture.times = np.maximum.accumulate(capture.times + np.arange(n_frames) * 1e-9)
@@ -294,6 +303,44 @@ def _camera(p: SimParams, root: np.ndarray, root_q: np.ndarray) -> np.ndarray:
     return centre + direction * p.camera_distance + [0.0, floor + p.camera_height, 0.0]
 
 
+def _handheld(p: SimParams, start: np.ndarray, root: np.ndarray, fps: float, rng) -> np.ndarray:
+    """(F, 3) a hand-held phone's path from ``start``: it wanders round the performer's
+    mean position (slow random arcs of up to ``handheld_arc_deg``), nearer and farther,
+    with the walk's bob (about 1.8 Hz) and the hand's sway and tremor."""
+    n = len(root)
+    t = np.arange(n) / fps
+    centre = root.mean(axis=0) * [1, 0, 1]
+    rel = (start - centre) * [1, 0, 1]
+    base_az, base_r = np.arctan2(rel[0], rel[2]), np.linalg.norm(rel)
+
+    def wander(scale: float, hz: float) -> np.ndarray:  # smooth, zero at the start
+        phases = rng.uniform(0, 2 * np.pi, 3)
+        freqs = hz * np.array([1.0, 1.7, 2.9])
+        w = sum(np.sin(2 * np.pi * f * t + ph) - np.sin(ph) for f, ph in zip(freqs, phases)) / 3.0
+        return scale * w
+
+    az = base_az + np.radians(p.handheld_arc_deg) * wander(1.0, 0.05)
+    r = np.maximum(base_r + wander(p.handheld_distance_m, 0.08), 1.2)
+    path = centre + np.stack([np.sin(az) * r, np.zeros(n), np.cos(az) * r], axis=1)
+    path[:, 1] = start[1] + p.handheld_sway_m * (np.sin(2 * np.pi * 1.8 * t) + wander(1.0, 0.3))
+    path[:, [0, 2]] += wander(p.handheld_sway_m, 0.5)[:, None] * [1.0, -1.0]
+    path += rng.normal(0, 0.002, path.shape)  # tremor
+    return path - (path[0] - start)
+
+
+def _camera_poses(cams: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    """(F, 4, 4) camera-to-world transforms at ``cams`` (F, 3) looking at ``targets``
+    (F, 3) along their -Z, +Y up (ARKit's camera convention)."""
+    back = cams - targets
+    back /= np.linalg.norm(back, axis=-1, keepdims=True)  # +Z points away from what it looks at
+    right = np.cross([0.0, 1.0, 0.0], back)
+    right /= np.linalg.norm(right, axis=-1, keepdims=True)
+    up = np.cross(back, right)
+    m = np.tile(np.eye(4), (len(cams), 1, 1))
+    m[:, :3, 0], m[:, :3, 1], m[:, :3, 2], m[:, :3, 3] = right, up, back, cams
+    return m
+
+
 def _phone_frame(cam: np.ndarray, target: np.ndarray) -> np.ndarray:
     """(4, 4) world -> ARKit world whose origin is the camera, looking along -Z."""
     look = (target - cam) * [1, 0, 1]
@@ -312,7 +359,8 @@ def _occluded(pos: np.ndarray, cam: np.ndarray, j_of: dict) -> np.ndarray:
     than the torso and within its silhouette (a 0.2 m wide band along hips-neck)."""
     hips, neck = pos[:, j_of["hips_joint"]], pos[:, j_of["neck_1_joint"]]
     mid = 0.5 * (hips + neck)
-    to_mid = mid - cam
+    cam = np.broadcast_to(cam, mid.shape)[:, None]  # (F, 1, 3): a tripod's or a hand's
+    to_mid = mid - cam[:, 0]
     dist_mid = np.linalg.norm(to_mid, axis=-1)
     ray = to_mid / dist_mid[:, None]
     rel = pos - cam

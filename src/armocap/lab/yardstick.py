@@ -8,12 +8,13 @@ that has armocap installed and sees the clip's path can run it.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
 
 METHODS = ("raw capture", "moving average (5)", "Butterworth 6 Hz", "One Euro", "armocap clean")
+TRIPOD = "armocap clean, tripod assumed"  # the same cleaning without the camera's pose per frame
 METRICS = ("mpjpe_mm", "pa_mpjpe_mm", "mpjae_deg", "mpjae_limbs_deg", "jitter_ratio", "foot_skate_mm")
 
 
@@ -21,8 +22,9 @@ METRICS = ("mpjpe_mm", "pa_mpjpe_mm", "mpjae_deg", "mpjae_limbs_deg", "jitter_ra
 class Task:
     """One capture: the clip (a BVH path), the simulator's seed, where the phone stands
     (degrees from the performer's first facing), the cleaner measured (``offline`` or
-    ``live`` with ``delay_frames``), and whether it is the flawless capture that checks
-    cleaning does no harm (seed ignored)."""
+    ``live`` with ``delay_frames``), whether it is the flawless capture that checks
+    cleaning does no harm (seed ignored), whether the phone is hand-held, and whether to
+    score the cleaning with the phone assumed at the session's origin too (TRIPOD)."""
 
     clip: str
     seed: int
@@ -30,6 +32,8 @@ class Task:
     preset: str = "offline"
     delay_frames: int = 0
     flawless: bool = False
+    handheld: bool = False
+    tripod_too: bool = False  # also score TRIPOD
 
 
 @lru_cache(maxsize=8)
@@ -52,6 +56,8 @@ def _method(name: str, raw, capture, task: Task):
         return smooth.butterworth(raw, 6.0)
     if name == "One Euro":
         return smooth.one_euro(raw)
+    if name == TRIPOD:
+        capture = replace(capture, camera=None)
     return clean_take(capture, CleanOptions(preset=task.preset, delay_frames=task.delay_frames))
 
 
@@ -73,12 +79,14 @@ def score(task: Task) -> dict:
 
     truth = _truth(task.clip)
     if task.flawless:
-        capture, _ = simulate(truth, SimParams(**FLAWLESS, camera_azimuth_deg=task.azimuth_deg), seed=1)
+        capture, _ = simulate(truth, SimParams(**FLAWLESS, camera_azimuth_deg=task.azimuth_deg,
+                                               handheld=task.handheld), seed=1)
         return {"harm_mm": evaluate(_method("armocap clean", None, capture, task), truth).values["mpjpe_mm"]}
-    capture, labels = simulate(truth, SimParams(camera_azimuth_deg=task.azimuth_deg), seed=task.seed)
+    capture, labels = simulate(truth, SimParams(camera_azimuth_deg=task.azimuth_deg, handheld=task.handheld),
+                               seed=task.seed)
     raw = take_to_motion(capture, ConvertOptions(root="world", floor="none", joints="all"))
     metrics = {}
-    for name in METHODS:
+    for name in METHODS + ((TRIPOD,) if task.tripod_too else ()):
         v = evaluate(_method(name, raw, capture, task), truth).values
         v["jitter_ratio"] = v["jitter"] / max(v["jitter_reference"], 1e-9)
         metrics[name] = [float(v[k]) for k in METRICS]
