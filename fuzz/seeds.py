@@ -31,6 +31,14 @@ def _small_takes():
     lossy.joint_tracked = np.ones((9, 5), bool)
     lossy.joint_tracked[:, 2] = False
     takes.append(lossy)
+    from dataclasses import replace
+
+    cam = np.tile(np.eye(4), (9, 1, 1))
+    cam[:, :3, 3] = np.linspace([0, 0, 0], [0.4, 0.1, 0.2], 9)
+    cam[6] = np.nan
+    takes.append(replace(lossy, camera=cam, intrinsics=np.tile(np.diag([1500.0, 1500.0, 1.0]), (9, 1, 1)),
+                         tracking_state=["normal"] * 8 + ["limited"], tracking_reason=[""] * 8 + ["relocalizing"],
+                         vision=[None] * 8 + [{"hands": []}]))
     return takes
 
 

@@ -155,3 +155,48 @@ def test_written_json_follows_the_schema(tmp_path, take):
     del doc["frames"][0]["anchor"]
     with pytest.raises(jsonschema.ValidationError):
         jsonschema.validate(doc, schema)
+
+
+@pytest.mark.parametrize("ext", [".take.json", ".take.jsonl", ".take.bin"])
+def test_version_1_takes_still_read(tmp_path, plain, ext):
+    """Takes written before version 2 (no camera fields; the binary's version word 1)."""
+    path = tmp_path / f"t{ext}"
+    save_take(plain, path)
+    data = path.read_bytes()
+    if ext == ".take.bin":
+        assert struct.unpack_from("<I", data, 8)[0] == 2
+        data = data[:8] + struct.pack("<I", 1) + data[12:]
+    else:
+        assert b'"version":2' in data
+        data = data.replace(b'"version":2', b'"version":1', 1)
+    path.write_bytes(data)
+    back = load(path)
+    assert back.camera is None and np.allclose(back.transforms, plain.transforms, atol=2e-6)
+
+
+def test_camera_fields_round_trip(tmp_path, plain):
+    take = plain
+    f = take.n_frames
+    cam = np.tile(np.eye(4), (f, 1, 1))
+    cam[:, :3, 3] = np.linspace([0, 0, 0], [0.5, 0.1, -0.3], f)
+    cam[4] = np.nan  # a frame that did not say
+    intrinsics = np.tile([[1500.0, 0, 960], [0, 1500, 720], [0, 0, 1]], (f, 1, 1))
+    state = ["normal"] * f
+    state[3] = "limited"
+    reason = [""] * f
+    reason[3] = "excessiveMotion"
+    from dataclasses import replace
+
+    with_camera = replace(take, camera=cam, intrinsics=intrinsics, tracking_state=state, tracking_reason=reason,
+                          vision=[{"hands": []} if k == 2 else None for k in range(f)])
+    for ext in (".take.json", ".take.jsonl", ".take.bin"):
+        path = tmp_path / f"c{ext}"
+        save_take(with_camera, path)
+        back = load(path)
+        assert np.allclose(np.nan_to_num(back.camera, nan=9.0), np.nan_to_num(cam, nan=9.0), atol=1e-6), ext
+        assert np.allclose(back.intrinsics, intrinsics) and back.intrinsics[0, 0, 2] == 960.0
+        assert back.tracking_state[3] == "limited" and back.tracking_reason[3] == "excessiveMotion"
+        if ext != ".take.bin":
+            assert back.vision[2] == {"hands": []} and back.vision[1] is None
+        assert np.allclose(back.camera_positions()[4], cam[3, :3, 3]) or np.allclose(back.camera_positions()[4],
+                                                                                     cam[5, :3, 3])
