@@ -90,3 +90,19 @@ def test_live_path_removes_basis_scale_too(space):
     take, expected = scaled_take(11, 9, 40, space)
     live = run_live(take, preset="none", joints="all", root="world", floor="none")
     assert np.abs(live.positions() - expected).max() < TOL_M
+
+
+def test_shear_in_a_basis_is_warned_once_and_reported(tmp_path):
+    from armocap import load, save_take
+
+    take, _ = random_take(8, 6, 4)
+    take.transforms = take.transforms.copy()
+    take.transforms[:, 3, :3, :3] = take.transforms[:, 3, :3, :3] @ np.array([[1.0, 0.2, 0.0], [0, 1, 0], [0, 0, 1.1]])
+    save_take(take, tmp_path / "s.take.json")
+    back = load(tmp_path / "s.take.json")
+    shear = [w for w in back.warnings if "shear" in w]
+    assert len(shear) == 1 and "4 matrices" in shear[0]
+    motion = take_to_motion(back, EXACT)
+    assert motion.info["basis_scale"]["joints"][1] > 1.0
+    rot = back.transforms[:, 3, :3, :3]
+    assert np.allclose(rot @ np.swapaxes(rot, -1, -2), np.eye(3), atol=1e-9)
