@@ -97,17 +97,22 @@ def _row_gram(m: np.ndarray, chunk: int = 16384) -> tuple[np.ndarray, np.ndarray
     flat = m.reshape(-1, 16)
     s2 = np.empty(len(flat))
     dev = np.empty(len(flat))
-    for i in range(0, len(flat), chunk):
-        f = flat[i : i + chunk]
-        r0, r1, r2 = f[:, 0:3], f[:, 4:7], f[:, 8:11]
-        g = [np.einsum("ij,ij->i", x, y) for x, y in ((r0, r0), (r1, r1), (r2, r2), (r0, r1), (r0, r2), (r1, r2))]
-        mean = (g[0] + g[1] + g[2]) / 3.0
-        mean = np.where(mean > 0, mean, 1.0)
-        d = np.maximum(np.abs(g[0] - mean), np.abs(g[1] - mean))
-        d = np.maximum(d, np.abs(g[2] - mean))
-        d = np.maximum(np.maximum(d, np.abs(g[3])), np.maximum(np.abs(g[4]), np.abs(g[5])))
-        s2[i : i + chunk], dev[i : i + chunk] = mean, d / mean
+    with np.errstate(invalid="ignore", over="ignore"):  # non-finite input gives NaN: split_scale leaves it
+        for i in range(0, len(flat), chunk):
+            _gram_chunk(flat[i : i + chunk], s2[i : i + chunk], dev[i : i + chunk])
     return s2.reshape(m.shape[:-2]), dev.reshape(m.shape[:-2])
+
+
+def _gram_chunk(f: np.ndarray, s2: np.ndarray, dev: np.ndarray) -> None:
+    """One chunk of _row_gram: (n, 16) row-major matrices -> s2 (n,) and dev (n,), in place."""
+    r0, r1, r2 = f[:, 0:3], f[:, 4:7], f[:, 8:11]
+    g = [np.einsum("ij,ij->i", x, y) for x, y in ((r0, r0), (r1, r1), (r2, r2), (r0, r1), (r0, r2), (r1, r2))]
+    mean = (g[0] + g[1] + g[2]) / 3.0
+    mean = np.where(mean > 0, mean, 1.0)
+    d = np.maximum(np.abs(g[0] - mean), np.abs(g[1] - mean))
+    d = np.maximum(d, np.abs(g[2] - mean))
+    d = np.maximum(np.maximum(d, np.abs(g[3])), np.maximum(np.abs(g[4]), np.abs(g[5])))
+    s2[:], dev[:] = mean, d / mean
 
 
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
