@@ -94,3 +94,19 @@ def test_hand_position_after_elbow_bend(tmp_path):
     names = motion.skeleton.names
     elbow, hand = pos[names.index("left_forearm_joint")], pos[names.index("left_hand_joint")]
     assert hand - elbow == pytest.approx([0.0, 0.0, 0.268], abs=1e-6)
+
+
+def test_a_wrong_entry_in_the_offset_table_is_caught(monkeypatch):
+    """The hand-typed table the sample take and the lab's truth are built on is checked
+    against ARKit's parents for every joint (left, right and midline)."""
+    from armocap import arkit
+
+    good = arkit._left_offsets()
+    for joint, wrong_parent in (("left_leg_joint", "hips_joint"), ("spine_3_joint", "spine_1_joint")):
+        table = dict(good)
+        table[joint] = (wrong_parent, table[joint][1])
+        monkeypatch.setattr(arkit, "_left_offsets", lambda t=table: t)
+        with pytest.raises(ValueError, match=joint.replace("left_", "(left|right)_")):
+            arkit.approximate_neutral_local()
+    monkeypatch.setattr(arkit, "_left_offsets", lambda: good)
+    assert arkit.approximate_neutral_local().shape == (91, 4, 4)

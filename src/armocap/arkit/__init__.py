@@ -129,7 +129,11 @@ def approximate_neutral_local(scale: float = 1.0) -> np.ndarray:
         off = np.array(off) * scale
         if name.startswith("right_"):
             off[0] = -off[0]
-        assert names[parents[j]] == parent_name.replace("left_", "right_") if name.startswith("right_") else parent_name
+        # (a real check: as an ``assert a == b if c else d`` it asserted a non-empty string)
+        want = parent_name.replace("left_", "right_") if name.startswith("right_") else parent_name
+        if names[parents[j]] != want:
+            raise ValueError(f"the offset table gives {name} the parent {want}, ARKit's definition "
+                             f"{names[parents[j]]}")
         pos[j] = pos[parents[j]] + off
     rot = np.tile(np.eye(3), (len(names), 1, 1))
     for j, name in enumerate(names):
