@@ -22,6 +22,7 @@ import numpy as np
 
 from . import arkit
 from .errors import ArmocapError
+from .machine import cores
 from .motion import Motion
 from .resample import resample
 from .skeleton import Skeleton
@@ -132,7 +133,7 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
         return moved, lengths.min(axis=0), lengths.max(axis=0)
 
     # numpy releases the GIL in its kernels: chunks run on both cores
-    with ThreadPoolExecutor(max_workers=2) as pool:
+    with ThreadPoolExecutor(max_workers=cores()) as pool:
         parts = list(pool.map(convert_chunk, range(0, n_frames, _CHUNK)))
     moved = np.logical_or.reduce([p[0] for p in parts])
 

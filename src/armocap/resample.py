@@ -6,6 +6,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
+from .machine import cores
 from .motion import Motion
 from .transforms import quat_slerp
 
@@ -49,7 +50,7 @@ def resample(motion: Motion, times: np.ndarray, fps: float) -> Motion:
         translations[rows] = motion.translations[a] + w[:, None, None] * (motion.translations[b] - motion.translations[a])
 
     # chunks keep temporaries in cache, and run on both cores (numpy releases the GIL)
-    with ThreadPoolExecutor(max_workers=2) as pool:
+    with ThreadPoolExecutor(max_workers=cores()) as pool:
         list(pool.map(resample_chunk, range(0, len(out_t), _CHUNK)))
     return Motion(motion.skeleton, fps, rotations, translations, motion.position_channels,
                   motion.rotation_order, dict(motion.info))

@@ -11,21 +11,18 @@ has its remaining tasks rerun in a fresh pool.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
 
 from ..errors import ArmocapError
+from ..machine import cores
 
 
 def default_jobs() -> int:
-    """The cores this process may use (the affinity mask, not the machine's count)."""
-    try:
-        return max(1, len(os.sched_getaffinity(0)))
-    except AttributeError:  # not Linux
-        return max(1, os.cpu_count() or 1)
+    """Processes a batch runs by default: the cores this process may use."""
+    return cores()
 
 
 def _call(fn: Callable, item: Any) -> tuple[Any, str | None]:

@@ -28,6 +28,7 @@ import numpy as np
 
 from ..errors import ArmocapError
 from ..euler import ROTATION_ORDERS, euler_chunks
+from ..machine import cores
 from ..motion import EulerChannels, Motion
 from ..skeleton import MAX_JOINTS, Skeleton
 from ..take import MAX_FPS
@@ -444,7 +445,7 @@ def write_bvh(
         raise ArmocapError(f"unknown unit {units!r}; use one of {', '.join(UNITS)}")
     scale = 1.0 / UNITS[units]
     header, joint_order = bvh_text_header(motion, order, scale)
-    with atomic_write(path) as f, ThreadPoolExecutor(max_workers=2) as pool:
+    with atomic_write(path) as f, ThreadPoolExecutor(max_workers=cores()) as pool:
         f.write(header.encode())
         # numpy releases the GIL in the formatter's kernels: the pool formats chunks on
         # both cores while this thread makes the next chunk's angles and writes in order
