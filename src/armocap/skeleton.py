@@ -1,4 +1,4 @@
-"""Skeleton: joint names, parents and rest offsets; forward kinematics; subsets.
+"""Skeleton: joint names, parents and rest offsets; forward kinematics; tree checks.
 
 A Skeleton's rest frames are world-aligned (the BVH convention): a joint's rest
 offset is its position minus its parent's, in metres, in the world axes of the rest

@@ -1,7 +1,8 @@
 """ARKit's 91-joint body skeleton: names, parents, the solved joints, the body subset,
 and an approximate neutral T-pose for synthetic takes.
 
-Facts and their sources: ``docs/arkit.md`` (from the project's FACTS file).
+Facts and their sources: the project's ARKit FACTS file (``../shared/arkit/FACTS.md``
+beside this repository) and docs/conversion.md.
 """
 
 from __future__ import annotations

@@ -22,7 +22,7 @@ from .smooth import smooth_positions_zero_phase
 @dataclass
 class FeetParams:
     contact_height_m: float = 0.1  # ankle within this of its resting height above the floor
-    contact_speed_ms: float = 0.6
+    contact_speed_m_s: float = 0.6  # ankle slower than this (m/s) ...
     min_contact_s: float = 0.1
     blend_frames: int = 4
     correction_hz: float = 3.0
@@ -37,7 +37,7 @@ def leg_joints(names: list[str], side: str) -> list[int] | None:
 def foot_contacts(ankle: np.ndarray, toes: np.ndarray, fps: float, floor: float, rest_ankle: float,
                   p: FeetParams) -> np.ndarray:
     """(F,) bools: the foot is on the ground (ankle near its resting height or toes near
-    the floor, and slower than ``contact_speed_ms`` over a tenth of a second), cleaned
+    the floor, and slower than ``contact_speed_m_s`` over a tenth of a second), cleaned
     of contacts shorter than ``min_contact_s``. ``ankle``, ``toes``: (F, 3) metres."""
     # speed over a tenth of a second: a frame-to-frame difference would be the
     # capture's noise more than the foot's motion
@@ -45,7 +45,7 @@ def foot_contacts(ankle: np.ndarray, toes: np.ndarray, fps: float, floor: float,
     padded = np.concatenate([np.repeat(ankle[:1], half, axis=0), ankle, np.repeat(ankle[-1:], half, axis=0)])
     speed = np.linalg.norm(padded[2 * half:] - padded[:-2 * half], axis=-1) * fps / (2 * half)
     low = (ankle[:, 1] - floor < rest_ankle + p.contact_height_m) | (toes[:, 1] - floor < p.contact_height_m)
-    contact = low & (speed < p.contact_speed_ms)
+    contact = low & (speed < p.contact_speed_m_s)
     k = max(1, int(p.min_contact_s * fps))
     pad = k + 2  # the take's ends continue as they are (morphology would erode them)
     padded = np.pad(contact, pad, mode="edge")

@@ -1,6 +1,6 @@
 """Target rigs and retargeting onto them (``--rig``).
 
-A rig file (``presets/*.json``, format in docs/rigs.md) lists joints with their
+A rig file (``presets/*.json``, format in docs/exports.md, "Rigs") lists joints with their
 parent, their rest position (metres, +Y up, facing +Z) and the ARKit joint each one
 follows (``source``; none: it moves with its parent). Rotations are transferred
 relative to each rig's own rest pose: a target bone takes the world rotation of
