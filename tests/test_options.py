@@ -142,3 +142,42 @@ def test_bone_lengths_from_capture_scale():
     m = take_to_motion(t, ConvertOptions(root="world", floor="none", joints="all"))
     world = _world(t)
     assert np.abs(m.positions()[0] - world[0]).max() < 1e-5
+
+
+@pytest.mark.parametrize("make,name", [
+    (lambda: __import__("armocap.clean.detect", fromlist=["x"]).DetectParams(window_s=0.0), "window_s"),
+    (lambda: __import__("armocap.clean.detect", fromlist=["x"]).DetectParams(return_ratio=1.5), "return_ratio"),
+    (lambda: __import__("armocap.clean.feet", fromlist=["x"]).FeetParams(contact_speed_m_s=-1.0), "contact_speed_m_s"),
+    (lambda: __import__("armocap.lab.simulate", fromlist=["x"]).SimParams(occlusion_frames=(20, 6)), "occlusion_frames"),
+    (lambda: __import__("armocap.lab.simulate", fromlist=["x"]).SimParams(camera_distance=0.1), "camera_distance"),
+    (lambda: __import__("armocap.lab.simulate", fromlist=["x"]).SimParams(depth_prob=float("nan")), "depth_prob"),
+])
+def test_parameter_dataclasses_check_their_ranges(make, name):
+    from armocap.errors import ArmocapError
+
+    with pytest.raises(ArmocapError, match=f"{name} must be"):
+        make().check()
+
+
+def test_defaults_and_presets_pass_their_checks():
+    from armocap.clean.detect import DetectParams
+    from armocap.clean.feet import FeetParams
+    from armocap.lab.simulate import FLAWLESS, SimParams
+
+    for p in (DetectParams(), FeetParams(), SimParams(), SimParams(**FLAWLESS), SimParams(handheld=True),
+              SimParams().scaled(2.0)):
+        p.check()
+
+
+def test_simulate_strength_is_checked(tmp_path):
+    import subprocess
+    import sys
+
+    from conftest import MOCAP
+
+    src = MOCAP / "bandai1_bow_normal_001.bvh"
+    if not src.exists():
+        pytest.skip(f"shared mocap clip not found at {src}")
+    r = subprocess.run([sys.executable, "-m", "armocap", "simulate", str(src), "-o", str(tmp_path / "x.take.json"),
+                        "--strength", "-1"], capture_output=True, text=True)
+    assert r.returncode == 2 and r.stderr.strip() == "armocap: error: --strength must be zero or more, not -1.0"

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
+from ..errors import check_ranges
 from ..motion import Motion
 from ..transforms import quat_apply, quat_continuous, quat_inverse, quat_multiply, quat_slerp, quat_step_angles, quat_to_rotvec
 
@@ -41,6 +42,14 @@ class DetectParams:
     depth_cos: float = 0.5  # a limb within 60 degrees of the camera ray may be reflected
     depth_prior: float = 0.005  # radians a frame: the cost of believing a reflection
     chunk: int = 4096
+
+    def check(self) -> None:
+        POS, NONNEG, UNIT = (("gt", 0.0), None), (0.0, None), (0.0, 1.0)
+        check_ranges("glitch detection", self, {
+            "window_s": POS, "k": POS, "floor_deg": NONNEG, "root_floor_m": NONNEG, "max_speed": POS,
+            "hinge_off_axis_deg": (0.0, 180.0), "jump_deg": POS, "jump_noise_k": POS, "return_ratio": UNIT,
+            "max_glitch_s": POS, "path_ratio": UNIT, "jump_m": POS, "depth_cos": UNIT, "depth_prior": NONNEG,
+            "chunk": (1, None)})
 
 
 @dataclass
@@ -73,6 +82,7 @@ def detect(motion: Motion, lost: np.ndarray | None = None, params: DetectParams 
             then look at the motion with those reflections undone, as cleaning does.
     """
     p = params or DetectParams()
+    p.check()
     depth_mask = None
     if camera is not None:
         from .depth import resolve_depth

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.ndimage import binary_closing, binary_opening
 
+from ..errors import check_ranges
 from ..intervals import true_runs
 from ..motion import Motion
 from ..transforms import (quat_apply, quat_between, quat_from_rotvec, quat_inverse, quat_multiply, quat_slerp,
@@ -27,6 +28,11 @@ class FeetParams:
     blend_frames: int = 4
     correction_hz: float = 3.0
     exact: bool = False  # True: exact on contact frames, at the cost of some knee jitter
+
+    def check(self) -> None:
+        check_ranges("foot locking", self, {"contact_height_m": (0.0, None), "contact_speed_m_s": (("gt", 0.0), None),
+                                            "min_contact_s": (0.0, None), "blend_frames": (0, None),
+                                            "correction_hz": (("gt", 0.0), None)})
 
 
 def leg_joints(names: list[str], side: str) -> list[int] | None:
@@ -77,6 +83,7 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
     Returns the motion and a report: contact frames per foot, the floor height.
     """
     p = p or FeetParams()
+    p.check()
     names = motion.skeleton.names
     legs = {s: leg_joints(names, s) for s in ("left", "right")}
     if not all(legs.values()):

@@ -28,6 +28,7 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from .. import arkit
+from ..errors import ArmocapError, check_ranges
 from ..intervals import true_runs
 from ..convert import ConvertOptions, take_to_motion
 from ..skeleton import forward_kinematics
@@ -92,8 +93,24 @@ class SimParams:
     handheld_distance_m: float = 0.5  # nearer and farther by up to this
     handheld_sway_m: float = 0.04  # the hand's sway and the walk's bob
 
+    def check(self) -> None:
+        POS, NONNEG, UNIT = (("gt", 0.0), None), (0.0, None), (0.0, 1.0)
+        check_ranges("simulate", self, {
+            "bias_deg": NONNEG, "bias_hz": POS, "jitter_deg": NONNEG, "jitter_distal": NONNEG,
+            "root_jitter_m": NONNEG, "jitter_frames": NONNEG, "depth_cos": UNIT, "depth_prob": UNIT,
+            "occlusion_prob": UNIT, "occlusion_deg": (0.0, 180.0), "occlusion_frames": (1, None),
+            "heading_flip_rate": NONNEG, "heading_flip_frames": (1, None), "body_jump_rate": NONNEG,
+            "body_jump_deg": (0.0, 180.0), "body_jump_frames": (1, None), "root_drift_m": NONNEG,
+            "root_jump_rate": NONNEG, "root_jump_m": NONNEG, "root_jump_frames": (1, None), "lost_rate": NONNEG,
+            "lost_frames": (1, None), "lag_speed": POS, "lag_frames": (0, None),
+            "camera_distance": (("gt", 0.5), None), "camera_height": (0.0, 3.0), "camera_azimuth_deg": (-360.0, 360.0),
+            "time_jitter_s": (0.0, 0.01), "handheld_arc_deg": (0.0, 180.0), "handheld_distance_m": NONNEG,
+            "handheld_sway_m": (0.0, 0.5)})
+
     def scaled(self, strength: float) -> "SimParams":
         """All failure strengths and rates times ``strength`` (camera unchanged)."""
+        if not (isinstance(strength, (int, float)) and strength >= 0):
+            raise ArmocapError(f"--strength must be zero or more, not {strength}")
         d = asdict(self)
         for k in ("bias_deg", "jitter_deg", "root_jitter_m", "depth_prob", "occlusion_prob", "heading_flip_rate",
                   "body_jump_rate", "root_drift_m", "root_jump_rate", "lost_rate"):
@@ -148,6 +165,7 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
     looks along -Z. Deterministic for a given seed.
     """
     p = params or SimParams()
+    p.check()
     rng = np.random.default_rng(seed)
     motion = take_to_motion(truth, ConvertOptions(root="world", floor="none", joints="all"))
     if motion.n_frames != truth.n_frames:
