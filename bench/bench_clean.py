@@ -24,7 +24,7 @@ def main() -> None:
     t0 = time.perf_counter()
     out = clean_take(take, convert=ConvertOptions(joints="body"))
     t_clean = time.perf_counter() - t0
-    motion = take_to_motion(take, ConvertOptions(joints="body", root="world", floor="none"))
+    motion = take_to_motion(take, ConvertOptions.as_captured("body"))
     t0 = time.perf_counter()
     smooth.butterworth(motion)
     t_bw = time.perf_counter() - t0

@@ -59,7 +59,7 @@ def test_blender_places_our_bvh_on_the_take(tmp_path, scaled):
         take.transforms[..., :3, :3] *= rng.uniform(0.8, 1.25, take.transforms.shape[:2])[..., None, None]
         take.anchors[:, :3, :3] *= 1.08
     world = (take.anchors[:, None] @ take.model_transforms())[..., :3, 3]
-    motion = take_to_motion(take, ConvertOptions(root="world", floor="none", joints="all"))
+    motion = take_to_motion(take, ConvertOptions.as_captured())
     path = tmp_path / "take.bvh"
     write_bvh(motion, path)
     frames = np.linspace(0, motion.n_frames - 1, 12).astype(int)

@@ -24,7 +24,7 @@ def motion():
     take = sample_take(seconds=4.0)
     take.times = np.arange(take.n_frames) / take.fps
     take.tracked[:] = True
-    return take_to_motion(take, ConvertOptions(root="world", floor="none", joints="body"))
+    return take_to_motion(take, ConvertOptions.as_captured("body"))
 
 
 def _with_rotations(m, q, tr=None):
@@ -177,7 +177,7 @@ def test_rotation_noise_estimate_and_adapted_cutoffs(motion):
 def test_planted_foot_stays_within_a_millimetre():
     take = sample_take(seconds=2.0)
     take.times = np.arange(take.n_frames) / take.fps
-    m = take_to_motion(take, ConvertOptions(root="world", floor="none", joints="body"))
+    m = take_to_motion(take, ConvertOptions.as_captured("body"))
     names = m.skeleton.names
     # stand still, then let the planted left foot slide 3 cm while the hips sway smoothly
     q = np.repeat(m.rotations[:1], m.n_frames, axis=0)

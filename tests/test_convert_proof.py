@@ -13,7 +13,7 @@ from armocap.euler import ROTATION_ORDERS
 from random_takes import random_take
 import reference_bvh
 
-EXACT = ConvertOptions(root="world", floor="none", joints="all")
+EXACT = ConvertOptions.as_captured()
 TOL_M = 1e-5  # 0.01 mm
 
 

@@ -64,8 +64,8 @@ def plain():
 
 
 def test_joint_tracked_flags_hold_the_joint(take, plain):
-    a = take_to_motion(plain, ConvertOptions(joints="all", root="world", floor="none"))
-    b = take_to_motion(take, ConvertOptions(joints="all", root="world", floor="none"))
+    a = take_to_motion(plain, ConvertOptions.as_captured())
+    b = take_to_motion(take, ConvertOptions.as_captured())
     k = take.names.index("left_leg_joint")
     assert np.abs(b.rotations[5, k] - a.rotations[4, k]).max() < 1e-12  # held from frame 4
     assert np.abs(b.rotations[6] - a.rotations[6]).max() < 1e-12

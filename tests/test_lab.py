@@ -56,7 +56,7 @@ def test_retarget_turns_bones_like_the_reference(path):
     ref = resample(ref, np.arange(ref.n_frames) / ref.fps, 60.0)
     chains = {c["arkit"][0]: c["ref"] for c in find_map(ref.skeleton.names).chains}
     _, r_pos = ref.world()
-    m = take_to_motion(r.truth, ConvertOptions(root="world", floor="none", joints="all"))
+    m = take_to_motion(r.truth, ConvertOptions.as_captured())
     names = m.skeleton.names
     _, pos = m.world()
     n = min(len(pos), len(r_pos))
@@ -97,8 +97,8 @@ def test_nothing_on_means_the_truth(truth):
 
 def test_heading_flip_labels_match_injection(truth):
     cap, labels = simulate(truth, SimParams(**{**OFF, "heading_flip_rate": 30.0}), seed=2)
-    t = take_to_motion(truth, ConvertOptions(root="world", floor="none", joints="all"))
-    c = take_to_motion(cap, ConvertOptions(root="world", floor="none", joints="all"))
+    t = take_to_motion(truth, ConvertOptions.as_captured())
+    c = take_to_motion(cap, ConvertOptions.as_captured())
     # the phone's frame, read on a frame without a flip, is the same on every frame
     flipped = labels.masks["heading_flip"][:, 0]
     assert flipped.any() and not flipped.all()

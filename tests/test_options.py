@@ -24,7 +24,7 @@ def _heading(q):
 
 
 def test_root_world_is_the_anchor(take):
-    m = take_to_motion(take, ConvertOptions(root="world", floor="none", joints="all"))
+    m = take_to_motion(take, ConvertOptions.as_captured())
     world = _world(take)
     # the take's frames are jittered in time: compare on the tracked frames nearest the grid
     grid = np.arange(m.n_frames) / m.fps
@@ -115,7 +115,7 @@ def test_untracked_joints_reported_and_frozen(take, tmp_path):
 
 
 def test_lost_tracking_holds_last_good_pose(take):
-    m = take_to_motion(take, ConvertOptions(root="world", floor="none"))
+    m = take_to_motion(take, ConvertOptions.as_captured("body"))
     (first, last, t0, t1), = m.info["gaps"]
     assert not take.tracked[first:last + 1].any() and take.tracked[first - 1]
     # frames inside the gap equal the pose at the last good frame
@@ -129,7 +129,7 @@ def test_untracked_start_is_held_from_first_good_frame():
     t = sample_take()
     t.tracked[:10] = False
     t.transforms[:10] = np.eye(4)  # garbage while lost
-    m = take_to_motion(t, ConvertOptions(root="world", floor="none"))
+    m = take_to_motion(t, ConvertOptions.as_captured("body"))
     assert np.isfinite(m.rotations).all()
     assert m.info["gaps"][0][:2] == (0, 9)
 
@@ -139,7 +139,7 @@ def test_bone_lengths_from_capture_scale():
     on) keeps its real lengths, so FK still lands on the captured joints."""
     t = sample_take(seconds=1.0)
     t.transforms[..., :3, 3] *= 1.1
-    m = take_to_motion(t, ConvertOptions(root="world", floor="none", joints="all"))
+    m = take_to_motion(t, ConvertOptions.as_captured())
     world = _world(t)
     assert np.abs(m.positions()[0] - world[0]).max() < 1e-5
 

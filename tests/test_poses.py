@@ -53,7 +53,7 @@ def _channels(path):
 def test_tpose_gives_zero_on_every_rotation_channel(tmp_path, joints):
     take, _ = _posed_take([])
     path = tmp_path / "t.bvh"
-    write_bvh(take_to_motion(take, ConvertOptions(root="world", floor="none", joints=joints)), path)
+    write_bvh(take_to_motion(take, ConvertOptions.as_captured(joints)), path)
     ch = _channels(path)
     values = [v for c in ch.values() for k, v in c.items() if k.endswith("rotation")]
     assert len(values) == 3 * len(ch)
@@ -74,7 +74,7 @@ def test_tpose_gives_zero_on_every_rotation_channel(tmp_path, joints):
 def test_single_bend_gives_expected_channels(tmp_path, name, axis, deg, order, expected):
     take, model = _posed_take([(name, axis, deg)])
     path = tmp_path / "bend.bvh"
-    write_bvh(take_to_motion(take, ConvertOptions(root="world", floor="none", joints="all")), path, rotation_order=order)
+    write_bvh(take_to_motion(take, ConvertOptions.as_captured()), path, rotation_order=order)
     ch = _channels(path)
     for joint, values in ch.items():
         for channel, v in values.items():
@@ -89,7 +89,7 @@ def test_single_bend_gives_expected_channels(tmp_path, name, axis, deg, order, e
 def test_hand_position_after_elbow_bend(tmp_path):
     """The hand of a left arm bent 90 degrees forward is forearm-length in front of the elbow."""
     take, model = _posed_take([("left_forearm_joint", (0, 1, 0), -90.0)])
-    motion = take_to_motion(take, ConvertOptions(root="world", floor="none", joints="body"))
+    motion = take_to_motion(take, ConvertOptions.as_captured("body"))
     pos = motion.positions()[0]
     names = motion.skeleton.names
     elbow, hand = pos[names.index("left_forearm_joint")], pos[names.index("left_hand_joint")]

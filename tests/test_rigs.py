@@ -23,7 +23,7 @@ def _motion(bvh_rotations=None, n=4):
     root = np.tile([0.0, 0.95, 0.0], (n, 1))
     root[:, 2] = np.linspace(0, 0.3, n)  # walks 30 cm forward
     take = take_from_rotations(NAMES, PARENTS, arkit.approximate_neutral_local(), q, root, np.arange(n) / 60, 60.0)
-    return take_to_motion(take, ConvertOptions(root="world", floor="none", joints="body"))
+    return take_to_motion(take, ConvertOptions.as_captured("body"))
 
 
 def _bone(m, rig, joint):

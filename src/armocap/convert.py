@@ -55,6 +55,16 @@ class ConvertOptions:
     freeze_untracked: bool = False
     fps: float | None = None
 
+    @classmethod
+    def as_captured(cls, joints: str = "all", **others) -> "ConvertOptions":
+        """The exact conversion: the root where ARKit put it (its world: the phone at the
+        origin), the floor untouched; what the proofs, the lab and cleaning compare.
+
+        >>> ConvertOptions.as_captured("body")
+        ConvertOptions(root='world', floor='none', joints='body', freeze_untracked=False, fps=None)
+        """
+        return cls(root="world", floor="none", joints=joints, **others)
+
     def check(self) -> None:
         for name, value, allowed in (
             ("root", self.root, ROOT_MODES),

@@ -149,7 +149,7 @@ def clean_take(take: Take, options: CleanOptions | None = None, convert: Convert
     the phone: its pose per frame when the take carries it (a hand-held phone), else
     the session's origin (a tripod); the root mode and floor of ``convert`` are applied
     afterwards, with ``floor="auto"`` using the floor fitted to the planted feet."""
-    convert = convert or ConvertOptions(root="world", floor="none", joints="all")
+    convert = convert or ConvertOptions.as_captured()
     o = options or CleanOptions()
     o.check()
     if o.preset == "live":  # frame by frame exactly as the live link serves it
@@ -157,8 +157,7 @@ def clean_take(take: Take, options: CleanOptions | None = None, convert: Convert
 
         return run_live(take, "live", LiveParams(delay_frames=o.delay_frames), convert.joints, convert.root,
                         convert.floor, convert.fps)
-    world = ConvertOptions(root="world", floor="none", joints=convert.joints,
-                           freeze_untracked=convert.freeze_untracked, fps=convert.fps)
+    world = ConvertOptions.as_captured(convert.joints, freeze_untracked=convert.freeze_untracked, fps=convert.fps)
     motion = take_to_motion(take, world)
     grid = take.times[0] + np.arange(motion.n_frames) / motion.fps
     idx = np.clip(np.searchsorted(take.times, grid - 0.5 / motion.fps), 0, take.n_frames - 1)

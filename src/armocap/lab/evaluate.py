@@ -44,7 +44,7 @@ CONTACT_SPEED_MS = 0.8  # faster than this is not standing, whatever the height
 def as_motion(x: Take | Motion) -> Motion:
     """A take as the motion metrics compare: all joints, world root, ARKit heights."""
     if isinstance(x, Take):
-        return take_to_motion(x, ConvertOptions(root="world", floor="none", joints="all"))
+        return take_to_motion(x, ConvertOptions.as_captured())
     return x
 
 

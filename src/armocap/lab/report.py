@@ -54,7 +54,7 @@ def build_report_data(raw: Take | Motion, reference: Take | Motion | None = None
         lost = ~raw.tracked[on_grid]
         # as the cleaner does: in ARKit's world, where the phone (its pose per frame, or
         # the origin) tells limbs reflected in depth from real motion
-        detect_on = take_to_motion(raw, ConvertOptions(root="world", floor="none", joints="body"))
+        detect_on = take_to_motion(raw, ConvertOptions.as_captured("body"))
         cameras = raw.camera_positions()
         camera = np.zeros(3) if cameras is None else cameras[on_grid]
     detection = detect(detect_on, lost=lost, camera=camera)

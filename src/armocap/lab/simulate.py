@@ -167,7 +167,7 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
     p = params or SimParams()
     p.check()
     rng = np.random.default_rng(seed)
-    motion = take_to_motion(truth, ConvertOptions(root="world", floor="none", joints="all"))
+    motion = take_to_motion(truth, ConvertOptions.as_captured())
     if motion.n_frames != truth.n_frames:
         raise ValueError("simulate needs a truth take on a constant frame grid")
     names, parents = motion.skeleton.names, motion.skeleton.parents

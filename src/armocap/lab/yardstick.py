@@ -84,7 +84,7 @@ def score(task: Task) -> dict:
         return {"harm_mm": evaluate(_method("armocap clean", None, capture, task), truth).values["mpjpe_mm"]}
     capture, labels = simulate(truth, SimParams(camera_azimuth_deg=task.azimuth_deg, handheld=task.handheld),
                                seed=task.seed)
-    raw = take_to_motion(capture, ConvertOptions(root="world", floor="none", joints="all"))
+    raw = take_to_motion(capture, ConvertOptions.as_captured())
     metrics = {}
     for name in METHODS + ((TRIPOD,) if task.tripod_too else ()):
         v = evaluate(_method(name, raw, capture, task), truth).values
