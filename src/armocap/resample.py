@@ -31,8 +31,7 @@ def resample(motion: Motion, times: np.ndarray, fps: float) -> Motion:
     times = np.asarray(times, dtype=np.float64)
     out_t = sample_times(times, fps)
     if len(out_t) == len(times) and np.allclose(out_t, times, rtol=0.0, atol=1e-6):
-        return Motion(motion.skeleton, fps, motion.rotations, motion.translations,
-                      motion.position_channels, motion.rotation_order, dict(motion.info))
+        return motion.replace(fps=fps)
     if len(times) == 1:
         i0 = np.zeros(len(out_t), np.int64)
         i1, alpha = i0, np.zeros(len(out_t))
@@ -52,5 +51,4 @@ def resample(motion: Motion, times: np.ndarray, fps: float) -> Motion:
     # chunks keep temporaries in cache, and run on both cores (numpy releases the GIL)
     with ThreadPoolExecutor(max_workers=cores()) as pool:
         list(pool.map(resample_chunk, range(0, len(out_t), _CHUNK)))
-    return Motion(motion.skeleton, fps, rotations, translations, motion.position_channels,
-                  motion.rotation_order, dict(motion.info))
+    return motion.replace(rotations, translations, fps)

@@ -79,8 +79,7 @@ def resolve_depth(motion: Motion, camera: np.ndarray, near_cos: float = 0.5, pri
         mask[rows, j] = True
         # the subtree moved on those rows: refresh its pose there for the limbs below
         now_q[rows], now_pos[rows] = forward_kinematics(parents, q[rows], motion.translations[rows])
-    out = Motion(motion.skeleton, motion.fps, q, motion.translations, motion.position_channels,
-                 motion.rotation_order, dict(motion.info))
+    out = motion.replace(q)
     return out, mask
 
 

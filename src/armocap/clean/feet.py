@@ -148,7 +148,7 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
                 _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, targets[side][rows],
                              foot_turns[side][rows])
     report["root_lowered_max_m"] = float(deficit.max())
-    out = Motion(motion.skeleton, motion.fps, q, tr, motion.position_channels, motion.rotation_order, dict(motion.info))
+    out = motion.replace(q, tr)
     return out, report
 
 

@@ -286,8 +286,7 @@ def clean_live(motion: Motion, lost: np.ndarray | None = None, params: LiveParam
     outs = [outs[0]] * missing + outs
     tr = motion.translations.copy()
     tr[:, 0] = [r for _, r in outs]
-    result = Motion(motion.skeleton, motion.fps, np.array([q for q, _ in outs]), tr, motion.position_channels,
-                    motion.rotation_order, dict(motion.info))
+    result = motion.replace(np.array([q for q, _ in outs]), tr)
     result.info["cleaning"] = {"preset": "live", "delay_frames": cleaner.p.delay_frames, "gated": cleaner.gated,
                                "depth_reflected": cleaner.reflected}
     return result

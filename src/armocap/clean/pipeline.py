@@ -126,7 +126,7 @@ def clean(motion: Motion, lost: np.ndarray | None = None, options: CleanOptions 
             report["cutoffs_hz"] = dict(zip(motion.skeleton.names, cut.tolist()))
         q = smooth_tangent(base, residual, motion.fps, cut)
         tr[:, 0] = smooth_positions_zero_phase(tr[:, 0], motion.fps, o.cutoffs["root"])
-    out = Motion(motion.skeleton, motion.fps, q, tr, motion.position_channels, motion.rotation_order, dict(motion.info))
+    out = motion.replace(q, tr)
     if o.feet:
         out, feet_report = lock_feet(out, o.feet_params)
         report["feet"] = feet_report

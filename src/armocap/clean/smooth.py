@@ -24,8 +24,7 @@ from ..transforms import (quat_continuous, quat_from_rotvec, quat_inverse, quat_
 def _with(motion: Motion, rotations: np.ndarray, root: np.ndarray) -> Motion:
     translations = motion.translations.copy()
     translations[:, 0] = root
-    return Motion(motion.skeleton, motion.fps, rotations, translations, motion.position_channels,
-                  motion.rotation_order, dict(motion.info))
+    return motion.replace(rotations, translations)
 
 
 def moving_average(motion: Motion, window: int = 5) -> Motion:
