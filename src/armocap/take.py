@@ -307,6 +307,22 @@ def check_span(times: np.ndarray, fps: float, file: str | None = None) -> None:
         )
 
 
+def grid_frames(take: Take, fps: float, n_frames: int) -> tuple[np.ndarray, np.ndarray]:
+    """For the output grid of ``n_frames`` at ``fps`` from the take's first time: the
+    take frames just before and after each output time, (N,) indices each (the two a
+    resampled frame is made of)."""
+    grid = take.times[0] + np.arange(n_frames) / fps
+    before = np.clip(np.searchsorted(take.times, grid - 0.5 / fps), 0, take.n_frames - 1)
+    return before, np.clip(before + 1, 0, take.n_frames - 1)
+
+
+def lost_on_grid(take: Take, fps: float, n_frames: int) -> np.ndarray:
+    """(N,) bools: output frames made from a lost take frame (either of the two around
+    it). The one definition the cleaner fills and the report's timeline shows."""
+    before, after = grid_frames(take, fps, n_frames)
+    return ~take.tracked[before] | ~take.tracked[after]
+
+
 def never_moving(q_local: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """(F, K, 4) quats, (F, K) mask -> (K,) True where the rotation never moves."""
     ref = q_local[np.argmax(valid, axis=0), np.arange(q_local.shape[1])]

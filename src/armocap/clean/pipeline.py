@@ -16,7 +16,7 @@ import numpy as np
 from ..convert import ConvertOptions, place_root, take_to_motion
 from ..errors import ArmocapError
 from ..motion import Motion
-from ..take import Take
+from ..take import Take, grid_frames, lost_on_grid
 from .detect import DetectParams, detect
 from .feet import FeetParams, lock_feet
 from .depth import MIN_CAMERA_DISTANCE_M, resolve_depth
@@ -159,12 +159,10 @@ def clean_take(take: Take, options: CleanOptions | None = None, convert: Convert
                         convert.floor, convert.fps)
     world = ConvertOptions.as_captured(convert.joints, freeze_untracked=convert.freeze_untracked, fps=convert.fps)
     motion = take_to_motion(take, world)
-    grid = take.times[0] + np.arange(motion.n_frames) / motion.fps
-    idx = np.clip(np.searchsorted(take.times, grid - 0.5 / motion.fps), 0, take.n_frames - 1)
-    idx2 = np.clip(idx + 1, 0, take.n_frames - 1)
-    lost = ~take.tracked[idx] | ~take.tracked[idx2]
+    lost = lost_on_grid(take, motion.fps, motion.n_frames)
     cameras = take.camera_positions()  # the phone's true place per frame, when the take has it
-    out = clean(motion, lost=lost, options=options, camera=np.zeros(3) if cameras is None else cameras[idx])
+    camera = np.zeros(3) if cameras is None else cameras[grid_frames(take, motion.fps, motion.n_frames)[0]]
+    out = clean(motion, lost=lost, options=options, camera=camera)
     q, tr = out.rotations, out.translations
     if convert.floor == "auto":
         feet = out.info.get("cleaning", {}).get("feet", {})

@@ -23,7 +23,7 @@ from ..errors import ArmocapError
 from ..intervals import true_runs
 from ..io.files import atomic_write
 from ..motion import Motion
-from ..take import Take
+from ..take import Take, grid_frames, lost_on_grid
 from ..transforms import quat_to_rotvec
 from .evaluate import evaluate
 
@@ -50,9 +50,8 @@ def build_report_data(raw: Take | Motion, reference: Take | Motion | None = None
     lost = np.zeros(base.n_frames, bool)
     detect_on, camera = base, None
     if isinstance(raw, Take):
-        grid = np.arange(base.n_frames) / base.fps + raw.times[0]
-        on_grid = np.clip(np.searchsorted(raw.times, grid), 0, raw.n_frames - 1)
-        lost = ~raw.tracked[on_grid]
+        lost = lost_on_grid(raw, base.fps, base.n_frames)  # as the cleaner fills them
+        on_grid = grid_frames(raw, base.fps, base.n_frames)[0]
         # as the cleaner does: in ARKit's world, where the phone (its pose per frame, or
         # the origin) tells limbs reflected in depth from real motion
         detect_on = take_to_motion(raw, ConvertOptions.as_captured("body"))

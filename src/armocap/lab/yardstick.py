@@ -61,19 +61,13 @@ def _method(name: str, raw, capture, task: Task):
     return clean_take(capture, CleanOptions(preset=task.preset, delay_frames=task.delay_frames))
 
 
-def lost_on_grid(capture, motion) -> np.ndarray:
-    """(F,) bools: the capture's untracked frames on the motion's constant-rate grid."""
-    grid = capture.times[0] + np.arange(motion.n_frames) / motion.fps
-    idx = np.clip(np.searchsorted(capture.times, grid), 0, capture.n_frames - 1)
-    return ~capture.tracked[idx]
-
-
 def score(task: Task) -> dict:
     """``{"metrics": {method: [value per METRICS]}, "hits": [tp, fp, fn]}`` (detected
     glitch frames against the simulator's labels), or for a flawless task
     ``{"harm_mm": MPJPE of armocap clean on it}``."""
-    from ..convert import ConvertOptions, take_to_motion
     from ..clean.detect import detect
+    from ..convert import ConvertOptions, take_to_motion
+    from ..take import lost_on_grid
     from .evaluate import evaluate
     from .simulate import FLAWLESS, SimParams, simulate
 
@@ -90,7 +84,7 @@ def score(task: Task) -> dict:
         v = evaluate(_method(name, raw, capture, task), truth).values
         v["jitter_ratio"] = v["jitter"] / max(v["jitter_reference"], 1e-9)
         metrics[name] = [float(v[k]) for k in METRICS]
-    found = detect(raw, lost=lost_on_grid(capture, raw), camera=np.zeros(3)).glitch_frames()
+    found = detect(raw, lost=lost_on_grid(capture, raw.fps, raw.n_frames), camera=np.zeros(3)).glitch_frames()
     want = labels.glitch_frames()
     n = min(len(found), len(want))
     found, want = found[:n], want[:n]
