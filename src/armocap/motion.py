@@ -7,10 +7,43 @@ This is what every writer takes. Zero rotation on every joint is the rest pose
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, TypedDict
 
 import numpy as np
 
 from .skeleton import Skeleton, forward_kinematics
+
+
+class MotionInfo(TypedDict, total=False):
+    """What ``Motion.info`` may hold: facts about how the motion was made. Every key is
+    optional; the stage that knows a fact writes it, later stages read it.
+
+    From a BVH file (io.bvh.read_bvh): ``units`` (the unit read, "cm", "cmu", ...),
+    ``frame_time`` (seconds), ``source`` (the path), ``warnings``.
+    From a take (convert.take_to_motion): ``gaps`` ((first, last frame, start s, end s)
+    of lost tracking in the take), ``lost_frames`` (count), ``untracked`` (joints that
+    never move), ``frozen`` (written as zero rotation), ``floor_shift_m``,
+    ``bone_length_spread_m``, ``joint_set`` ("body" or "all"), ``source_frames``,
+    ``basis_scale`` (scale removed from the matrices' bases), ``warnings``.
+    Cleaning (clean.pipeline.clean, clean.live.clean_live): ``cleaning`` (what each
+    stage did). Retargeting (rigs.retarget): ``rig`` (name, rest pose, root scale).
+    """
+
+    units: str
+    frame_time: float
+    source: str
+    warnings: list[str]
+    gaps: list[tuple[int, int, float, float]]
+    lost_frames: int
+    untracked: list[str]
+    frozen: list[str]
+    floor_shift_m: float
+    bone_length_spread_m: float
+    joint_set: str
+    source_frames: int
+    basis_scale: dict[str, tuple[float, float]] | None
+    cleaning: dict[str, Any]
+    rig: dict[str, Any]
 
 
 @dataclass
@@ -41,7 +74,8 @@ class Motion:
             (the root always; every joint in some files, e.g. Bandai Namco's).
         rotation_order: the Euler order the motion came in, if one (a BVH's, e.g.
             "ZYX"); writers use it when no order is asked for.
-        info: facts about how the motion was made (gaps, untracked joints, ...).
+        info: facts about how the motion was made (gaps, untracked joints, ...): see
+            MotionInfo for every key.
     """
 
     def __init__(
@@ -52,7 +86,7 @@ class Motion:
         translations: np.ndarray,
         position_channels: np.ndarray | None = None,
         rotation_order: str | None = None,
-        info: dict | None = None,
+        info: MotionInfo | dict | None = None,
         euler: EulerChannels | None = None,
     ) -> None:
         if (rotations is None) == (euler is None):
@@ -67,7 +101,7 @@ class Motion:
             position_channels[0] = True
         self.position_channels = np.asarray(position_channels, bool)
         self.rotation_order = rotation_order
-        self.info = dict(info or {})
+        self.info: MotionInfo = dict(info or {})  # type: ignore[assignment]
 
     @property
     def rotations(self) -> np.ndarray:
