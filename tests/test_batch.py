@@ -247,3 +247,48 @@ def test_report_index_in_chromium(tmp_path):
         second = [int(v) for v in column(2) if v]
         assert first == sorted(first) and second == sorted(first, reverse=True)
     assert errors == []
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_outputs_to_a_url(tmp_path, jobs):
+    """OUTPUT as an fsspec URL (file:// here, as s3:// would be): the outputs, the
+    manifest's JSON and CSV and the index are published there, the manifest's state lives
+    in a local folder, and a re-run skips what is done."""
+    pytest.importorskip("fsspec", reason="fsspec is not installed: pip install 'armocap[dask]'")
+    src = tmp_path / "in"
+    _takes(src, 3, broken=False)
+    local, remote, state = tmp_path / "local", tmp_path / "remote", tmp_path / "state"
+    assert run("batch", src, "-o", local, "--to", "bvh,glb", "--report", "--clean").returncode == 0
+    args = ("batch", src, "-o", f"file://{remote}", "--to", "bvh,glb", "--report", "--clean", "--jobs", jobs,
+            "--state", state)
+    r = run(*args)
+    assert r.returncode == 0, r.stderr
+    want = {k: v for k, v in _outputs(local).items() if not k.endswith(".report.html")}
+    got = {k: v for k, v in _outputs(remote).items() if not k.endswith(".report.html")}
+    assert got == want  # byte for byte, the glTF scenes named as locally
+    assert sorted(p.name for p in remote.rglob("*.report.html")) == sorted(p.name for p in local.rglob("*.report.html"))
+    assert (remote / "index.html").exists() and (remote / "armocap-batch.json").exists()
+    assert (remote / "armocap-batch.csv").exists() and (state / "armocap-batch.json").exists()
+    assert not list(remote.rglob(".*.part"))
+    again = run(*args)
+    assert again.returncode == 0 and f"0 done, {len(want) // 2} skipped" in again.stdout, again.stdout
+
+
+def test_outputs_to_an_in_memory_url_in_process(tmp_path):
+    """The API with an fsspec memory:// output (one process: memory is per process)."""
+    fsspec = pytest.importorskip("fsspec", reason="fsspec is not installed: pip install 'armocap[dask]'")
+    from armocap.batch import Settings, run_batch
+    from armocap.convert import ConvertOptions
+
+    src = tmp_path / "in"
+    _takes(src, 2, broken=False)
+    settings = Settings((".bvh",), ConvertOptions(), None, None, None, "m", None, False, "memory://armocap-test/out")
+    result = run_batch([str(src)], settings, jobs=1, state=str(tmp_path / "state"))
+    assert not result.failed
+    fs = fsspec.filesystem("memory")
+    names = sorted(p.rsplit("/", 1)[-1] for p in fs.find("/armocap-test/out"))
+    assert "armocap-batch.json" in names and sum(n.endswith(".bvh") for n in names) == result.counts["ok"]
+    local = tmp_path / "local"
+    assert run("batch", src, "-o", local).returncode == 0
+    for rel, data in _outputs(local).items():
+        assert fs.cat(f"/armocap-test/out/{rel}") == data

@@ -164,8 +164,10 @@ def clean(input, output, as_json, **o):
 @click.option("--scheduler", default=None,
               help="Run on a Dask cluster: its scheduler's address (tcp://HOST:8786), or 'local' for a local one.")
 @click.option("--force", is_flag=True, help="Redo every input, also those done before.")
+@click.option("--state", default=None,
+              help="With OUTPUT a URL: the local folder for the manifest and lock [default: .armocap-batch/<digest>].")
 @click.option("--json", "as_json", is_flag=True, help="Print the records as JSON lines instead of a table.")
-def batch(inputs, outdir, to, do_clean, with_report, jobs, scheduler, force, as_json, **o):
+def batch(inputs, outdir, to, do_clean, with_report, jobs, scheduler, force, state, as_json, **o):
     """Convert (and clean) many takes and BVH files: files, folders, globs or URLs.
 
     A re-run skips what is done and redoes what changed or failed; the manifest
@@ -173,7 +175,8 @@ def batch(inputs, outdir, to, do_clean, with_report, jobs, scheduler, force, as_
     when any input failed."""
     import os
 
-    from .batch import Settings, output_kinds, run_batch
+    from .batch import Settings, default_state, output_kinds, run_batch
+    from .batch.plan import is_url
     from .batch.terminal import print_table, progress_bar
 
     options = _conversion(**o)
@@ -183,18 +186,19 @@ def batch(inputs, outdir, to, do_clean, with_report, jobs, scheduler, force, as_
         cleaning.check()
     settings = Settings(tuple(output_kinds(to)), options, cleaning, None if o["rig"] == "arkit" else o["rig"],
                         o["rotation_order"], o["units"], _units(o["input_units"]), with_report,
-                        os.path.abspath(outdir))
+                        outdir if is_url(outdir) else os.path.abspath(outdir))
+    state = os.path.abspath(state or default_state(settings.outdir))
     bar = progress_bar()
     try:
-        result = run_batch(list(inputs), settings, jobs, scheduler, force, progress=bar)
+        result = run_batch(list(inputs), settings, jobs, scheduler, force, progress=bar, state=state)
     except KeyboardInterrupt:
         bar.close()
-        click.echo(f"armocap batch: interrupted; {bar.done} inputs are recorded in {outdir}/armocap-batch.json"
+        click.echo(f"armocap batch: interrupted; {bar.done} inputs are recorded in {state}/armocap-batch.json"
                    " (run the same command again to finish)", err=True)
         sys.exit(130)
     finally:
         bar.close()
-    print_table(result, outdir, as_json, echo=click.echo)
+    print_table(result, state, as_json, echo=click.echo)
     if result.failed:
         sys.exit(1)
 

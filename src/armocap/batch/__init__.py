@@ -12,13 +12,14 @@ report page).
 from __future__ import annotations
 
 import contextlib
+import os
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from .engines import default_jobs, fan_out
 from .manifest import Manifest
-from .plan import Job, output_kinds, plan
+from .plan import Job, is_url, output_kinds, plan
 from .work import Settings, output_paths, process
 
 __all__ = ["BatchResult", "Settings", "default_jobs", "output_kinds", "run_batch"]
@@ -39,17 +40,28 @@ class BatchResult:
         return [r for r in self.records if r["status"] == "failed"]
 
 
+def default_state(outdir: str) -> str:
+    """Where the manifest of a batch into ``outdir`` lives: the folder itself, or for a
+    URL a local folder named after it (``./.armocap-batch/<digest>``)."""
+    if not is_url(outdir):
+        return outdir
+    import hashlib
+
+    return os.path.join(".armocap-batch", hashlib.sha256(outdir.encode()).hexdigest()[:16])
+
+
 def run_batch(inputs: list[str], settings: Settings, jobs: int | None = None, scheduler: str | None = None,
-              force: bool = False, progress: Callable[[int, int, dict], None] | None = None) -> BatchResult:
+              force: bool = False, progress: Callable[[int, int, dict], None] | None = None,
+              state: str | None = None) -> BatchResult:
     """Run the batch: every input found in ``inputs`` whose outputs are not already done
     (same size, modification time and settings; ``force`` redoes all) is processed by
     the engine; every record goes to the manifest as it arrives.
 
     ``progress(done, total, record)`` is called after each input (skipped ones
-    included)."""
+    included). ``state``: where the manifest and lock live (default_state)."""
     t0 = time.perf_counter()
     jobs_found = plan(inputs, settings.outdir)
-    manifest = Manifest(settings.outdir).open()
+    manifest = Manifest(settings.outdir, state or default_state(settings.outdir)).open()
     key = settings.key()
     records: list[dict] = []
     with contextlib.ExitStack() as stack:
@@ -80,6 +92,7 @@ def run_batch(inputs: list[str], settings: Settings, jobs: int | None = None, sc
         from .index import write_index
 
         wanted = {j.input for j in jobs_found}
-        index = write_index([r for k, r in sorted(manifest.records.items()) if k in wanted], settings.outdir)
+        index = write_index([r for k, r in sorted(manifest.records.items()) if k in wanted], settings.outdir,
+                            manifest.outdir)
     counts = {s: sum(r["status"] == s for r in records) for s in ("ok", "skipped", "failed")}
     return BatchResult(records, time.perf_counter() - t0, index, counts)

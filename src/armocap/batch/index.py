@@ -10,10 +10,14 @@ import os
 from importlib import resources
 
 from ..io.files import atomic_write
+from . import storage
+from .plan import is_url
 
 
-def write_index(records: list[dict], outdir: str | os.PathLike, title: str = "armocap batch") -> str:
-    """Write the index page of ``records`` (manifest records) in ``outdir``; its path."""
+def write_index(records: list[dict], outdir: str | os.PathLike, staging: str | os.PathLike | None = None,
+                title: str = "armocap batch") -> str:
+    """Write the index page of ``records`` (manifest records) in ``outdir`` (a folder,
+    or a URL: made in ``staging`` then published); its path or URL."""
     rows = []
     for r in records:
         report = next((o for o in r.get("outputs") or [] if o.endswith(".report.html")), None)
@@ -24,7 +28,12 @@ def write_index(records: list[dict], outdir: str | os.PathLike, title: str = "ar
     page = resources.files(__package__).joinpath("index.html").read_text(encoding="utf-8")
     payload = json.dumps(rows, separators=(",", ":")).replace("</", "<\\/")
     page = page.replace("__TITLE__", html.escape(title)).replace("__DATA__", payload)
-    path = os.path.join(os.fspath(outdir), "index.html")
+    outdir = os.fspath(outdir)
+    remote = is_url(outdir)
+    path = os.path.join(os.fspath(staging) if remote else outdir, "index.html")
     with atomic_write(path) as f:
         f.write(page.encode("utf-8"))
+    if remote:
+        storage.publish(path, outdir, "index.html")
+        return storage.join(outdir, "index.html")
     return path

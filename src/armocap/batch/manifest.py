@@ -15,10 +15,13 @@ import csv
 import io
 import json
 import os
+import shutil
 from pathlib import Path
 
 from ..errors import ArmocapError
 from ..io.files import atomic_write
+from . import storage
+from .plan import is_url
 
 NAME = "armocap-batch"
 FORMAT = "armocap.batch"
@@ -28,10 +31,13 @@ CSV_COLUMNS = ("input", "status", "error", "frames", "duration_s", "fps", "gaps"
 
 
 class Manifest:
-    """The records of one OUTDIR, keyed by input (path or URL)."""
+    """The records of one OUTDIR, keyed by input (path or URL). They live in ``state``
+    (OUTDIR itself for a folder; a local folder for an OUTDIR that is a URL, whose
+    JSON and CSV are then published beside the outputs as well)."""
 
-    def __init__(self, outdir: str | os.PathLike):
-        self.outdir = Path(outdir)
+    def __init__(self, outdir: str | os.PathLike, state: str | os.PathLike | None = None):
+        self.target = os.fspath(outdir)
+        self.outdir = Path(state if state is not None else outdir)  # the folder the files are in
         self.records: dict[str, dict] = {}
         self._journal = None
         self._lock = None
@@ -69,7 +75,8 @@ class Manifest:
                     self.records[record["input"]] = record
                 except (ValueError, KeyError, TypeError):
                     continue  # the line being written when the batch was killed
-        self._remove_partial_outputs()
+        if not is_url(self.target):
+            self._remove_partial_outputs()
         self.save()  # folds the journal in
         self._journal = open(self.journal_path, "a", encoding="utf-8")
         return self
@@ -99,6 +106,11 @@ class Manifest:
                         for v in (r.get(c) for c in CSV_COLUMNS)])
         with atomic_write(self.outdir / f"{NAME}.csv") as f:
             f.write(text.getvalue().encode("utf-8"))
+        if is_url(self.target):  # beside the outputs too
+            for name in (f"{NAME}.json", f"{NAME}.csv"):
+                copy = self.outdir / f".{name}.upload"
+                shutil.copyfile(self.outdir / name, copy)
+                storage.publish(str(copy), self.target, name)
         if self._journal is not None:
             self._journal.close()
             self._journal = open(self.journal_path, "w", encoding="utf-8")
@@ -121,4 +133,4 @@ class Manifest:
         r = self.records.get(job.input)
         return (r is not None and r.get("status") == "ok" and r.get("size") == job.size
                 and r.get("mtime_ns") == job.mtime_ns and r.get("settings") == settings_key
-                and all((self.outdir / o).exists() for o in outputs))
+                and all(storage.exists(self.target, o) for o in outputs))

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from ..convert import ConvertOptions
+from . import storage
 from .plan import Job, is_url
 
 
@@ -81,19 +82,24 @@ def process(task: tuple[Job, Settings]) -> dict:
 
     job, s = task
     t0 = time.perf_counter()
-    outdir = Path(s.outdir)
-    with _local_copy(job.input) as local:
+    remote = is_url(s.outdir)
+    with _local_copy(job.input) as local, (tempfile.TemporaryDirectory(prefix="armocap-batch-") if remote
+                                           else contextlib.nullcontext()) as staging:
         data = load(local, units=s.input_units)
         motion = make_motion(data, s.convert, s.clean, s.rig)
         timeline = None
         for rel in output_paths(job, s):
-            target = outdir / rel
+            # a URL's outputs are made locally (under their own names: glTF names its scene
+            # after the file), then published; a folder's are written in place, atomically
+            target = Path(staging) / rel.rsplit("/", 1)[-1] if remote else Path(storage.join(s.outdir, rel))
             target.parent.mkdir(parents=True, exist_ok=True)
             if rel.endswith(".report.html"):
                 timeline = _report(data if isinstance(data, Take) else motion, motion if s.clean else None, target,
                                    job.input)
             else:
                 write_motion(motion, target, s.rotation_order, s.units)
+            if remote:
+                storage.publish(str(target), s.outdir, rel)
     summary = summary_of(motion)
     cleaning = summary.get("cleaning", {})
     return {
