@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 
 class ArmocapError(Exception):
     """A user-caused error, carrying the file and the place in it.
@@ -44,7 +46,7 @@ def check_ranges(owner: str, obj: object, ranges: dict) -> None:
     for name, (low, high) in ranges.items():
         value = getattr(obj, name)
         values = value if isinstance(value, tuple) else (value,)
-        ok = all(isinstance(v, (int, float)) and not isinstance(v, bool) and v == v for v in values)
+        ok = all(isinstance(v, (int, float)) and not isinstance(v, bool) and not math.isnan(v) for v in values)
         if ok and low is not None:
             strict = isinstance(low, tuple)
             bound = low[1] if strict else low

@@ -33,7 +33,7 @@ from ..errors import ArmocapError
 from ..motion import Motion
 from ..skeleton import FrameFK, Skeleton
 from ..transforms import quat_angle, quat_between, quat_from_matrix, quat_from_rotvec, quat_inverse, \
-    quat_multiply, quat_to_rotvec, unit
+    quat_multiply, quat_to_rotvec
 from .depth import DEPTH_LIMBS, MIN_CAMERA_DISTANCE_M
 
 
