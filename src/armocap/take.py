@@ -126,10 +126,10 @@ class Take:
         if not known.any():
             return None
         idx = np.flatnonzero(known)
-        nearest = idx[np.clip(np.searchsorted(idx, np.arange(len(pos))), 0, len(idx) - 1)]
-        before = idx[np.clip(np.searchsorted(idx, np.arange(len(pos))) - 1, 0, len(idx) - 1)]
-        take_before = np.abs(before - np.arange(len(pos))) < np.abs(nearest - np.arange(len(pos)))
-        return pos[np.where(known, np.arange(len(pos)), np.where(take_before, before, nearest))]
+        k = np.arange(len(pos))
+        j = np.searchsorted(idx, k)  # a known frame finds itself: its distance is 0
+        after, before = idx[np.minimum(j, len(idx) - 1)], idx[np.maximum(j - 1, 0)]
+        return pos[np.where(k - before < after - k, before, after)]
 
     def neutral_model(self) -> np.ndarray:
         """(J, 4, 4) neutral transforms relative to the root, by forward kinematics."""

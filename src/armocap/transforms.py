@@ -12,15 +12,17 @@ import numpy as np
 
 
 def from_column_major(values: np.ndarray) -> np.ndarray:
-    """(..., 16) column-major numbers -> (..., 4, 4) matrices."""
+    """(..., n*n) column-major numbers -> (..., n, n) matrices (n = 4 for transforms,
+    3 for intrinsics: simd's memory order)."""
     values = np.asarray(values, dtype=np.float64)
-    return np.swapaxes(values.reshape(values.shape[:-1] + (4, 4)), -1, -2)
+    n = int(round(values.shape[-1] ** 0.5))
+    return np.swapaxes(values.reshape(values.shape[:-1] + (n, n)), -1, -2)
 
 
 def to_column_major(matrices: np.ndarray) -> np.ndarray:
-    """(..., 4, 4) matrices -> (..., 16) column-major numbers."""
+    """(..., n, n) matrices -> (..., n*n) column-major numbers."""
     m = np.asarray(matrices)
-    return np.swapaxes(m, -1, -2).reshape(m.shape[:-2] + (16,))
+    return np.swapaxes(m, -1, -2).reshape(m.shape[:-2] + (m.shape[-1] * m.shape[-2],))
 
 
 def compose(rotations: np.ndarray, translations: np.ndarray) -> np.ndarray:

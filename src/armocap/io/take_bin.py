@@ -102,7 +102,7 @@ def read_take_bin(path: str | os.PathLike) -> Take:
         intr = records["intrinsics"].astype(np.float64)
         intr[~intr.any(axis=1)] = np.nan
         take.camera = from_column_major(cam)
-        take.intrinsics = intr.reshape(-1, 3, 3).transpose(0, 2, 1)
+        take.intrinsics = from_column_major(intr)
         take.tracking_state = [STATES[c] if c < len(STATES) else "" for c in records["state"]]
         take.tracking_reason = [REASONS[c] if c < len(REASONS) else "" for c in records["reason"]]
     return validate_take(take, path)
@@ -133,7 +133,7 @@ def write_take_bin(take: Take, path: str | os.PathLike) -> None:
         if take.camera is not None:
             rec["camera"] = np.nan_to_num(to_column_major(take.camera), nan=0.0)
         if take.intrinsics is not None:
-            rec["intrinsics"] = np.nan_to_num(take.intrinsics.transpose(0, 2, 1).reshape(-1, 9), nan=0.0)
+            rec["intrinsics"] = np.nan_to_num(to_column_major(take.intrinsics), nan=0.0)
         for key, names in (("state", STATES), ("reason", REASONS)):
             values = take.tracking_state if key == "state" else take.tracking_reason
             if values is not None:

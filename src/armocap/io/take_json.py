@@ -233,7 +233,6 @@ def _optional_matrices(frames: list, key: str, size: int, path: str, where) -> n
     unknown, NaN) as (F, n, n) matrices, or None when no frame has it."""
     if not any(fr.get(key) is not None for fr in frames):
         return None
-    n = int(round(size**0.5))
     out = np.full((len(frames), size), np.nan)
     for k, fr in enumerate(frames):
         v = fr.get(key)
@@ -242,7 +241,7 @@ def _optional_matrices(frames: list, key: str, size: int, path: str, where) -> n
         if not isinstance(v, list) or len(v) != size or not all(_is_number(x) and x is not None for x in v):
             raise ArmocapError(f"'{key}' must be {size} numbers or null", path, f"{where(k)}, field '{key}'")
         out[k] = v
-    return from_column_major(out) if n == 4 else out.reshape(-1, n, n).transpose(0, 2, 1)
+    return from_column_major(out)
 
 
 def _optional_strings(frames: list, key: str, path: str, where) -> list[str] | None:
@@ -307,7 +306,7 @@ def frame_object(t: float, anchor: np.ndarray, transforms: np.ndarray, space: st
 def _frame_objects(take: Take):
     jt = take.joint_tracked
     cam = None if take.camera is None else np.round(to_column_major(take.camera), _DIGITS)
-    intr = None if take.intrinsics is None else np.round(take.intrinsics.transpose(0, 2, 1).reshape(-1, 9), 6)
+    intr = None if take.intrinsics is None else np.round(to_column_major(take.intrinsics), 6)
     for k in range(take.n_frames):
         extra = {}
         if cam is not None and np.isfinite(cam[k]).all():
