@@ -62,7 +62,7 @@ def _local(arg: str, outdir: Path) -> list[tuple[str, str]]:
     """(path, name relative to the argument's base) for a local file, folder or glob."""
     out = []
     outdir = outdir.resolve()
-    if any(c in arg for c in "*?["):
+    if _is_glob(arg):
         base = _glob_base(arg)
         matches = sorted(glob.glob(arg, recursive=True))
         paths = [Path(m) for m in matches if os.path.isfile(m)]
@@ -82,13 +82,17 @@ def _local(arg: str, outdir: Path) -> list[tuple[str, str]]:
     return out
 
 
+def _is_glob(s: str) -> bool:
+    return any(c in s for c in "*?[")
+
+
 def _glob_base(pattern: str) -> Path:
     """The folder a glob pattern's matches are named relative to: its part before the
     first wildcard."""
     parts = Path(pattern).parts
     fixed = []
     for part in parts:
-        if any(c in part for c in "*?["):
+        if _is_glob(part):
             break
         fixed.append(part)
     return Path(*fixed) if fixed else Path(".")
@@ -99,16 +103,15 @@ def _remote(arg: str) -> list[tuple[str, str]]:
         import fsspec
     except ImportError:
         raise ArmocapError("URLs need fsspec: pip install 'armocap[dask]'", arg)
-    fs, _, paths = fsspec.get_fs_token_paths(arg)
-    protocol = arg.split("://", 1)[0]
-    root = paths[0] if paths else ""
+    fs, _, paths = fsspec.get_fs_token_paths(arg)  # a glob is expanded here
+    protocol, rest = arg.split("://", 1)
+    if _is_glob(arg):
+        found, base = paths, PurePosixPath(_glob_base(rest).as_posix())
+    elif paths and fs.isdir(paths[0]):
+        found, base = sorted(fs.find(paths[0])), PurePosixPath(paths[0])
+    else:  # one file
+        found, base = [p for p in paths[:1] if fs.exists(p)], None
     out = []
-    if any(c in arg for c in "*?[") or not fs.isdir(root):
-        found = paths if any(c in arg for c in "*?[") else ([root] if fs.exists(root) else [])
-        base = PurePosixPath(_glob_base(arg.split("://", 1)[1]).as_posix()) if any(c in arg for c in "*?[") else None
-    else:
-        found = sorted(fs.find(root))
-        base = PurePosixPath(root)
     if not found:
         raise ArmocapError("no such file or folder", arg)
     for p in found:
