@@ -18,6 +18,7 @@ import numpy as np
 
 from ..errors import ArmocapError
 from ..skeleton import validate_tree
+from ..take import plausible
 
 MAX_MESSAGE = 64 * 1024  # bytes; larger messages close the connection
 MAX_JOINTS = 256
@@ -59,8 +60,6 @@ def unpack(data: bytes | bytearray | memoryview) -> tuple[dict, bytes]:
 def floats(trailer: bytes, count: int, where: str) -> np.ndarray:
     """The first ``count`` little-endian float32 of ``trailer`` as float64, or
     ProtocolError (also for a number that is not finite or beyond take.MAX_ABS_VALUE)."""
-    from ..take import plausible
-
     if len(trailer) < 4 * count:
         raise ProtocolError(f"{where}: the trailer holds {len(trailer)} bytes, {4 * count} needed")
     values = np.frombuffer(trailer, "<f4", count).astype(np.float64)
