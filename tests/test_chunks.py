@@ -142,3 +142,30 @@ def test_detection_median_chunks():
     b = detect(motion, params=DetectParams(chunk=33))
     assert np.array_equal(a.confidence, b.confidence)
     assert np.array_equal(a.glitch, b.glitch)
+
+
+def test_basis_scale_check_over_many_chunks():
+    """split_scale's rigid check works in chunks of matrices: many chunks long, with
+    scaled, sheared and damaged (NaN) bases among rigid ones, it equals one piece."""
+    from scipy.spatial.transform import Rotation
+
+    from armocap import transforms
+
+    rng = np.random.default_rng(9)
+    n = 3 * 16384 + 5
+    m = np.tile(np.eye(4), (n, 1, 1))
+    m[:, :3, :3] = Rotation.random(n, random_state=rng).as_matrix()
+    m[::7, :3, :3] *= rng.uniform(0.8, 1.25, len(m[::7]))[:, None, None]
+    m[3::11, :3, :3] = m[3::11, :3, :3] @ (np.eye(3) + 0.05 * rng.normal(size=(len(m[3::11]), 3, 3)))
+    m[5::1000, 1, 1] = np.nan
+    whole = transforms._row_gram(m, chunk=n)
+    parts = transforms._row_gram(m, chunk=97)
+    assert all(np.array_equal(a, b, equal_nan=True) for a, b in zip(whole, parts))
+    rigid, scale, _ = transforms.split_scale(m)  # the default chunk: three and a bit chunks
+    ok = np.isfinite(m).all(axis=(1, 2))
+    r = rigid[ok, :3, :3]
+    # bases within SCALE_TOLERANCE of orthonormal are left as they are, by contract
+    tol = 3 * transforms.SCALE_TOLERANCE
+    assert np.allclose(r @ np.swapaxes(r, -1, -2), np.eye(3), atol=tol)
+    assert np.allclose(scale[::7][ok[::7]], np.cbrt(np.abs(np.linalg.det(m[::7, :3, :3][ok[::7]]))), atol=tol)
+    assert (scale != 1).sum() > len(m[::7]) * 0.99  # nearly every scaled one was found
