@@ -1,0 +1,196 @@
+#if canImport(Glibc)
+import Glibc
+#elseif canImport(Darwin)
+import Darwin
+#endif
+import Foundation
+
+/// Writes a `.take.jsonl` as the take is captured (docs/take-format.md): the header
+/// line first, then one line per frame.
+///
+/// Lines are gathered in memory and handed to the operating system with one `write`
+/// whenever `flushInterval` (default 0.05 s) has passed since the last, on `append` or
+/// on `flushIfDue()` (the app calls it from a timer, so a pause in tracking does not
+/// hold frames back): a crash of the app or a `kill -9` loses at most the last
+/// `flushInterval` plus one frame, under the contract's 100 ms. `sync()` also fsyncs
+/// (on stop, and when the app goes to the background, so a dead battery loses nothing
+/// written). The file never replaces another: it is created with `O_EXCL`.
+///
+/// Times: a frame's `t` is its ARFrame timestamp minus the first frame's; a frame
+/// whose timestamp does not increase is skipped and counted (`skipped`), since a take's
+/// times must increase.
+public final class TakeWriter {
+    public let path: String
+    public let header: TakeHeader
+    public let flushInterval: Double
+    public private(set) var framesWritten = 0
+    public private(set) var skipped = 0
+    public private(set) var bytesWritten = 0
+    /// The first frame's ARFrame timestamp (the take's t = 0), nil before a frame.
+    public private(set) var startTimestamp: Double?
+
+    private var fd: Int32
+    private var pending: [UInt8] = []
+    private var lastFlush: Double
+    private var lastTimestamp = -Double.infinity
+    private let clock: () -> Double
+
+    /// Creates `path` (it must not exist) and writes the header line.
+    /// `clock`: seconds on a monotonic clock (tests pass their own).
+    public init(path: String, header: TakeHeader, flushInterval: Double = 0.05,
+                clock: @escaping () -> Double = TakeWriter.monotonicSeconds) throws {
+        let problems = header.problems()
+        guard problems.isEmpty else { throw TakeError.badHeader(problems.joined(separator: "; ")) }
+        self.path = path
+        self.header = header
+        self.flushInterval = flushInterval
+        self.clock = clock
+        fd = open(path, O_WRONLY | O_CREAT | O_EXCL, 0o644)
+        guard fd >= 0 else { throw TakeError.io("cannot create \(path): \(String(cString: strerror(errno)))") }
+        lastFlush = clock()
+        pending.append(contentsOf: Array(TakeWriter.headerLine(header).utf8))
+        try flush()
+    }
+
+    deinit {
+        if fd >= 0 { _ = try? close() }
+    }
+
+    /// The take's header object as one JSON line (with its newline).
+    public static func headerLine(_ h: TakeHeader) -> String {
+        var j = JSONText(capacity: 200 + 400 * h.jointCount)
+        j.raw("{\"format\":\"armocap.take\",\"version\":2,\"fps\":")
+        j.number(h.fps)
+        j.raw(",\"source\":{")
+        for (i, key) in h.source.keys.sorted().enumerated() {
+            if i > 0 { j.raw(",") }
+            j.string(key)
+            j.raw(":")
+            j.string(h.source[key]!)
+        }
+        j.raw("},\"skeleton\":{\"joints\":[")
+        for (i, name) in h.joints.enumerated() {
+            if i > 0 { j.raw(",") }
+            j.string(name)
+        }
+        j.raw("],\"parents\":[" + h.parents.map(String.init).joined(separator: ",") + "],\"neutral_local\":")
+        j.matrices(h.neutralLocal)
+        j.raw("}}\n")
+        return j.text
+    }
+
+    /// One frame as its JSON line (with its newline); `t` seconds since the take began.
+    public static func frameLine(_ f: TakeFrame, t: Double) -> String {
+        var j = JSONText(capacity: 300 + 140 * f.model.count)
+        j.raw("{\"t\":")
+        j.number(t)
+        j.raw(",\"anchor\":")
+        j.numbers(f.anchor.values)
+        j.raw(",\"model\":")
+        j.matrices(f.model)
+        j.raw(f.tracked ? ",\"tracked\":true,\"scale\":" : ",\"tracked\":false,\"scale\":")
+        j.number(f.scale)
+        j.raw(",\"joint_tracked\":")
+        j.bools(f.jointTracked)
+        if let c = f.camera, c != .zero {
+            j.raw(",\"camera\":")
+            j.numbers(c.values)
+        }
+        if let k = f.intrinsics, k.count == 9, k.contains(where: { $0 != 0 }) {
+            j.raw(",\"intrinsics\":")
+            j.numbers(k)
+        }
+        if let s = f.state {
+            j.raw(",\"state\":")
+            j.string(s.rawValue)
+        }
+        if !f.reason.isEmpty {
+            j.raw(",\"reason\":")
+            j.string(f.reason)
+        }
+        j.raw("}\n")
+        return j.text
+    }
+
+    /// Adds a frame; returns false if it was skipped (time not increasing).
+    @discardableResult
+    public func append(_ frame: TakeFrame) throws -> Bool {
+        guard frame.model.count == header.jointCount, frame.jointTracked.count == header.jointCount else {
+            throw TakeError.wrongJointCount(expected: header.jointCount, got: frame.model.count)
+        }
+        guard frame.timestamp.isFinite, frame.timestamp > lastTimestamp else {
+            skipped += 1
+            return false
+        }
+        lastTimestamp = frame.timestamp
+        let start = startTimestamp ?? frame.timestamp
+        startTimestamp = start
+        pending.append(contentsOf: Array(TakeWriter.frameLine(frame, t: frame.timestamp - start).utf8))
+        framesWritten += 1
+        try flushIfDue()
+        return true
+    }
+
+    /// Writes what is gathered if `flushInterval` has passed since the last write.
+    public func flushIfDue() throws {
+        if !pending.isEmpty && clock() - lastFlush >= flushInterval { try flush() }
+    }
+
+    /// Hands everything gathered to the operating system now.
+    public func flush() throws {
+        guard fd >= 0 else { throw TakeError.io("\(path) is closed") }
+        var offset = 0
+        while offset < pending.count {
+            let n = pending.withUnsafeBytes { buf in write(fd, buf.baseAddress! + offset, buf.count - offset) }
+            if n < 0 {
+                if errno == EINTR { continue }
+                throw TakeError.io("cannot write \(path): \(String(cString: strerror(errno)))")
+            }
+            offset += n
+        }
+        bytesWritten += pending.count
+        pending.removeAll(keepingCapacity: true)
+        lastFlush = clock()
+    }
+
+    /// `flush()` and fsync: on disk, whatever happens to the device next.
+    public func sync() throws {
+        try flush()
+        guard fsync(fd) == 0 else { throw TakeError.io("cannot sync \(path): \(String(cString: strerror(errno)))") }
+    }
+
+    /// Syncs and closes; the file is a complete take.
+    public func close() throws {
+        guard fd >= 0 else { return }
+        defer {
+            _ = closeDescriptor(fd)
+            fd = -1
+        }
+        try sync()
+    }
+
+    /// A monotonic clock in seconds (`CLOCK_MONOTONIC`), the default `clock`.
+    public static func monotonicSeconds() -> Double {
+        var ts = timespec()
+        clock_gettime(CLOCK_MONOTONIC, &ts)
+        return Double(ts.tv_sec) + Double(ts.tv_nsec) * 1e-9
+    }
+
+    /// A take's file name for a recording starting at `date`: `20261214-093015-name.take.jsonl`.
+    public static func fileName(date: Date, name: String = "take") -> String {
+        let f = DateFormatter()
+        f.locale = Locale(identifier: "en_US_POSIX")
+        f.dateFormat = "yyyyMMdd-HHmmss"
+        let safe = String(name.map { $0.isLetter || $0.isNumber || $0 == "-" || $0 == "_" ? $0 : "-" }.prefix(40))
+        return "\(f.string(from: date))-\(safe.isEmpty ? "take" : safe).take.jsonl"
+    }
+}
+
+// `close` inside the class means the method; the system call by another name.
+private func closeDescriptor(_ fd: Int32) -> Int32 {
+    #if canImport(Glibc)
+    return Glibc.close(fd)
+    #else
+    return Darwin.close(fd)
+    #endif
+}

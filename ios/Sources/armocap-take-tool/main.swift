@@ -1,0 +1,141 @@
+// armocap-take-tool: drives ArmocapKit from the command line for the cross-language
+// tests (tests/test_ios.py) - the Swift writer and encoder checked by armocap itself.
+//
+//   armocap-take-tool record IN.take.bin OUT.take.jsonl [--realtime] [--flush-interval S]
+//       rewrites a take through TakeWriter, as the app records it; --realtime paces the
+//       frames at the take's own times and prints "frame K" after each.
+//   armocap-take-tool encode IN.take.bin OUT.messages --code CODE
+//       the live protocol's hello and one frame message per frame, each preceded by
+//       its length (u32 little-endian), for a test to replay to armocap serve.
+//   armocap-take-tool pairing URI
+//       prints the addresses and code a scanned pairing URI holds, one per line.
+
+import ArmocapKit
+import Foundation
+
+func fail(_ message: String) -> Never {
+    FileHandle.standardError.write(Data("armocap-take-tool: \(message)\n".utf8))
+    exit(2)
+}
+
+/// Reads armocap's binary take (docs/take-format.md, version 2, model space).
+func readTakeBin(_ path: String) -> (TakeHeader, [TakeFrame]) {
+    guard let data = FileManager.default.contents(atPath: path) else { fail("cannot read \(path)") }
+    let b = [UInt8](data)
+    var at = 0
+    func u8() -> UInt8 { defer { at += 1 }; return b[at] }
+    func u16() -> UInt16 { defer { at += 2 }; return UInt16(b[at]) | UInt16(b[at + 1]) << 8 }
+    func u32() -> UInt32 {
+        defer { at += 4 }
+        return UInt32(b[at]) | UInt32(b[at + 1]) << 8 | UInt32(b[at + 2]) << 16 | UInt32(b[at + 3]) << 24
+    }
+    func f32() -> Float { Float(bitPattern: u32()) }
+    func floats(_ n: Int) -> [Float] { (0..<n).map { _ in f32() } }
+    guard b.count >= 24, String(decoding: b[0..<8], as: UTF8.self) == "ARMOTAKE" else { fail("\(path): not a .take.bin") }
+    at = 8
+    _ = u32()
+    let flags = u32()
+    guard flags & 1 == 0 else { fail("\(path): local transforms; write the take in model space") }
+    let fps = Double(f32())
+    let n = Int(u32())
+    var names: [String] = [], parents: [Int] = []
+    for _ in 0..<n {
+        let len = Int(u16())
+        names.append(String(decoding: b[at..<(at + len)], as: UTF8.self))
+        at += len
+        parents.append(Int(Int16(bitPattern: u16())))
+    }
+    let sourceLen = Int(u32())
+    let sourceObject = (try? JSONSerialization.jsonObject(with: Data(b[at..<(at + sourceLen)]))) as? [String: Any] ?? [:]
+    at += sourceLen
+    var source: [String: String] = [:]
+    for (k, v) in sourceObject { source[k] = "\(v)" }
+    let neutral = (0..<n).map { _ in Matrix4(floats(16)) }
+    let header = TakeHeader(joints: names, parents: parents, neutralLocal: neutral, fps: fps, source: source)
+    let hasBits = flags & 2 != 0, hasCamera = flags & 4 != 0
+    let words = (n + 31) / 32
+    let record = 4 * (3 + 16 + 16 * n) + (hasBits ? 4 * words : 0) + (hasCamera ? 4 * 25 + 4 : 0)
+    let states: [TrackingState?] = [nil, .normal, .limited, .notAvailable]
+    let reasons = ["", "initializing", "excessiveMotion", "insufficientFeatures", "relocalizing"]
+    var frames: [TakeFrame] = []
+    while at + record <= b.count {
+        let t = Double(f32()), scale = f32(), frameFlags = u32()
+        let anchor = Matrix4(floats(16))
+        let model = (0..<n).map { _ in Matrix4(floats(16)) }
+        var tracked = [Bool](repeating: true, count: n)
+        if hasBits {
+            let w = (0..<words).map { _ in u32() }
+            tracked = (0..<n).map { w[$0 / 32] >> UInt32($0 % 32) & 1 == 1 }
+        }
+        var camera: Matrix4? = nil, intrinsics: [Float]? = nil, state: TrackingState? = nil, reason = ""
+        if hasCamera {
+            let c = Matrix4(floats(16)), k = floats(9)
+            camera = c == .zero ? nil : c
+            intrinsics = k.allSatisfy { $0 == 0 } ? nil : k
+            let s = Int(u8()), r = Int(u8())
+            at += 2
+            state = s < states.count ? states[s] : nil
+            reason = r < reasons.count ? reasons[r] : ""
+        }
+        frames.append(TakeFrame(timestamp: t, anchor: anchor, model: model, tracked: frameFlags & 1 == 1,
+                                jointTracked: tracked, scale: scale, camera: camera, intrinsics: intrinsics,
+                                state: state, reason: reason))
+    }
+    return (header, frames)
+}
+
+func option(_ name: String, in args: [String]) -> String? {
+    guard let i = args.firstIndex(of: name), i + 1 < args.count else { return nil }
+    return args[i + 1]
+}
+
+setvbuf(stdout, nil, _IOLBF, 0)
+let args = Array(CommandLine.arguments.dropFirst())
+switch args.first {
+case "record" where args.count >= 3:
+    let (header, frames) = readTakeBin(args[1])
+    let realtime = args.contains("--realtime")
+    let interval = option("--flush-interval", in: args).flatMap(Double.init) ?? 0.05
+    do {
+        let writer = try TakeWriter(path: args[2], header: header, flushInterval: interval)
+        let start = TakeWriter.monotonicSeconds()
+        for (k, f) in frames.enumerated() {
+            if realtime {
+                let wait = start + (f.timestamp - frames[0].timestamp) - TakeWriter.monotonicSeconds()
+                if wait > 0 { usleep(UInt32(wait * 1e6)) }
+            }
+            try writer.append(f)
+            if realtime { print("frame \(k)") }
+        }
+        try writer.close()
+        print("wrote \(writer.framesWritten) frames, skipped \(writer.skipped)")
+    } catch {
+        fail("\(error)")
+    }
+case "encode" where args.count >= 3:
+    let (header, frames) = readTakeBin(args[1])
+    let code = option("--code", in: args) ?? "000000"
+    var out = [UInt8]()
+    func add(_ m: [UInt8]) {
+        let n = UInt32(m.count)
+        out += [UInt8(n & 0xff), UInt8((n >> 8) & 0xff), UInt8((n >> 16) & 0xff), UInt8(n >> 24)] + m
+    }
+    add(LiveProtocol.hello(header, code: code, client: "armocap-take-tool"))
+    var encoder = FrameEncoder(joints: header.jointCount)
+    do {
+        for (k, f) in frames.enumerated() { add(try encoder.encode(f, seq: k)) }
+    } catch {
+        fail("\(error)")
+    }
+    guard FileManager.default.createFile(atPath: args[2], contents: Data(out)) else { fail("cannot write \(args[2])") }
+case "pairing" where args.count == 2:
+    do {
+        let p = try Pairing.scanned(args[1])
+        for a in p.addresses { print("address \(a.host) \(a.port)") }
+        print("code \(p.code)")
+    } catch {
+        fail("\(error)")
+    }
+default:
+    fail("usage: record IN OUT [--realtime] [--flush-interval S] | encode IN OUT --code C | pairing URI")
+}
