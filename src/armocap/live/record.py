@@ -40,7 +40,7 @@ class TakeRecorder:
         self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         self.space = header.space
         self.frames = 0
-        source = dict(header.source, recorder="armocap serve", live_protocol=header.protocol or header.source.get("live_protocol", ""))
+        source = dict(header.source, recorder="armocap serve", live_protocol=header.source.get("live_protocol") or header.protocol)
         header_take = take_of_header(header)
         header_take.source = source
         self._write(take_header(header_take))

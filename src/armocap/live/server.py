@@ -37,6 +37,7 @@ from ..errors import ArmocapError
 from ..skeleton import forward_kinematics
 from . import tyrax, v1
 from .messages import LiveHeader
+from .pairing import pairing_uri, qr_svg, qr_terminal
 from .pipeline import LivePipeline
 from .record import TakeRecorder
 from .vmc import VmcSender
@@ -138,7 +139,18 @@ class LiveServer:
             return _response(b"", "image/x-icon")
         if path == "/status.json":
             return _response(json.dumps(self.status(False)).encode(), "application/json")
+        if path == "/pairing.svg":
+            # the code only to a page opened on this computer: anyone on the network
+            # can open the monitor, and the code is what keeps strangers' phones out
+            local = (connection.remote_address or ("",))[0] in ("127.0.0.1", "::1", "::ffff:127.0.0.1")
+            uri = pairing_uri(self.hosts(), self.port, self.o.code if local else None)
+            return _response(qr_svg(uri).encode(), "image/svg+xml")
         return connection.respond(HTTPStatus.NOT_FOUND, "not found\n")
+
+    def hosts(self) -> list[str]:
+        """The addresses a phone can reach this server at (every LAN address when
+        bound to all interfaces)."""
+        return lan_addresses() if self.o.bind in ("0.0.0.0", "") else [self.o.bind]
 
     # -- the phones -------------------------------------------------------------------
 
@@ -420,8 +432,9 @@ def lan_addresses() -> list[str]:
 
 
 def banner(server: LiveServer) -> list[str]:
+    """What serve prints on start, with the pairing QR code for the recorder app."""
     o = server.o
-    hosts = lan_addresses() if o.bind in ("0.0.0.0", "") else [o.bind]
+    hosts = server.hosts()
     lines = ["armocap serve: waiting for the phone"]
     lines += [f"  type into the phone:  {h}:{server.port}" for h in hosts] or [
         f"  type into the phone:  <this computer's address>:{server.port} (no network interface found)"]
@@ -429,6 +442,9 @@ def banner(server: LiveServer) -> list[str]:
     lines.append("  VMC to:               " + (", ".join(f"{h}:{p}" for h, p in o.vmc) or "nothing (no --vmc)"))
     lines.append(f"  recording to:         {o.record or 'off (--record DIR to record)'}")
     lines.append(f"  monitor page:         http://{'127.0.0.1' if o.bind in ('0.0.0.0', '') else o.bind}:{server.port}/")
+    if hosts:
+        lines.append("  or scan with the armocap recorder app:")
+        lines += ["    " + row for row in qr_terminal(pairing_uri(hosts, server.port, o.code))]
     lines.append("  Ctrl-C stops")
     return lines
 
