@@ -47,6 +47,31 @@ struct JSONText {
 
     mutating func string(_ s: String) { text += JSONText.quoted(s) }
 
+    /// `["a","b"]`
+    mutating func strings(_ ss: [String]) {
+        text += "[" + ss.map(JSONText.quoted).joined(separator: ",") + "]"
+    }
+
+    /// `{"k":"v",...}`, keys sorted (the same text for the same facts).
+    mutating func stringObject(_ d: [String: String]) {
+        text += "{" + d.keys.sorted().map { JSONText.quoted($0) + ":" + JSONText.quoted(d[$0]!) }.joined(separator: ",") + "}"
+    }
+
+    /// A frame's facts that the take line and the live frame both carry:
+    /// `,"tracked":..,"scale":..` and, when known, `,"state":..,"reason":..`.
+    mutating func frameFacts(_ f: TakeFrame) {
+        text += f.tracked ? ",\"tracked\":true,\"scale\":" : ",\"tracked\":false,\"scale\":"
+        number(f.scale)
+        if let s = f.state {
+            text += ",\"state\":"
+            string(s.rawValue)
+        }
+        if !f.reason.isEmpty {
+            text += ",\"reason\":"
+            string(f.reason)
+        }
+    }
+
     /// `s` as a JSON string literal.
     static func quoted(_ s: String) -> String {
         var out = "\""

@@ -23,19 +23,11 @@ public enum LiveProtocol {
         j.string(client)
         j.raw(",\"fps\":")
         j.number(h.fps)
-        j.raw(",\"joints\":[")
-        for (i, name) in h.joints.enumerated() {
-            if i > 0 { j.raw(",") }
-            j.string(name)
-        }
-        j.raw("],\"parents\":[" + h.parents.map(String.init).joined(separator: ",") + "],\"device\":{")
-        for (i, key) in h.source.keys.sorted().enumerated() {
-            if i > 0 { j.raw(",") }
-            j.string(key)
-            j.raw(":")
-            j.string(h.source[key]!)
-        }
-        j.raw("}}")
+        j.raw(",\"joints\":")
+        j.strings(h.joints)
+        j.raw(",\"parents\":[" + h.parents.map(String.init).joined(separator: ",") + "],\"device\":")
+        j.stringObject(h.source)
+        j.raw("}")
         var trailer = [UInt8]()
         trailer.reserveCapacity(64 * h.jointCount)
         for m in h.neutralLocal { Wire.appendFloats(&trailer, m.values) }
@@ -143,16 +135,7 @@ public struct FrameEncoder {
         var j = JSONText(capacity: 140)
         j.raw("{\"t\":\"frame\",\"seq\":\(seq),\"ts\":")
         j.number(f.timestamp)
-        j.raw(f.tracked ? ",\"tracked\":true,\"scale\":" : ",\"tracked\":false,\"scale\":")
-        j.number(f.scale)
-        if let s = f.state {
-            j.raw(",\"state\":")
-            j.string(s.rawValue)
-        }
-        if !f.reason.isEmpty {
-            j.raw(",\"reason\":")
-            j.string(f.reason)
-        }
+        j.frameFacts(f)
         j.raw("}")
         return Wire.pack(json: j.text, trailer: trailer)
     }

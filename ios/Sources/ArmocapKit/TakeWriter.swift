@@ -61,19 +61,11 @@ public final class TakeWriter {
         var j = JSONText(capacity: 200 + 400 * h.jointCount)
         j.raw("{\"format\":\"armocap.take\",\"version\":2,\"fps\":")
         j.number(h.fps)
-        j.raw(",\"source\":{")
-        for (i, key) in h.source.keys.sorted().enumerated() {
-            if i > 0 { j.raw(",") }
-            j.string(key)
-            j.raw(":")
-            j.string(h.source[key]!)
-        }
-        j.raw("},\"skeleton\":{\"joints\":[")
-        for (i, name) in h.joints.enumerated() {
-            if i > 0 { j.raw(",") }
-            j.string(name)
-        }
-        j.raw("],\"parents\":[" + h.parents.map(String.init).joined(separator: ",") + "],\"neutral_local\":")
+        j.raw(",\"source\":")
+        j.stringObject(h.source)
+        j.raw(",\"skeleton\":{\"joints\":")
+        j.strings(h.joints)
+        j.raw(",\"parents\":[" + h.parents.map(String.init).joined(separator: ",") + "],\"neutral_local\":")
         j.matrices(h.neutralLocal)
         j.raw("}}\n")
         return j.text
@@ -88,8 +80,7 @@ public final class TakeWriter {
         j.numbers(f.anchor.values)
         j.raw(",\"model\":")
         j.matrices(f.model)
-        j.raw(f.tracked ? ",\"tracked\":true,\"scale\":" : ",\"tracked\":false,\"scale\":")
-        j.number(f.scale)
+        j.frameFacts(f)
         j.raw(",\"joint_tracked\":")
         j.bools(f.jointTracked)
         if let c = f.camera, c != .zero {
@@ -99,14 +90,6 @@ public final class TakeWriter {
         if let k = f.intrinsics, k.count == 9, k.contains(where: { $0 != 0 }) {
             j.raw(",\"intrinsics\":")
             j.numbers(k)
-        }
-        if let s = f.state {
-            j.raw(",\"state\":")
-            j.string(s.rawValue)
-        }
-        if !f.reason.isEmpty {
-            j.raw(",\"reason\":")
-            j.string(f.reason)
         }
         j.raw("}\n")
         return j.text

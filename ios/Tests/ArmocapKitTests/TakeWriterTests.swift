@@ -116,3 +116,22 @@ final class TakeWriterTests: XCTestCase {
         XCTAssertEqual(name, "a\"b\\c\n\u{1}é")
     }
 }
+
+final class TakeFileSummaryTests: XCTestCase {
+    func testSummaryOfAWholeAndACutOffTake() throws {
+        let path = temporaryPath("s.take.jsonl")
+        let w = try TakeWriter(path: path, header: makeHeader())
+        for k in 0..<121 { try w.append(makeFrame(k)) }
+        try w.close()
+        var s = try TakeFileSummary(path: path)
+        XCTAssertEqual(s.frames, 121)
+        XCTAssertEqual(s.duration, 2, accuracy: 1e-9)
+        XCTAssertEqual(s.bytes, w.bytesWritten)
+        // cut in the middle of the last line, as a dead battery leaves it
+        let data = try Data(contentsOf: URL(fileURLWithPath: path))
+        try data.prefix(data.count - 40).write(to: URL(fileURLWithPath: path))
+        s = try TakeFileSummary(path: path)
+        XCTAssertEqual(s.frames, 120)
+        XCTAssertEqual(s.duration, 119.0 / 60, accuracy: 1e-9)
+    }
+}

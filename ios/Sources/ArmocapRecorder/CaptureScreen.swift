@@ -1,0 +1,127 @@
+#if canImport(SwiftUI) && canImport(ARKit) && canImport(RealityKit)
+import ARKit
+import ArmocapKit
+import RealityKit
+import SwiftUI
+
+/// RealityKit's camera view: the model's ARView, whose session BodyCapture runs.
+struct CameraView: UIViewRepresentable {
+    let view: ARView
+
+    func makeUIView(context: Context) -> ARView { view }
+
+    func updateUIView(_ view: ARView, context: Context) {}
+}
+
+struct CaptureScreen: View {
+    @EnvironmentObject var model: RecorderModel
+    @State private var showTakes = false
+    @State private var showStream = false
+
+    var body: some View {
+        GeometryReader { geo in
+            ZStack {
+                CameraView(view: model.arView).ignoresSafeArea()
+                JointOverlay(points: model.joints, tracked: model.jointTracked, recording: model.recording)
+                    .ignoresSafeArea()
+                    .allowsHitTesting(false)
+                VStack(spacing: 8) {
+                    StatusBar()
+                    if !model.tracked {
+                        Text("Tracking lost: step fully into view")
+                            .font(.headline).padding(8).background(.red.opacity(0.8)).clipShape(Capsule())
+                    }
+                    if let e = model.error {
+                        Text(e).font(.footnote).padding(8).background(.black.opacity(0.7)).clipShape(RoundedRectangle(cornerRadius: 8))
+                            .onTapGesture { model.error = nil }
+                    }
+                    Spacer()
+                    HStack(alignment: .center, spacing: 40) {
+                        Button { showTakes = true } label: { Image(systemName: "list.bullet").font(.title) }
+                        RecordButton(recording: model.recording) { model.toggleRecording() }
+                        Button { showStream = true } label: { Image(systemName: "dot.radiowaves.left.and.right").font(.title) }
+                    }
+                    .foregroundStyle(.white)
+                    .padding(.bottom, 24)
+                }
+                .padding()
+            }
+            .onAppear { model.capture.viewportSize = geo.size }
+            .onChange(of: geo.size) { _, size in model.capture.viewportSize = size }
+        }
+        .sheet(isPresented: $showTakes) { TakesList().environmentObject(model) }
+        .sheet(isPresented: $showStream) { StreamPanel().environmentObject(model) }
+    }
+}
+
+struct StatusBar: View {
+    @EnvironmentObject var model: RecorderModel
+
+    var body: some View {
+        HStack(spacing: 12) {
+            Label(String(format: "%.0f fps", model.fps), systemImage: "speedometer")
+            Label(model.trackingText, systemImage: model.tracked ? "figure.walk" : "figure.stand")
+            Label(thermalText, systemImage: "thermometer.medium").foregroundStyle(thermalColor)
+            Label(model.freeSpace, systemImage: "internaldrive")
+        }
+        .font(.caption.monospacedDigit())
+        .padding(8)
+        .background(.black.opacity(0.6))
+        .clipShape(Capsule())
+        .foregroundStyle(.white)
+        if model.streamText != "not streaming" {
+            Text("\(model.streamText) · sent \(model.streamSent) · dropped \(model.streamDropped)")
+                .font(.caption2.monospacedDigit()).foregroundStyle(.white)
+                .padding(6).background(.black.opacity(0.5)).clipShape(Capsule())
+        }
+    }
+
+    var thermalText: String {
+        switch model.thermal {
+        case .nominal: return "cool"
+        case .fair: return "warm"
+        case .serious: return "hot"
+        case .critical: return "too hot"
+        @unknown default: return "?"
+        }
+    }
+
+    var thermalColor: Color { model.thermal == .serious || model.thermal == .critical ? .orange : .white }
+}
+
+/// The tracked joints over the body: green when tracked, grey when not, red while recording.
+struct JointOverlay: View {
+    let points: [CGPoint?]
+    let tracked: [Bool]
+    let recording: Bool
+
+    var body: some View {
+        Canvas { context, _ in
+            for (i, p) in points.enumerated() {
+                guard let p else { continue }
+                let isTracked = i < tracked.count && tracked[i]
+                let color: Color = recording ? .red : (isTracked ? .green : .gray)
+                let r: CGFloat = isTracked ? 4 : 3
+                context.fill(Path(ellipseIn: CGRect(x: p.x - r, y: p.y - r, width: 2 * r, height: 2 * r)), with: .color(color))
+            }
+        }
+    }
+}
+
+struct RecordButton: View {
+    let recording: Bool
+    let action: () -> Void
+
+    var body: some View {
+        Button(action: action) {
+            ZStack {
+                Circle().stroke(.white, lineWidth: 5).frame(width: 84, height: 84)
+                RoundedRectangle(cornerRadius: recording ? 8 : 36)
+                    .fill(.red)
+                    .frame(width: recording ? 36 : 70, height: recording ? 36 : 70)
+            }
+        }
+        .accessibilityLabel(recording ? "Stop recording" : "Start recording")
+    }
+}
+#endif

@@ -1,0 +1,21 @@
+// simd <-> ArmocapKit's column-major Matrix4 (the same memory order).
+#if canImport(simd)
+import ArmocapKit
+import simd
+
+extension Matrix4 {
+    init(_ m: simd_float4x4) {
+        self.init([m.columns.0.x, m.columns.0.y, m.columns.0.z, m.columns.0.w,
+                   m.columns.1.x, m.columns.1.y, m.columns.1.z, m.columns.1.w,
+                   m.columns.2.x, m.columns.2.y, m.columns.2.z, m.columns.2.w,
+                   m.columns.3.x, m.columns.3.y, m.columns.3.z, m.columns.3.w])
+    }
+}
+
+/// A 3x3 matrix as 9 numbers, column-major (the take format's intrinsics).
+func columnMajor(_ m: simd_float3x3) -> [Float] {
+    [m.columns.0.x, m.columns.0.y, m.columns.0.z,
+     m.columns.1.x, m.columns.1.y, m.columns.1.z,
+     m.columns.2.x, m.columns.2.y, m.columns.2.z]
+}
+#endif
