@@ -5,6 +5,7 @@ rebuilt by FK on the rig), pairing and safety, reconnects, kill -9, the monitor 
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import socket
 import subprocess
@@ -20,6 +21,7 @@ from websockets.sync.client import connect
 
 from armocap import ConvertOptions, load, sample_take
 from armocap.clean.pipeline import CleanOptions, clean_take
+from armocap.live.pairing import pairing_uri, qr_svg
 from armocap.rigs import load_rig, retarget
 from armocap.transforms import quat_apply, quat_multiply
 from live_client import CODE, VmcReceiver, read, running_server, tyrax_messages, v1_messages
@@ -286,7 +288,7 @@ def test_calibrate_makes_the_current_pose_the_rest_pose(take):
     assert 2 * np.degrees(np.arccos(np.clip(np.abs(before.raw_q[1:, 3]), 0, 1))).max() > 10
 
 
-def test_monitor_page_draws_and_updates(take):
+def test_monitor_page_draws_and_updates(take, tmp_path):
     from browser import chromium_page
 
     long_take = regular_take(seconds=8.0)
@@ -302,8 +304,34 @@ def test_monitor_page_draws_and_updates(take):
                                    timeout=10000)
             assert "streaming" in page.inner_text("#state")
             assert float(page.inner_text("#fps").split()[0]) > 30
+            # the pairing QR code as the browser shows it, read by an independent decoder
+            assert page.evaluate("() => document.getElementById('pairing').naturalWidth") > 0
+            shot = tmp_path / "pairing.png"
+            page.locator("#pairing").screenshot(path=str(shot))
         thread.join()
+        want = pairing_uri(server.hosts(), server.port, CODE)
     assert errors == []
+    if shutil.which("zbarimg"):
+        out = subprocess.run(["zbarimg", "--raw", "-q", str(shot)], capture_output=True, text=True)
+        assert out.stdout.strip() == want
+        assert out.stdout.strip().endswith("code=" + CODE)
+
+
+def test_pairing_qr_leaves_the_code_out_for_other_computers(take):
+    """Anyone on the network can open the monitor page: only a page opened on the
+    computer itself gets the code in its QR code."""
+    from types import SimpleNamespace
+
+    with running_server(vmc=[]) as server:
+        def svg(remote):
+            request = SimpleNamespace(path="/pairing.svg", headers={})
+            return server.process_request(SimpleNamespace(remote_address=remote), request).body.decode()
+
+        hosts = server.hosts()
+        assert svg(("127.0.0.1", 50000)) == qr_svg(pairing_uri(hosts, server.port, CODE))
+        assert svg(("::1", 50000, 0, 0)) == qr_svg(pairing_uri(hosts, server.port, CODE))
+        assert svg(("192.168.1.7", 50000)) == qr_svg(pairing_uri(hosts, server.port, None))
+        assert pairing_uri(hosts, server.port, None) != pairing_uri(hosts, server.port, CODE)
 
 
 def test_ctrl_c_closes_the_recording_and_prints_a_summary(take, tmp_path):

@@ -40,8 +40,11 @@ def qr_terminal(uri: str) -> list[str]:
 
 
 def qr_svg(uri: str) -> str:
-    """The QR code as an SVG document (black on white), for the monitor page."""
-    return _qr(uri).svg_inline(scale=5, border=4, dark="#000", light="#fff")
+    """The QR code as a standalone SVG document (black on white, with its XML
+    namespace: a browser's <img> shows nothing without it), for the monitor page."""
+    out = io.BytesIO()
+    _qr(uri).save(out, kind="svg", scale=5, border=4, dark="#000", light="#fff")
+    return out.getvalue().decode()
 
 
 def qr_png(uri: str, path) -> None:
