@@ -8,8 +8,14 @@ peers that are installed (pip install 'armocap[bench]'). Prints throughput and
 ratios; times are the best of a few runs.
 
 "BVH read" is parsing into a Motion, as the peers' loaders do (they keep Euler
-angles); armocap makes the quaternions on first use, which the second read line
-includes. The machine is shared: expect 10-20 % noise between runs.
+angles); "read + rotations" also makes the quaternions every conversion needs.
+
+Targets (issue 12) are ratios to upc-pymotion measured in this run, because the
+machine's speed varies from day to day (pymotion read 27 MB/s and wrote 28 MB/s when
+the targets were set; 300 MB/s read with rotations was >= 11x, 400 MB/s read 15x,
+150 MB/s write 5.3x, and 40,000 frames/s take -> BVH 3.5x pymotion writing the same
+file). Without pymotion the absolute figures are printed against the absolute targets.
+The machine is shared: expect 10-20 % noise between runs.
 """
 
 from __future__ import annotations
@@ -22,8 +28,13 @@ import time
 import armocap
 from armocap import ConvertOptions, read_bvh, sample_take, take_to_motion, write_bvh
 
-TARGET_MB_S = 100.0
-TARGET_FPS = 20000.0
+# (what, absolute target, target as a multiple of upc-pymotion's figure in this run)
+TARGETS = {
+    "read_q": (300.0, 11.0),   # MB/s, BVH read into a Motion with rotations made
+    "read": (400.0, 15.0),     # MB/s, Euler channels kept
+    "write": (150.0, 5.3),     # MB/s
+    "take_bvh": (40000.0, 3.5),  # frames/s, take -> BVH file; ratio to pymotion writing the file
+}
 
 
 def best_of(fn, repeat):
@@ -57,43 +68,55 @@ def main() -> None:
     t_read_q = best_of(lambda: read_bvh(path).rotations, args.repeat)
     fps_conv = take.n_frames / t_conv
     fps_end = take.n_frames / (t_conv + t_write)
+    ours = {"read_q": size_mb / t_read_q, "read": size_mb / t_read, "write": size_mb / t_write, "take_bvh": fps_end}
     print(f"\nfile: {size_mb:.1f} MB, {motion.n_frames} frames x {motion.skeleton.n_joints} joints\n")
-    print(f"{'what':<34}{'armocap':>12}{'target':>10}")
-    print(f"{'take -> Motion (frames/s)':<34}{fps_conv:>12,.0f}{TARGET_FPS:>10,.0f}  {'ok' if fps_conv >= TARGET_FPS else 'MISSED'}")
-    print(f"{'take -> BVH file (frames/s)':<34}{fps_end:>12,.0f}{TARGET_FPS:>10,.0f}  {'ok' if fps_end >= TARGET_FPS else 'MISSED'}")
-    print(f"{'BVH write (MB/s)':<34}{size_mb / t_write:>12.1f}{TARGET_MB_S:>10.0f}  {'ok' if size_mb / t_write >= TARGET_MB_S else 'MISSED'}")
-    print(f"{'BVH read (MB/s)':<34}{size_mb / t_read:>12.1f}{TARGET_MB_S:>10.0f}  {'ok' if size_mb / t_read >= TARGET_MB_S else 'MISSED'}")
-    print(f"{'BVH read + quaternions (MB/s)':<34}{size_mb / t_read_q:>12.1f}{'':>10}  (scipy's from_euler: ~1 us a rotation here)")
+    print(f"take -> Motion: {fps_conv:,.0f} frames/s")
 
-    if args.skip_peers:
-        return
-    print(f"\n{'peer':<34}{'read MB/s':>12}{'write MB/s':>12}{'armocap read x':>16}{'write x':>10}")
-    ours_r, ours_w = size_mb / t_read, size_mb / t_write
-    try:
-        from pymotion.io.bvh import BVH
+    peers = {}
+    if not args.skip_peers:
+        try:
+            from pymotion.io.bvh import BVH
 
-        def pm_load():
-            b = BVH()
-            b.load(path)
-            return b
+            def pm_load():
+                b = BVH()
+                b.load(path)
+                return b
 
-        loaded = pm_load()
-        out = os.path.join(tmp, "pymotion.bvh")
-        r = size_mb / best_of(pm_load, args.repeat)
-        w = size_mb / best_of(lambda: loaded.save(out), args.repeat)
-        print(f"{'upc-pymotion':<34}{r:>12.1f}{w:>12.1f}{ours_r / r:>16.1f}{ours_w / w:>10.1f}")
-    except ImportError:
-        print("upc-pymotion: not installed (pip install upc-pymotion)")
-    try:
-        import bvhio
+            loaded = pm_load()
+            out = os.path.join(tmp, "pymotion.bvh")
+            t_pm_w = best_of(lambda: loaded.save(out), args.repeat)
+            peers["upc-pymotion"] = (size_mb / best_of(pm_load, args.repeat), size_mb / t_pm_w,
+                                     motion.n_frames / t_pm_w)
+        except ImportError:
+            print("upc-pymotion: not installed (pip install upc-pymotion)")
+        try:
+            import bvhio
 
-        container = bvhio.readAsBvh(path)
-        out = os.path.join(tmp, "bvhio.bvh")
-        r = size_mb / best_of(lambda: bvhio.readAsBvh(path), 1)
-        w = size_mb / best_of(lambda: bvhio.writeBvh(out, container), 1)
-        print(f"{'bvhio':<34}{r:>12.1f}{w:>12.1f}{ours_r / r:>16.1f}{ours_w / w:>10.1f}")
-    except ImportError:
-        print("bvhio: not installed (pip install bvhio)")
+            container = bvhio.readAsBvh(path)
+            out = os.path.join(tmp, "bvhio.bvh")
+            t_io_w = best_of(lambda: bvhio.writeBvh(out, container), 1)
+            peers["bvhio"] = (size_mb / best_of(lambda: bvhio.readAsBvh(path), 1), size_mb / t_io_w,
+                              motion.n_frames / t_io_w)
+        except ImportError:
+            print("bvhio: not installed (pip install bvhio)")
+
+    pm = peers.get("upc-pymotion")
+    base = {"read_q": pm[0], "read": pm[0], "write": pm[1], "take_bvh": pm[2]} if pm else None
+    labels = {"read_q": "BVH read + rotations (MB/s)", "read": "BVH read, Euler kept (MB/s)",
+              "write": "BVH write (MB/s)", "take_bvh": "take -> BVH file (frames/s)"}
+    print(f"\n{'what':<32}{'armocap':>10}{'x pymotion':>12}{'target':>10}")
+    for key, label in labels.items():
+        absolute, ratio = TARGETS[key]
+        if base:
+            x = ours[key] / base[key]
+            print(f"{label:<32}{ours[key]:>10,.1f}{x:>12.1f}{'>= ' + format(ratio, 'g') + 'x':>10}  "
+                  f"{'ok' if x >= ratio else 'MISSED'}")
+        else:
+            print(f"{label:<32}{ours[key]:>10,.1f}{'-':>12}{absolute:>10,.0f}  {'ok' if ours[key] >= absolute else 'MISSED'}")
+    if peers:
+        print(f"\n{'peer':<20}{'read MB/s':>12}{'write MB/s':>12}{'armocap read x':>16}{'write x':>10}")
+        for name, (r, w, _) in peers.items():
+            print(f"{name:<20}{r:>12.1f}{w:>12.1f}{ours['read'] / r:>16.1f}{ours['write'] / w:>10.1f}")
 
 
 if __name__ == "__main__":

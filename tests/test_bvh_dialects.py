@@ -65,3 +65,19 @@ def test_a_sample_of_dialects_agrees_with_blender(tmp_path, drawn):
     assert sorted(b_names) == sorted(names)
     scale = max(1.0, float(np.abs(pos).max()))
     assert np.abs(pos - motion.positions()[:, idx]).max() < 2e-5 * scale  # Blender's float32 bones
+
+
+@settings(max_examples=120, **_SETTINGS)
+@given(bvh_files())
+def test_fast_parser_reads_every_dialect_as_numpy_does(tmp_path, monkeypatch, drawn):
+    """polars' reader (on any size here) against numpy's parsers: the same numbers to
+    the bit, or it steps aside for them."""
+    import armocap.io.bvh as bvh
+
+    path = _write(tmp_path, drawn[0])
+    monkeypatch.setattr(bvh, "FAST_PARSE_MIN_BYTES", 1 << 62)
+    slow = read_bvh(path, units=1.0)
+    monkeypatch.setattr(bvh, "FAST_PARSE_MIN_BYTES", 0)
+    fast = read_bvh(path, units=1.0)
+    np.testing.assert_array_equal(fast.euler_channels.angles, slow.euler_channels.angles)
+    np.testing.assert_array_equal(fast.translations, slow.translations)

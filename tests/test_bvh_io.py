@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from armocap import convert_file, read_bvh
+from armocap import ArmocapError, convert_file, read_bvh
 from conftest import mocap_files
 
 import reference_bvh
@@ -49,3 +49,38 @@ def test_bandai_layout_survives(tmp_path):
     assert sorted(a.skeleton.end_sites) == sorted(b.skeleton.end_sites)
     for k, e in a.skeleton.end_sites.items():
         assert b.skeleton.end_sites[k] == pytest.approx(e, abs=1e-9)
+
+
+def test_large_regular_motion_block_parses_as_numpy_does(tmp_path, monkeypatch):
+    """A block above the fast parser's threshold: polars' numbers equal numpy's to the
+    bit (six decimals, exponents, denormals, -0), and a bad token far into the file is
+    still reported with its line and frame."""
+    import armocap.io.bvh as bvh
+
+    rng = np.random.default_rng(4)
+    n_frames, n_ch = 6000, 3 + 3 * 20
+    header = "HIERARCHY\nROOT r\n{\n\tOFFSET 0 0 0\n\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+    for k in range(19):
+        header += "\t" * (k + 1) + f"JOINT j{k}\n" + "\t" * (k + 1) + "{\n" + "\t" * (k + 2) + "OFFSET 0 1 0\n" \
+            + "\t" * (k + 2) + "CHANNELS 3 Zrotation Xrotation Yrotation\n"
+    header += "\t" * 20 + "End Site\n" + "\t" * 20 + "{\n" + "\t" * 21 + "OFFSET 0 1 0\n" + "\t" * 20 + "}\n"
+    for k in range(19, -1, -1):
+        header += "\t" * k + "}\n"
+    values = rng.uniform(-180, 180, (n_frames, n_ch))
+    rows = [" ".join(f"{v:.6f}" for v in row) for row in values]
+    rows[10] = " ".join(["1e-310", "-0.000000", "2.5E+02", "7e-3"] + rows[10].split()[4:])
+    text = header + f"MOTION\nFrames: {n_frames}\nFrame Time: 0.0166667\n" + "\n".join(rows) + "\n"
+    assert len(text) > bvh.FAST_PARSE_MIN_BYTES
+    path = tmp_path / "big.bvh"
+    path.write_text(text)
+    fast = read_bvh(path, units=1.0)
+    monkeypatch.setattr(bvh, "FAST_PARSE_MIN_BYTES", 1 << 62)
+    slow = read_bvh(path, units=1.0)
+    np.testing.assert_array_equal(fast.euler_channels.angles, slow.euler_channels.angles)
+    np.testing.assert_array_equal(fast.translations, slow.translations)
+    assert fast.translations[10, 0, 0] == 1e-310
+    monkeypatch.undo()
+    rows[5000] = rows[5000].replace(" ", " 12x4 ", 1)
+    path.write_text(header + f"MOTION\nFrames: {n_frames}\nFrame Time: 0.0166667\n" + "\n".join(rows) + "\n")
+    with pytest.raises(ArmocapError, match=r"big.bvh, line 5109, frame 5000: not a number: '12x4'"):
+        read_bvh(path)

@@ -37,3 +37,38 @@ def test_bvh_channel_order_is_intrinsic():
                 * Rotation.from_euler("y", y, degrees=True))
     q = euler_to_quats(np.array([[z, x, y]]), "ZXY")[0]
     assert (Rotation.from_quat(q).inv() * expected).magnitude() < 1e-12
+
+
+def _scipy_principal(q, order):
+    import warnings
+
+    with warnings.catch_warnings():  # scipy warns at gimbal lock
+        warnings.simplefilter("ignore", UserWarning)
+        return Rotation.from_quat(q).as_euler(order)
+
+
+@pytest.mark.parametrize("order", ROTATION_ORDERS)
+def test_kernels_agree_with_scipy(order):
+    """The numpy kernels against scipy's Rotation: random angles and rotations, both
+    quaternion signs, unnormalised input, exact and near gimbal lock (+-90 degrees and
+    1e-9 degrees off), and whole turns."""
+    from armocap.euler import principal_euler
+
+    rng = np.random.default_rng(5)
+    angles = np.concatenate([rng.uniform(-720, 720, (20000, 3)),
+                             np.c_[rng.uniform(-180, 180, (400, 1)),
+                                   rng.choice([90.0, -90.0, 90 - 1e-9, -90 + 1e-9, 89.99, 0.0], (400, 1)),
+                                   rng.uniform(-180, 180, (400, 1))]])
+    q = euler_to_quats(angles, order)
+    np.testing.assert_allclose(q, Rotation.from_euler(order, angles, degrees=True).as_quat(), rtol=0, atol=1e-15)
+    quats = np.concatenate([q, -q[:500], 3.0 * Rotation.random(5000, random_state=2).as_quat()])
+    got, want = principal_euler(quats, order), _scipy_principal(quats, order)
+    diff = np.abs(got - want)
+    np.testing.assert_allclose(np.minimum(diff, 2 * np.pi - diff), 0, atol=1e-12)  # +-pi are one angle
+    assert (np.abs(got[:, 1]) <= np.pi / 2 + 1e-15).all() and (np.abs(got) <= np.pi + 1e-15).all()
+    # and every triple is the rotation it came from
+    back = Rotation.from_euler(order, got)
+    assert (back.inv() * Rotation.from_quat(quats)).magnitude().max() < 1e-7
+    # the leading shape is kept
+    assert euler_to_quats(angles[:12].reshape(3, 4, 3), order).shape == (3, 4, 4)
+    assert principal_euler(quats[:12].reshape(2, 6, 4), order).shape == (2, 6, 3)

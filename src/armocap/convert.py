@@ -98,9 +98,8 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
     options.check()
     take = remove_basis_scale(take)  # rigid bases: rotations and offsets from scaled ones are wrong
     warnings = list(take.warnings)
-    names, parents = take.names, take.parents
+    names = take.names
     keep = joint_subset(take, options.joints, warnings)
-    kept_parents = parents[keep]
 
     valid_frame = take.tracked.copy()
     if not valid_frame.any():
@@ -118,9 +117,7 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
 
     neutral_model = take.neutral_model()
     q_neutral = quat_from_matrix(neutral_model[keep, :3, :3])  # (K, 4)
-    remap = -np.ones(take.n_joints, np.int64)
-    remap[keep] = np.arange(len(keep))
-    kp_local = remap[kept_parents[1:]]
+    kp_local = _kept_parent_index(take, keep)
 
     # Frame chunks keep the temporaries in cache (whole-take temporaries of a long
     # take cost more in page faults than in arithmetic).
@@ -135,29 +132,28 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
     def convert_chunk(f0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         rows = slice(f0, f0 + _CHUNK)
         anchors = take.anchors[anchor_idx[rows]]
-        q, t_loc, lengths = bvh_rotations(take, keep, kp_local, q_neutral, hold[rows], anchors)
+        q, root_t, lengths = bvh_rotations(take, keep, kp_local, q_neutral, hold[rows], anchors)
         rotations[rows] = q
-        root_pos[rows] = anchors[:, :3, 3] + np.einsum("fij,fj->fi", anchors[:, :3, :3], t_loc[:, 0])
+        root_pos[rows] = anchors[:, :3, 3] + np.einsum("fij,fj->fi", anchors[:, :3, :3], root_t)
         # Q_j is the local rotation conjugated by a constant: it moves exactly when L_j does
         moved = (np.abs(np.sum(q * q_ref, axis=-1)) < cos_tol).any(axis=0)
         return moved, lengths.min(axis=0), lengths.max(axis=0)
 
-    # numpy releases the GIL in its kernels: chunks run on both cores
-    with ThreadPoolExecutor(max_workers=cores()) as pool:
-        parts = list(pool.map(convert_chunk, range(0, n_frames, _CHUNK)))
-    moved = np.logical_or.reduce([p[0] for p in parts])
-
     # Offsets: the captured bones (median over the tracked frames), world-aligned by the
     # parent's neutral rotation. Held frames repeat tracked ones, so extremes over all
     # frames are extremes over the tracked ones.
-    offsets = np.zeros((len(keep), 3))
+    step = max(1, n_frames // 4096)  # ARKit's bones are rigid to micrometres: a sample suffices
+    sample = np.arange(0, n_frames, step)
+    # numpy releases the GIL in its kernels: chunks run on both cores
+    with ThreadPoolExecutor(max_workers=cores()) as pool:
+        parts = list(pool.map(convert_chunk, range(0, n_frames, _CHUNK)))
+        bones = (list(pool.map(lambda k: captured_bones(take, keep, hold[sample[k : k + _CHUNK]]),
+                               range(0, len(sample), _CHUNK))) if n_keep > 1 else [])
+    moved = np.logical_or.reduce([p[0] for p in parts])
+    offsets = np.zeros((n_keep, 3))
     spread = 0.0
-    if len(keep) > 1:
-        step = max(1, n_frames // 4096)  # ARKit's bones are rigid to micrometres: a sample suffices
-        sample = np.arange(0, n_frames, step)
-        _, t_sample, _ = bvh_rotations(take, keep, kp_local, q_neutral, hold[sample], take.anchors[anchor_idx[sample]],
-                                        with_bones=True)
-        offsets[1:] = quat_apply(q_neutral[kp_local], _bone_median(t_sample[:, 1:], valid_kept[sample, 1:]))
+    if n_keep > 1:
+        offsets[1:] = quat_apply(q_neutral[kp_local], _bone_median(np.concatenate(bones), valid_kept[sample, 1:]))
         spread = float(np.max(np.max([p[2] for p in parts], 0) - np.min([p[1] for p in parts], 0)))
 
     untracked = ~moved
@@ -228,8 +224,7 @@ def apply_root_origin(root_q: np.ndarray, root_pos: np.ndarray, origin: tuple[np
 
 
 def bvh_rotations(take: Take, keep: np.ndarray, kp_local: np.ndarray, q_neutral: np.ndarray,
-                   hold: np.ndarray, anchors: np.ndarray, with_bones: bool = False
-                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                  hold: np.ndarray, anchors: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """BVH local rotations of the kept joints, joint k taken at frame ``hold[i, k]``.
 
     With model transforms M: Q_j = inverse(M_p N_p^-1) (M_j N_j^-1), the same as
@@ -237,8 +232,8 @@ def bvh_rotations(take: Take, keep: np.ndarray, kp_local: np.ndarray, q_neutral:
     The root: Q_0 = A M_0 N_0^-1 with A the anchor (rows (n, 4, 4)).
     ``kp_local`` (K-1,) is the parent of kept joints 1.. among the kept joints.
 
-    Returns (n, K, 4) rotations; (n, K, 3) captured local translations, of which only
-    the root's is filled unless ``with_bones``; (n, K-1) bone lengths.
+    Returns (n, K, 4) rotations, (n, 3) the root's captured translation in the
+    anchor's frame (metres), and (n, K-1) bone lengths (metres).
     """
     q_n_inv = quat_inverse(q_neutral)[None]  # (1, K, 4)
     q_anchor = quat_from_matrix(anchors[:, :3, :3])
@@ -248,34 +243,52 @@ def bvh_rotations(take: Take, keep: np.ndarray, kp_local: np.ndarray, q_neutral:
         q = np.empty_like(q_local)
         q[:, 1:] = quat_multiply(quat_multiply(q_neutral[kp_local][None], q_local[:, 1:]), q_n_inv[:, 1:])
         q[:, 0] = quat_multiply(q_anchor, quat_multiply(q_local[:, 0], q_n_inv[:, 0]))
-        t_local = local[..., :3, 3]
-        return q, t_local, np.linalg.norm(t_local[:, 1:], axis=-1)
-    parents = take.parents[keep[1:]]
-    if (hold == hold[:, :1]).all():  # whole frames held: each model matrix converted once
+        return q, local[:, 0, :3, 3], np.linalg.norm(local[:, 1:, :3, 3], axis=-1)
+    model, parent = _model_rows(take, keep, hold)
+    g = quat_multiply(quat_from_matrix(model[..., :3, :3]), q_n_inv)  # M_j N_j^-1
+    if parent is None:  # whole frames held: each model matrix converted once
+        g_parent, parent = g[:, kp_local], model[:, kp_local]
+    else:
+        g_parent = quat_multiply(quat_from_matrix(parent[..., :3, :3]), q_n_inv[:, kp_local])
+    q = np.empty_like(g)
+    q[:, 1:] = quat_multiply(quat_inverse(g_parent), g[:, 1:])
+    q[:, 0] = quat_multiply(q_anchor, g[:, 0])
+    bone = model[:, 1:, :3, 3] - parent[..., :3, 3]
+    return q, model[:, 0, :3, 3], np.sqrt(np.einsum("fji,fji->fj", bone, bone))
+
+
+def captured_bones(take: Take, keep: np.ndarray, hold: np.ndarray) -> np.ndarray:
+    """(n, K-1, 3) the captured bone of each kept joint but the root - its translation
+    in its parent's frame, metres - joint k taken at frame ``hold[i, k]``."""
+    if take.space == "local":
+        return take.transforms[hold[:, 1:], keep[None, 1:], :3, 3]
+    model, parent = _model_rows(take, keep, hold)
+    if parent is None:
+        parent = model[:, _kept_parent_index(take, keep)]
+    bone = model[:, 1:, :3, 3] - parent[..., :3, 3]
+    return np.einsum("fjik,fji->fjk", parent[..., :3, :3], bone)
+
+
+def _kept_parent_index(take: Take, keep: np.ndarray) -> np.ndarray:
+    """(K-1,) the parent of kept joints 1.. among the kept joints (-1: not kept)."""
+    remap = -np.ones(take.n_joints, np.int64)
+    remap[keep] = np.arange(len(keep))
+    return remap[take.parents[keep[1:]]]
+
+
+def _model_rows(take: Take, keep: np.ndarray, hold: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """The kept joints' model transforms (n, K, 4, 4) at ``hold``, and their parents'
+    (n, K-1, 4, 4) - or None when whole frames are held, so the parents are among the
+    rows (the caller picks them, converting each matrix once)."""
+    if (hold == hold[:, :1]).all():
         frames = hold[:, 0]
         if len(frames) > 1 and (np.diff(frames) == 1).all():
             model = take.transforms[frames[0] : frames[-1] + 1]  # a view, no copy
         else:
             model = take.transforms[frames]
-        if len(keep) != take.n_joints:
-            model = model[:, keep]
-        g = quat_multiply(quat_from_matrix(model[..., :3, :3]), q_n_inv)  # M_j N_j^-1
-        g_parent, parent = g[:, kp_local], model[:, kp_local]
-    else:
-        model = take.transforms[hold, keep[None, :]]
-        g = quat_multiply(quat_from_matrix(model[..., :3, :3]), q_n_inv)
-        parent = take.transforms[hold[:, 1:], parents[None, :]]
-        g_parent = quat_multiply(quat_from_matrix(parent[..., :3, :3]), q_n_inv[:, kp_local])
-    q = np.empty_like(g)
-    q[:, 1:] = quat_multiply(quat_inverse(g_parent), g[:, 1:])
-    q[:, 0] = quat_multiply(q_anchor, g[:, 0])
-    pos = model[..., :3, 3]
-    bone = pos[:, 1:] - parent[..., :3, 3]
-    t_local = np.zeros(pos.shape)
-    t_local[:, 0] = pos[:, 0]
-    if with_bones:
-        t_local[:, 1:] = np.einsum("fjik,fji->fjk", parent[..., :3, :3], bone)
-    return q, t_local, np.sqrt(np.einsum("fji,fji->fj", bone, bone))
+        return (model if len(keep) == take.n_joints else model[:, keep]), None
+    parents = take.parents[keep[1:]]
+    return take.transforms[hold, keep[None, :]], take.transforms[hold[:, 1:], parents[None, :]]
 
 
 def _hold_index(valid: np.ndarray) -> np.ndarray:
@@ -335,9 +348,7 @@ def output_skeleton(take: Take, keep: np.ndarray, offsets: np.ndarray) -> Skelet
     neutral = take.neutral_model()
     n_pos = neutral[:, :3, 3]
     names = take.names
-    remap = -np.ones(take.n_joints, np.int64)
-    remap[keep] = np.arange(len(keep))
-    parents = np.where(take.parents[keep] >= 0, remap[np.maximum(take.parents[keep], 0)], -1)
+    parents = np.concatenate([[-1], _kept_parent_index(take, keep)])  # keep[0] is the root
     sk = Skeleton([names[k] for k in keep], parents, offsets)
     scale = _size_ratio(take, keep, offsets)
     for k in sk.leaves():

@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 from functools import lru_cache
 
+import numpy as np
+
 
 @lru_cache(maxsize=1)
 def cores() -> int:
@@ -15,3 +17,31 @@ def cores() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # not Linux
         return max(1, os.cpu_count() or 1)
+
+
+ROWS_PER_TASK = 1 << 15  # rows a thread takes at once: fits the caches, amortises the pool
+
+
+def map_rows(kernel, inputs: np.ndarray, out: np.ndarray, min_rows: int = 4 * ROWS_PER_TASK) -> np.ndarray:
+    """``out[a:b] = kernel(inputs[a:b])`` over chunks of rows, on every core.
+
+    For numpy kernels, which release the GIL in their loops, threads split the work;
+    inputs shorter than ``min_rows`` run in this thread. ``inputs`` and ``out`` share
+    their first axis; returns ``out``.
+
+    >>> import numpy as np
+    >>> map_rows(np.sqrt, np.arange(6.0), np.empty(6), min_rows=1).tolist()[:3]
+    [0.0, 1.0, 1.4142135623730951]
+    """
+    n = len(inputs)
+    if n < min_rows or cores() == 1:
+        out[...] = kernel(inputs)
+        return out
+    from concurrent.futures import ThreadPoolExecutor
+
+    def run(a: int) -> None:
+        out[a : a + ROWS_PER_TASK] = kernel(inputs[a : a + ROWS_PER_TASK])
+
+    with ThreadPoolExecutor(max_workers=cores()) as pool:
+        list(pool.map(run, range(0, n, ROWS_PER_TASK)))
+    return out

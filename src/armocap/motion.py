@@ -159,6 +159,8 @@ def _quats_from_channels(euler: EulerChannels) -> np.ndarray:
     from .euler import euler_to_quats
 
     n_frames, n_joints = euler.angles.shape[:2]
+    if len(set(euler.orders)) == 1 and euler.orders[0]:  # one order for all: no gathers
+        return euler_to_quats(euler.angles, euler.orders[0])
     q = np.zeros((n_frames, n_joints, 4))
     q[..., 3] = 1.0
     for order in set(o for o in euler.orders if o):

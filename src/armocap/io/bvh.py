@@ -291,13 +291,46 @@ def read_bvh(path: str | os.PathLike, units: str | float | None = None) -> Motio
     )
 
 
-def _parse_numbers(body: bytes, path: str, first_line: int, n_channels: int) -> np.ndarray:
-    """All numbers in the MOTION data, flat; a bad token is reported by line and frame.
+FAST_PARSE_MIN_BYTES = 1 << 20  # below this, polars' import costs more than it saves
+_END_OF_LINE = re.compile(rb"[ \t\r]*\n")
+_NON_SPACE = re.compile(rb"\S")
 
-    numpy's C line parser (loadtxt) is the fastest reader here; files that wrap a frame
-    over several lines fall back to the whitespace-only parser."""
-    if not body.strip():
+
+def _parse_regular(body: bytes, n_channels: int) -> np.ndarray | None:
+    """The MOTION block of a regular file - one frame a line, numbers separated by
+    single spaces - with polars' multi-threaded CSV reader (4-5x numpy's loadtxt here,
+    bench/bench_bvh.py), as (F, C) floats; None for anything else (tabs, runs of
+    spaces, trailing spaces, blank lines, frames wrapped over lines, a bad token), which
+    the general parsers then read (and report)."""
+    try:
+        import polars as pl
+    except ImportError:
+        return None
+    if not _END_OF_LINE.match(body):  # the rest of the Frame Time line, then the frames
+        return None
+    try:
+        frame = pl.read_csv(body, skip_lines=1, separator=" ", has_header=False, quote_char=None,
+                            schema={f"c{k}": pl.Float64 for k in range(n_channels)})
+    except pl.exceptions.PolarsError:  # a layout or a token it does not take: not regular
+        return None
+    if frame.null_count().sum_horizontal().item():  # short lines or blank lines
+        return None
+    return frame.to_numpy()  # (F, C), column-major: the column gathers that follow like it
+
+
+def _parse_numbers(body: bytes, path: str, first_line: int, n_channels: int) -> np.ndarray:
+    """All numbers in the MOTION data, flat or (F, C); a bad token is reported by line
+    and frame.
+
+    A large regular block goes to polars (``_parse_regular``); otherwise numpy's C line
+    parser (loadtxt); files that wrap a frame over several lines fall back to the
+    whitespace-only parser."""
+    if not _NON_SPACE.search(body):
         return np.zeros(0)
+    if len(body) >= FAST_PARSE_MIN_BYTES and n_channels:
+        data = _parse_regular(body, n_channels)
+        if data is not None:
+            return data
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
         try:
@@ -392,10 +425,11 @@ def channel_chunks(motion: Motion, order: str, scale: float, joint_order: list[i
     positions (file units) then Euler angles (degrees, continuous over frames) of
     each joint in ``joint_order``."""
     source = motion.euler_channels
+    in_order = joint_order == list(range(len(joint_order)))  # no gather: a view, not a copy
     if source is not None and all(o in (order, None) for o in source.orders):
-        chunks = _own_channel_chunks(source.angles[:, joint_order])  # the file's channels, unchanged
+        chunks = _own_channel_chunks(source.angles if in_order else source.angles[:, joint_order])  # unchanged
     else:
-        chunks = euler_chunks(motion.rotations[:, joint_order], order, _CHUNK)
+        chunks = euler_chunks(motion.rotations if in_order else motion.rotations[:, joint_order], order, _CHUNK)
     pos_mask = motion.position_channels[joint_order]
     width = np.where(pos_mask, 6, 3)
     starts = np.concatenate([[0], np.cumsum(width)[:-1]])

@@ -22,7 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..clean.live import LiveCleaner, LiveParams
-from ..convert import (apply_root_origin, bvh_rotations, joint_subset, lowest_foot, output_skeleton, root_origin)
+from ..convert import (apply_root_origin, bvh_rotations, captured_bones, joint_subset, lowest_foot, output_skeleton,
+                       root_origin)
 from ..errors import ArmocapError
 from ..motion import Motion
 from ..resample import resample
@@ -121,18 +122,17 @@ class LivePipeline:
     def _convert(self, frame: LiveFrame) -> tuple[np.ndarray, np.ndarray]:
         """(K, 4) BVH-space local rotations and (3,) world root position of a frame."""
         take = self._load(frame)
-        q, t_local, _ = bvh_rotations(take, self.keep, self.kp_local, self.q_neutral,
-                                      np.zeros((1, len(self.keep)), np.int64), take.anchors)
+        q, root_t, _ = bvh_rotations(take, self.keep, self.kp_local, self.q_neutral,
+                                     np.zeros((1, len(self.keep)), np.int64), take.anchors)
         a = take.anchors[0]
-        return q[0], a[:3, 3] + a[:3, :3] @ t_local[0, 0]
+        return q[0], a[:3, 3] + a[:3, :3] @ root_t[0]
 
     def _start(self, frame: LiveFrame) -> None:
         """The skeleton (bones of this frame), the cleaner and the rig."""
         take = self._load(frame)
-        _, t_bones, _ = bvh_rotations(take, self.keep, self.kp_local, self.q_neutral,
-                                      np.zeros((1, len(self.keep)), np.int64), take.anchors, with_bones=True)
+        bones = captured_bones(take, self.keep, np.zeros((1, len(self.keep)), np.int64))
         offsets = np.zeros((len(self.keep), 3))
-        offsets[1:] = quat_apply(self.q_neutral[self.kp_local], t_bones[0, 1:])
+        offsets[1:] = quat_apply(self.q_neutral[self.kp_local], bones[0])
         self.skeleton = output_skeleton(self._proto, self.keep, offsets)
         if self.preset == "live":
             self.cleaner = LiveCleaner(self.header.fps, self.skeleton, LiveParams(**vars(self.params)))
