@@ -9,18 +9,35 @@ The pipeline, each stage a plain function::
 or in one call: ``convert_file("capture.take.json", "capture.bvh")``.
 """
 
-from .api import convert_file, info, write_sample
-from .convert import ConvertOptions, take_to_motion
-from .errors import ArmocapError
-from .io.bvh import read_bvh, write_bvh
-from .io.formats import load, save_take
-from .motion import Motion
-from .sample import sample_take
-from .skeleton import Skeleton, forward_kinematics
-from .take import Take
+from importlib import import_module
+
+# The public names, imported on first use (PEP 562): ``armocap --help`` and small
+# scripts do not pay for numpy and scipy until they need them.
+_HOMES = {
+    "convert_file": "api", "info": "api", "write_sample": "api",
+    "ConvertOptions": "convert", "take_to_motion": "convert",
+    "ArmocapError": "errors",
+    "read_bvh": "io.bvh", "write_bvh": "io.bvh",
+    "load": "io.formats", "save_take": "io.formats",
+    "Motion": "motion",
+    "sample_take": "sample",
+    "Skeleton": "skeleton", "forward_kinematics": "skeleton",
+    "Take": "take",
+}
+
+
+def __getattr__(name: str):
+    home = _HOMES.get(name)
+    if home is None:
+        raise AttributeError(f"module 'armocap' has no attribute {name!r}")
+    value = getattr(import_module(f".{home}", __name__), name)
+    globals()[name] = value  # once: later lookups are plain attribute reads
+    return value
+
+
+def __dir__():
+    return sorted(list(globals()) + list(_HOMES))
+
 
 __version__ = "0.1.0"
-__all__ = [
-    "ArmocapError", "ConvertOptions", "Motion", "Skeleton", "Take", "convert_file", "forward_kinematics",
-    "info", "load", "read_bvh", "sample_take", "save_take", "take_to_motion", "write_bvh", "write_sample",
-]
+__all__ = sorted(_HOMES)

@@ -7,11 +7,36 @@ import sys
 
 import click
 
-from . import api
-from .convert import FLOOR_MODES, JOINT_SETS, ROOT_MODES, ConvertOptions
+from typing import TYPE_CHECKING
+
+from .choices import FLOOR_MODES, JOINT_SETS, ROOT_MODES, ROTATION_ORDERS
 from .errors import ArmocapError
-from .euler import ROTATION_ORDERS
-from .summary import format_summary
+
+if TYPE_CHECKING:
+    from .convert import ConvertOptions
+
+# The library (numpy, scipy) is imported when a command runs, not for --help.
+
+
+class _Lazy:
+    """A module imported on first attribute use."""
+
+    def __init__(self, name: str):
+        self._name = name
+
+    def __getattr__(self, attr):
+        from importlib import import_module
+
+        return getattr(import_module(self._name, __package__), attr)
+
+
+api = _Lazy(".api")
+
+
+def format_summary(summary):
+    from .summary import format_summary as fmt
+
+    return fmt(summary)
 
 
 def _progress_bar(label: str):
@@ -93,6 +118,8 @@ CLEANING_OPTIONS = _options(
 
 
 def _conversion(root, floor, joints, freeze_untracked, fps, **_) -> ConvertOptions:
+    from .convert import ConvertOptions
+
     return ConvertOptions(root=root, floor=floor, joints=joints, freeze_untracked=freeze_untracked, fps=fps)
 
 

@@ -21,17 +21,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import arkit
+from .choices import FLOOR_MODES, JOINT_SETS, ROOT_MODES
 from .errors import ArmocapError
 from .machine import cores
 from .motion import Motion
 from .resample import resample
 from .skeleton import Skeleton
-from .take import MAX_FPS, UNTRACKED_TOLERANCE_RAD, Take, lost_gaps, remove_basis_scale
+from .choices import MAX_FPS
+from .take import UNTRACKED_TOLERANCE_RAD, Take, lost_gaps, remove_basis_scale
 from .transforms import quat_apply, quat_from_matrix, quat_inverse, quat_multiply
 
-ROOT_MODES = ("start", "world", "in-place")
-FLOOR_MODES = ("auto", "none")
-JOINT_SETS = ("body", "all")
 _CHUNK = 1024  # frames per chunk
 
 

@@ -16,9 +16,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from .choices import ROTATION_ORDERS
 from .machine import map_rows
 
-ROTATION_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 _CHUNK = 2048  # frames per chunk
 _AXIS = {"X": 0, "Y": 1, "Z": 2}
 GIMBAL_EPS = 1e-7  # radians: within this of gimbal lock, the third angle is set to 0 (as scipy)

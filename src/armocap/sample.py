@@ -9,9 +9,9 @@ has jittered time stamps, a short loss of tracking and joints ARKit never moves.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from . import arkit
+from .euler import euler_to_quats
 from .synth import take_from_rotations
 from .take import Take
 
@@ -53,12 +53,12 @@ def sample_take(seconds: float = 8.0, fps: float = 60.0, seed: int = 7) -> Take:
         euler[:, j[f"spine_{k}_joint"], 0] = 1.0 * raise_
     for k in range(1, 5):
         euler[:, j[f"neck_{k}_joint"], 1] = -2.0 * np.sin(phase) * walk
-    rotations = Rotation.from_euler("XYZ", euler.reshape(-1, 3), degrees=True).as_quat().reshape(n, len(names), 4)
+    rotations = euler_to_quats(euler, "XYZ")
 
     # The anchor carries the heading: a half turn between 5.5 s and 8 s.
     heading = 180.0 * _smooth_step(t, 5.5, 7.8)
     sway = 2.0 * np.sin(phase) * walk
-    rotations[:, 0] = Rotation.from_euler("YZ", np.stack([heading, sway], 1), degrees=True).as_quat()
+    rotations[:, 0] = euler_to_quats(np.stack([heading, sway, np.zeros(n)], 1), "YZX")  # heading, then sway
     # The phone sits 2.5 m in front of the performer, 1.2 m above the floor.
     hip_height = 0.955 + 0.02 * np.abs(np.sin(phase)) * walk - 0.01 * (1 - walk)
     root = np.stack([0.3 + 0.05 * np.sin(0.5 * t), hip_height - 1.2, -2.5 + 0.03 * np.sin(0.3 * t)], axis=1)

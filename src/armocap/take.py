@@ -11,6 +11,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from .choices import MAX_FPS
 from .errors import ArmocapError
 from .intervals import true_runs
 from .skeleton import depth_levels, validate_tree
@@ -25,10 +26,6 @@ UNTRACKED_TOLERANCE_RAD = 1e-5
 # damage, not data: finite float32 values near 3e38 overflow once multiplied.
 MAX_ABS_VALUE = 1e6
 
-# Frame rates a take or a motion may claim or be resampled to: ARKit gives 60, BVH files
-# from optical systems up to 480; beyond this a rate is a damaged number, and it would
-# size the resampled grid.
-MAX_FPS = 1000.0
 
 # The time stamps of F frames at ``fps`` may span at most (2 F + fps x SPAN_SLACK_S) / fps
 # seconds: lost tracking can leave holes (half the take, or ten seconds in a short one),

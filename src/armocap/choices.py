@@ -1,0 +1,13 @@
+"""The choices and limits the command line offers and the library checks, in a module
+that imports nothing heavy: ``armocap --help`` builds its options from these without
+loading numpy (issue 12's start-up target)."""
+
+ROOT_MODES = ("start", "world", "in-place")
+FLOOR_MODES = ("auto", "none")
+JOINT_SETS = ("body", "all")
+# BVH channel orders: intrinsic, as the channel letters read (euler.py)
+ROTATION_ORDERS = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
+# Frame rates a take or a motion may claim or be resampled to: ARKit gives 60, BVH files
+# from optical systems up to 480; beyond this a rate is a damaged number, and it would
+# size the resampled grid. Checked in takes, BVH Frame Time and --fps.
+MAX_FPS = 1000.0
