@@ -2,8 +2,9 @@
 
     python bench/bench_clean.py [--minutes 10]
 
-Target: at most 5 seconds on the project's 2-core machine. Prints the time of each
-stage's share too, and Butterworth alone as a reference measured in the same run.
+Target (issue 12): at most 2 seconds on the project's 2-core machine (5.3 s before the
+threaded windowed median and FK, 3.3 s after: docs/speed.md). Prints Butterworth alone
+as a reference measured in the same run.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ def main() -> None:
     smooth.butterworth(motion)
     t_bw = time.perf_counter() - t0
     print(f"{out.n_frames} frames x {out.skeleton.n_joints} joints")
-    print(f"offline clean (convert included): {t_clean:.2f} s   target <= 5 s   {'ok' if t_clean <= 5 else 'MISSED'}")
+    print(f"offline clean (convert included): {t_clean:.2f} s   target <= 2 s   {'ok' if t_clean <= 2 else 'MISSED'}")
     print(f"Butterworth alone: {t_bw:.2f} s   (clean / Butterworth: {t_clean / t_bw:.1f}x)")
 
 

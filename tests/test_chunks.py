@@ -169,3 +169,41 @@ def test_basis_scale_check_over_many_chunks():
     assert np.allclose(r @ np.swapaxes(r, -1, -2), np.eye(3), atol=tol)
     assert np.allclose(scale[::7][ok[::7]], np.cbrt(np.abs(np.linalg.det(m[::7, :3, :3][ok[::7]]))), atol=tol)
     assert (scale != 1).sum() > len(m[::7]) * 0.99  # nearly every scaled one was found
+
+
+@pytest.mark.parametrize("damaged", [False, True])
+def test_windowed_median_equals_numpy_over_many_chunks(damaged):
+    """The threaded, chunked median (scipy's filter) against np.median over every
+    window of the whole input, many chunks long; with NaN (damaged input) as numpy has it."""
+    from numpy.lib.stride_tricks import sliding_window_view
+
+    from armocap.clean.detect import _windowed_median
+
+    rng = np.random.default_rng(2)
+    x = rng.normal(size=(5000, 3, 4))
+    if damaged:
+        x[500, 1, 2] = np.nan
+        x[1700:1705, 0] = np.nan
+    for half in (2, 7):
+        head, tail = 2 * x[:1] - x[half:0:-1], 2 * x[-1:] - x[-2 : -half - 2 : -1]
+        want = np.median(sliding_window_view(np.concatenate([head, x, tail]), 2 * half + 1, axis=0), axis=-1)
+        for chunk in (97, 4096, 10_000):
+            np.testing.assert_array_equal(_windowed_median(x, half, chunk), want)
+
+
+def test_forward_kinematics_chunks_equal_one_piece(monkeypatch):
+    """FK over frame chunks in threads equals FK in one piece (and frame by frame)."""
+    import armocap.skeleton as skeleton
+    from armocap.skeleton import FrameFK
+
+    take, _ = random_take(8, n_joints=12, n_frames=5000)
+    motion = take_to_motion(take)
+    whole_q, whole_p = motion.world()
+    monkeypatch.setattr(skeleton, "_FK_CHUNK", 10**9)
+    one_q, one_p = motion.world()
+    np.testing.assert_array_equal(whole_q, one_q)
+    np.testing.assert_array_equal(whole_p, one_p)
+    fk = FrameFK(motion.skeleton.parents, motion.skeleton.offsets)
+    for k in (0, 2047, 2048, 4999):
+        _, p = fk(motion.rotations[k], motion.translations[k, 0])
+        np.testing.assert_allclose(p, whole_p[k], atol=1e-9)

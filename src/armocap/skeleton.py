@@ -8,12 +8,16 @@ order: every parent comes before its children.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .errors import ArmocapError
+from .machine import cores
 from .transforms import quat_apply, quat_multiply
+
+_FK_CHUNK = 2048  # frames a thread takes at once: the temporaries stay in cache
 
 
 @dataclass
@@ -126,12 +130,24 @@ def forward_kinematics(
     world_q = np.empty((n_frames, n_joints, 4))
     world_p = np.empty((n_frames, n_joints, 3))
     levels = depth_levels(parents)
-    world_q[:, levels[0]] = rotations[:, levels[0]]
-    world_p[:, levels[0]] = translations[:, levels[0]]
-    for level in levels[1:]:
-        pq = world_q[:, parents[level]]
-        world_p[:, level] = world_p[:, parents[level]] + quat_apply(pq, translations[:, level])
-        world_q[:, level] = quat_multiply(pq, rotations[:, level])
+
+    def run(f0: int) -> None:
+        rows = slice(f0, f0 + _FK_CHUNK)
+        wq, wp, rot, tr = world_q[rows], world_p[rows], rotations[rows], translations[rows]
+        wq[:, levels[0]] = rot[:, levels[0]]
+        wp[:, levels[0]] = tr[:, levels[0]]
+        for level in levels[1:]:
+            pq = wq[:, parents[level]]
+            wp[:, level] = wp[:, parents[level]] + quat_apply(pq, tr[:, level])
+            wq[:, level] = quat_multiply(pq, rot[:, level])
+
+    starts = range(0, n_frames, _FK_CHUNK)
+    if len(starts) > 1 and cores() > 1:  # frames are independent: chunks on every core
+        with ThreadPoolExecutor(max_workers=cores()) as pool:
+            list(pool.map(run, starts))
+    else:
+        for f0 in starts:
+            run(f0)
     return world_q, world_p
 
 

@@ -15,12 +15,15 @@ Lost tracking (from the take) counts as untrusted too.
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
+from scipy.ndimage import median_filter
 
 from ..errors import check_ranges
+from ..machine import cores
 from ..motion import Motion
 from ..transforms import quat_apply, quat_continuous, quat_inverse, quat_multiply, quat_slerp, quat_step_angles, quat_to_rotvec
 
@@ -132,9 +135,21 @@ def _windowed_median(x: np.ndarray, half: int, chunk: int) -> np.ndarray:
     else:
         pad = np.pad(x, ((half, half), (0, 0), (0, 0)), mode="edge")
     out = np.empty_like(x)
-    for f0 in range(0, len(x), chunk):
-        win = sliding_window_view(pad[f0 : f0 + chunk + 2 * half], 2 * half + 1, axis=0)
-        out[f0 : f0 + chunk] = np.median(win, axis=-1)
+    size = (2 * half + 1,) + (1,) * (x.ndim - 1)
+    finite = bool(np.isfinite(pad).all())
+
+    def run(f0: int) -> None:
+        seg = pad[f0 : f0 + chunk + 2 * half]
+        if finite:
+            # scipy's sorted-window median (C, GIL released), the same numbers as
+            # np.median over the windows; the chunk's context rows are cropped, so its
+            # own rows never see the filter's edge mode
+            out[f0 : f0 + chunk] = median_filter(seg, size=size, mode="nearest")[half : len(seg) - half]
+        else:  # scipy's filter orders NaN arbitrarily; np.median propagates it
+            out[f0 : f0 + chunk] = np.median(sliding_window_view(seg, 2 * half + 1, axis=0), axis=-1)
+
+    with ThreadPoolExecutor(max_workers=cores()) as pool:
+        list(pool.map(run, range(0, len(x), chunk)))
     return out
 
 
