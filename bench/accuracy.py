@@ -34,14 +34,24 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--clips", default="*.bvh")
-    ap.add_argument("--azimuths", default="0",
-                    help="where the phone stands, degrees from the performer's first facing (comma-separated)")
-    ap.add_argument("--preset", choices=["offline", "live"], default="offline",
-                    help="the cleaner measured: offline (whole take) or live (frame by frame, as served)")
+    ap.add_argument(
+        "--azimuths",
+        default="0",
+        help="where the phone stands, degrees from the performer's first facing (comma-separated)",
+    )
+    ap.add_argument(
+        "--preset",
+        choices=["offline", "live"],
+        default="offline",
+        help="the cleaner measured: offline (whole take) or live (frame by frame, as served)",
+    )
     ap.add_argument("--delay-frames", type=int, default=0, help="with --preset live: frames of look-ahead")
     ap.add_argument("--handheld", action="store_true", help="the phone in the hand (its pose per frame in the take)")
-    ap.add_argument("--tripod-too", action="store_true",
-                    help="also score armocap clean with the phone assumed at the session's origin")
+    ap.add_argument(
+        "--tripod-too",
+        action="store_true",
+        help="also score armocap clean with the phone assumed at the session's origin",
+    )
     ap.add_argument("--jobs", type=int, default=None, help="processes [default: the cores]")
     ap.add_argument("--scheduler", default=None, help="a Dask scheduler address, or 'local' (see docs/batch.md)")
     args = ap.parse_args()
@@ -51,10 +61,17 @@ def main() -> int:
         return 0
     clips = [p for p in sorted(folder.glob("*.bvh")) if fnmatch.fnmatch(p.name, args.clips) and "bvhio" not in p.name]
     azimuths = [float(a) for a in args.azimuths.split(",")]
-    tasks = [Task(str(clip), seed, az, args.preset, args.delay_frames, handheld=args.handheld,
-                  tripod_too=args.tripod_too) for clip in clips for az in azimuths for seed in range(1, args.seeds + 1)]
-    tasks += [Task(str(clip), 0, az, args.preset, args.delay_frames, flawless=True, handheld=args.handheld)
-              for clip in clips for az in azimuths]
+    tasks = [
+        Task(str(clip), seed, az, args.preset, args.delay_frames, handheld=args.handheld, tripod_too=args.tripod_too)
+        for clip in clips
+        for az in azimuths
+        for seed in range(1, args.seeds + 1)
+    ]
+    tasks += [
+        Task(str(clip), 0, az, args.preset, args.delay_frames, flawless=True, handheld=args.handheld)
+        for clip in clips
+        for az in azimuths
+    ]
     results = [None] * len(tasks)
     t0 = time.perf_counter()
     for i, result, error in fan_out(score, tasks, args.jobs, args.scheduler):
@@ -62,13 +79,19 @@ def main() -> int:
             print(f"  {Path(tasks[i].clip).name} seed {tasks[i].seed}: {error}", file=sys.stderr)
             return 1
         results[i] = result
-        print(f"  {Path(tasks[i].clip).name} seed {tasks[i].seed} azimuth {tasks[i].azimuth_deg:g}: done", file=sys.stderr)
-    table = {name: [r["metrics"][name] for r in results if "metrics" in r]
-             for name in METHODS + ((TRIPOD,) if args.tripod_too else ())}
+        print(
+            f"  {Path(tasks[i].clip).name} seed {tasks[i].seed} azimuth {tasks[i].azimuth_deg:g}: done", file=sys.stderr
+        )
+    table = {
+        name: [r["metrics"][name] for r in results if "metrics" in r]
+        for name in METHODS + ((TRIPOD,) if args.tripod_too else ())
+    }
     hits = np.sum([r["hits"] for r in results if "hits" in r], axis=0)
     harm = [r["harm_mm"] for r in results if "harm_mm" in r]
-    print(f"\n{len(clips)} clips x {args.seeds} seeds x {len(azimuths)} azimuths, {time.perf_counter() - t0:.0f} s"
-          f" ({args.scheduler or f'{args.jobs or default_jobs()} processes'})\n")
+    print(
+        f"\n{len(clips)} clips x {args.seeds} seeds x {len(azimuths)} azimuths, {time.perf_counter() - t0:.0f} s"
+        f" ({args.scheduler or f'{args.jobs or default_jobs()} processes'})\n"
+    )
     print(f"{'method':<30}" + "".join(f"{c:>15}" for c, _ in COLUMNS))
     means = {}
     for name, rows in table.items():
@@ -81,9 +104,10 @@ def main() -> int:
         c, raw = means["armocap clean"], means["raw capture"]
         cut, jitter = (0.40, 1.5) if args.delay_frames >= 4 else (0.25, 3.0)
         print(f"\nacceptance (issue: live link, --delay-frames {args.delay_frames})")
-        for label, value, target, ok in (
-                (f"MPJPE >= {cut:.0%} below raw", 1 - c[0] / raw[0], cut, 1 - c[0] / raw[0] >= cut),
-                (f"jitter <= {jitter} x the truth's", c[4], jitter, c[4] <= jitter)):
+        for label, value, ok in (
+            (f"MPJPE >= {cut:.0%} below raw", 1 - c[0] / raw[0], 1 - c[0] / raw[0] >= cut),
+            (f"jitter <= {jitter} x the truth's", c[4], c[4] <= jitter),
+        ):
             print(f"  {'ok    ' if ok else 'MISSED'} {label}: {value:.3f}")
         print(f"  no harm: clean(flawless capture) MPJPE {float(np.mean(harm)):.1f} mm")
     elif "armocap clean" in means:
@@ -102,7 +126,9 @@ def main() -> int:
         for label, value, target in checks:
             upper = "<=" in label or "<" in label.split(":")[-1]
             ok = value <= target if upper else value >= target
-            shown = f"{value:.1%}" if target < 1 and "recall" not in label and "precision" not in label else f"{value:.3f}"
+            shown = (
+                f"{value:.1%}" if target < 1 and "recall" not in label and "precision" not in label else f"{value:.3f}"
+            )
             print(f"  {'ok    ' if ok else 'MISSED'} {label}: {shown}")
     return 0
 

@@ -38,8 +38,10 @@ def main() -> int:
         for i in range(args.files):
             save_take(take, src / f"take{i:04d}.take.bin")
         capture_s = args.files * take.duration
-        print(f"{args.files} takes of {take.duration:.2f} s ({take.n_frames} frames, 91 joints) -> {args.to}"
-              f"{', cleaned' if args.clean else ''}")
+        print(
+            f"{args.files} takes of {take.duration:.2f} s ({take.n_frames} frames, 91 joints) -> {args.to}"
+            f"{', cleaned' if args.clean else ''}"
+        )
         print(f"{'engine':<26}{'files/min':>10}{'x jobs 1':>10}{'overhead ms/file':>18}{'capture s per core s':>22}")
         base = None
         engines = [("processes, --jobs 1", 1, None), ("processes, --jobs 2", 2, None)]
@@ -49,14 +51,24 @@ def main() -> int:
             from distributed import LocalCluster
 
             t0 = time.perf_counter()
-            cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                   dashboard_address=None)
+            cluster = LocalCluster(
+                n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+            )
             startup = time.perf_counter() - t0
             engines.append(("Dask, 2 worker processes", 2, cluster.scheduler_address))
         for label, jobs, scheduler in engines:
             out = work / f"out-{jobs}-{scheduler}"
-            settings = Settings(tuple(output_kinds(args.to)), ConvertOptions(), CleanOptions() if args.clean else None,
-                                None, None, "m", None, False, str(out))
+            settings = Settings(
+                tuple(output_kinds(args.to)),
+                ConvertOptions(),
+                CleanOptions() if args.clean else None,
+                None,
+                None,
+                "m",
+                None,
+                False,
+                str(out),
+            )
             t0 = time.perf_counter()
             result = run_batch([str(src)], settings, jobs=jobs, scheduler=scheduler)
             wall = time.perf_counter() - t0

@@ -30,9 +30,9 @@ from armocap import ConvertOptions, read_bvh, sample_take, take_to_motion, write
 
 # (what, absolute target, target as a multiple of upc-pymotion's figure in this run)
 TARGETS = {
-    "read_q": (300.0, 11.0),   # MB/s, BVH read into a Motion with rotations made
-    "read": (400.0, 15.0),     # MB/s, Euler channels kept
-    "write": (150.0, 5.3),     # MB/s
+    "read_q": (300.0, 11.0),  # MB/s, BVH read into a Motion with rotations made
+    "read": (400.0, 15.0),  # MB/s, Euler channels kept
+    "write": (150.0, 5.3),  # MB/s
     "take_bvh": (40000.0, 3.5),  # frames/s, take -> BVH file; ratio to pymotion writing the file
 }
 
@@ -85,8 +85,11 @@ def main() -> None:
             loaded = pm_load()
             out = os.path.join(tmp, "pymotion.bvh")
             t_pm_w = best_of(lambda: loaded.save(out), args.repeat)
-            peers["upc-pymotion"] = (size_mb / best_of(pm_load, args.repeat), size_mb / t_pm_w,
-                                     motion.n_frames / t_pm_w)
+            peers["upc-pymotion"] = (
+                size_mb / best_of(pm_load, args.repeat),
+                size_mb / t_pm_w,
+                motion.n_frames / t_pm_w,
+            )
         except ImportError:
             print("upc-pymotion: not installed (pip install upc-pymotion)")
         try:
@@ -95,24 +98,36 @@ def main() -> None:
             container = bvhio.readAsBvh(path)
             out = os.path.join(tmp, "bvhio.bvh")
             t_io_w = best_of(lambda: bvhio.writeBvh(out, container), 1)
-            peers["bvhio"] = (size_mb / best_of(lambda: bvhio.readAsBvh(path), 1), size_mb / t_io_w,
-                              motion.n_frames / t_io_w)
+            peers["bvhio"] = (
+                size_mb / best_of(lambda: bvhio.readAsBvh(path), 1),
+                size_mb / t_io_w,
+                motion.n_frames / t_io_w,
+            )
         except ImportError:
             print("bvhio: not installed (pip install bvhio)")
 
     pm = peers.get("upc-pymotion")
     base = {"read_q": pm[0], "read": pm[0], "write": pm[1], "take_bvh": pm[2]} if pm else None
-    labels = {"read_q": "BVH read + rotations (MB/s)", "read": "BVH read, Euler kept (MB/s)",
-              "write": "BVH write (MB/s)", "take_bvh": "take -> BVH file (frames/s)"}
+    labels = {
+        "read_q": "BVH read + rotations (MB/s)",
+        "read": "BVH read, Euler kept (MB/s)",
+        "write": "BVH write (MB/s)",
+        "take_bvh": "take -> BVH file (frames/s)",
+    }
     print(f"\n{'what':<32}{'armocap':>10}{'x pymotion':>12}{'target':>10}")
     for key, label in labels.items():
         absolute, ratio = TARGETS[key]
         if base:
             x = ours[key] / base[key]
-            print(f"{label:<32}{ours[key]:>10,.1f}{x:>12.1f}{'>= ' + format(ratio, 'g') + 'x':>10}  "
-                  f"{'ok' if x >= ratio else 'MISSED'}")
+            print(
+                f"{label:<32}{ours[key]:>10,.1f}{x:>12.1f}{'>= ' + format(ratio, 'g') + 'x':>10}  "
+                f"{'ok' if x >= ratio else 'MISSED'}"
+            )
         else:
-            print(f"{label:<32}{ours[key]:>10,.1f}{'-':>12}{absolute:>10,.0f}  {'ok' if ours[key] >= absolute else 'MISSED'}")
+            print(
+                f"{label:<32}{ours[key]:>10,.1f}{'-':>12}{absolute:>10,.0f}  "
+                f"{'ok' if ours[key] >= absolute else 'MISSED'}"
+            )
     if peers:
         print(f"\n{'peer':<20}{'read MB/s':>12}{'write MB/s':>12}{'armocap read x':>16}{'write x':>10}")
         for name, (r, w, _) in peers.items():

@@ -19,7 +19,6 @@ import os
 import socket
 import subprocess
 import sys
-import threading
 import time
 import urllib.request
 
@@ -59,14 +58,33 @@ def main() -> int:
     print(f"take: {take.n_joints} joints at {take.fps:g} fps")
     for delay in (0, 4):
         ms = processing(take, delay)
-        print(f"processing per frame, delay {delay}: p50 {np.percentile(ms, 50):.3f} ms, p99 {np.percentile(ms, 99):.3f} ms")
+        print(
+            f"processing per frame, delay {delay}: p50 {np.percentile(ms, 50):.3f} ms,"
+            f" p99 {np.percentile(ms, 99):.3f} ms"
+        )
 
     vmc = VmcReceiver()
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         port = s.getsockname()[1]
-    server = subprocess.Popen([sys.executable, "-m", "armocap", "serve", "--port", str(port), "--bind", "127.0.0.1",
-                               "--code", CODE, "--vmc", f"127.0.0.1:{vmc.port}"], stdout=subprocess.PIPE, text=True)
+    server = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "armocap",
+            "serve",
+            "--port",
+            str(port),
+            "--bind",
+            "127.0.0.1",
+            "--code",
+            CODE,
+            "--vmc",
+            f"127.0.0.1:{vmc.port}",
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
     for _ in range(3):
         server.stdout.readline()
     first, frames = (v1_messages if args.protocol == "armocap" else tyrax_messages)(take)
@@ -107,7 +125,10 @@ def main() -> int:
     print(f"\nend to end over {wall:.0f} s at {take.fps:g} frames/s ({args.protocol} protocol):")
     print(f"  frames sent {n_total}, received by the server {status['frames']}, VMC frames received {len(vmc.frames)}")
     print(f"  receive -> VMC sent: p50 {status['latency_ms_p50']:.3f} ms, p99 {status['latency_ms_p99']:.3f} ms")
-    print(f"  processing p99 {status['process_ms_p99']:.3f} ms; malformed {status['malformed']}, dropped {status['dropped']}")
+    print(
+        f"  processing p99 {status['process_ms_p99']:.3f} ms; malformed {status['malformed']},"
+        f" dropped {status['dropped']}"
+    )
     print(f"  server CPU: {cpu:.1f} s over {wall:.0f} s = {100 * cpu / wall:.0f} % of one core")
     return 0
 

@@ -15,7 +15,9 @@ def _walk(doc, rng: random.Random):
     """A random container in ``doc`` and one of its keys (or None when empty)."""
     node = doc
     for _ in range(rng.randint(0, 8)):
-        items = list(node.items()) if isinstance(node, dict) else list(enumerate(node)) if isinstance(node, list) else []
+        items = (
+            list(node.items()) if isinstance(node, dict) else list(enumerate(node)) if isinstance(node, list) else []
+        )
         inner = [(k, v) for k, v in items if isinstance(v, (dict, list)) and v]
         if not inner:
             break
@@ -37,7 +39,7 @@ def mutate_doc(doc, rng: random.Random):
     elif op == 1 and isinstance(value, (int, float)) and not isinstance(value, bool):
         node[key] = value * rng.choice([-1, 2, 1000, 1e9, 1e-9]) + rng.choice([0, 1, -1])
     elif op == 2 and isinstance(value, list) and value:
-        del value[rng.randrange(len(value)):]  # cut
+        del value[rng.randrange(len(value)) :]  # cut
     elif op == 3 and isinstance(value, list) and value:
         value.extend(value[: rng.randint(1, len(value))])  # grow
     elif op == 4 and isinstance(node, dict):

@@ -61,13 +61,19 @@ def _child(target: str, libfuzzer_args: list[str], mem_mb: int) -> None:
     atheris.Fuzz()
 
 
-def _run_target(target: str, work: Path, runs: int | None, seconds: float | None, timeout: float,
-                mem_mb: int) -> dict:
+def _run_target(target: str, work: Path, runs: int | None, seconds: float | None, timeout: float, mem_mb: int) -> dict:
     corpus = work / target
     corpus.mkdir(parents=True, exist_ok=True)
     seeds = work / ".seeds" / target
-    args = [str(corpus), str(seeds), f"-timeout={max(1, int(timeout))}", f"-max_len={MAX_LEN}",
-            "-print_final_stats=1", f"-artifact_prefix={corpus}/", "-rss_limit_mb=0"]
+    args = [
+        str(corpus),
+        str(seeds),
+        f"-timeout={max(1, int(timeout))}",
+        f"-max_len={MAX_LEN}",
+        "-print_final_stats=1",
+        f"-artifact_prefix={corpus}/",
+        "-rss_limit_mb=0",
+    ]
     if runs is not None:
         args.append(f"-runs={runs}")
     if seconds is not None:
@@ -75,19 +81,38 @@ def _run_target(target: str, work: Path, runs: int | None, seconds: float | None
     artifacts = ("crash-*", "timeout-*", "oom-*", "slow-unit-*")
     before = {p.name for pattern in artifacts for p in corpus.glob(pattern)}  # earlier runs' finds
     t0 = time.perf_counter()
-    proc = subprocess.run([sys.executable, __file__, "--child", target, "--mem-mb", str(mem_mb), "--", *args],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, __file__, "--child", target, "--mem-mb", str(mem_mb), "--", *args],
+        capture_output=True,
+        text=True,
+    )
     log = proc.stdout + proc.stderr
     (work / f"{target}.log").write_text(log)
     execs = re.findall(r"stat::number_of_executed_units:\s+(\d+)", log)
     cov = re.findall(r"cov: (\d+)", log)
     crashes = sorted(p.name for pattern in artifacts[:3] for p in corpus.glob(pattern) if p.name not in before)
-    return {"target": target, "inputs": int(execs[-1]) if execs else 0, "coverage": int(cov[-1]) if cov else 0,
-            "seconds": time.perf_counter() - t0, "status": proc.returncode, "crashes": crashes}
+    return {
+        "target": target,
+        "inputs": int(execs[-1]) if execs else 0,
+        "coverage": int(cov[-1]) if cov else 0,
+        "seconds": time.perf_counter() - t0,
+        "status": proc.returncode,
+        "crashes": crashes,
+    }
 
 
-TARGET_NAMES = ("take_json", "take_jsonl", "take_bin", "tmocap", "bvh", "rig_json", "rig_bvh", "rig_gltf",
-                "pipeline", "live")  # targets.TARGETS' keys: armocap is imported only under instrumentation
+TARGET_NAMES = (
+    "take_json",
+    "take_jsonl",
+    "take_bin",
+    "tmocap",
+    "bvh",
+    "rig_json",
+    "rig_bvh",
+    "rig_gltf",
+    "pipeline",
+    "live",
+)  # targets.TARGETS' keys: armocap is imported only under instrumentation
 JSON_TARGETS = ("take_json", "take_jsonl", "rig_json", "rig_gltf")  # mutated as JSON half the time (mutate.py)
 
 
@@ -134,8 +159,10 @@ def main() -> int:
         print(f"{r['target']:<12} {r['inputs']:>10,} {rate:>8.0f} {r['coverage']:>9}  {', '.join(r['crashes']) or '-'}")
     total = sum(r["inputs"] for r in results)
     bad = [r for r in results if r["crashes"] or r["status"] != 0]
-    print(f"total {total:,} inputs; {len(bad)} target(s) failed" + (f": {', '.join(r['target'] for r in bad)}"
-                                                                   f" (logs in {work})" if bad else ""))
+    print(
+        f"total {total:,} inputs; {len(bad)} target(s) failed"
+        + (f": {', '.join(r['target'] for r in bad)} (logs in {work})" if bad else "")
+    )
     return 1 if bad else 0
 
 

@@ -36,9 +36,16 @@ def _small_takes():
     cam = np.tile(np.eye(4), (9, 1, 1))
     cam[:, :3, 3] = np.linspace([0, 0, 0], [0.4, 0.1, 0.2], 9)
     cam[6] = np.nan
-    takes.append(replace(lossy, camera=cam, intrinsics=np.tile(np.diag([1500.0, 1500.0, 1.0]), (9, 1, 1)),
-                         tracking_state=["normal"] * 8 + ["limited"], tracking_reason=[""] * 8 + ["relocalizing"],
-                         vision=[None] * 8 + [{"hands": []}]))
+    takes.append(
+        replace(
+            lossy,
+            camera=cam,
+            intrinsics=np.tile(np.diag([1500.0, 1500.0, 1.0]), (9, 1, 1)),
+            tracking_state=["normal"] * 8 + ["limited"],
+            tracking_reason=[""] * 8 + ["relocalizing"],
+            vision=[None] * 8 + [{"hands": []}],
+        )
+    )
     return takes
 
 
@@ -53,8 +60,11 @@ def _small_motions():
             m = read_bvh(MOCAP / name)
             from armocap.motion import Motion
 
-            motions.append(Motion(m.skeleton, m.fps, m.rotations[:4], m.translations[:4], m.position_channels,
-                                  m.rotation_order, {}))
+            motions.append(
+                Motion(
+                    m.skeleton, m.fps, m.rotations[:4], m.translations[:4], m.position_channels, m.rotation_order, {}
+                )
+            )
     return motions
 
 
@@ -87,10 +97,18 @@ def write_seeds(root: str | os.PathLike) -> dict[str, int]:
             if suffix == ".take.bin" and i > 0:
                 put("pipeline", f"take{i}", b"\0" + path.read_bytes())
         put("tmocap", f"t{i}", _tmocap_bytes(take))
-        put("live", f"v1-{i}", _messages([v1.encode_hello(take, "000000"), *v1.encode_frames(take),
-                                          _pack_cmd("calibrate"), _pack_cmd("zero")]))
-        put("live", f"tyrax-{i}", _messages([tyrax.encode_hello("000000"), tyrax.encode_bodyrest(take),
-                                             *tyrax.encode_bodies(take)]))
+        put(
+            "live",
+            f"v1-{i}",
+            _messages(
+                [v1.encode_hello(take, "000000"), *v1.encode_frames(take), _pack_cmd("calibrate"), _pack_cmd("zero")]
+            ),
+        )
+        put(
+            "live",
+            f"tyrax-{i}",
+            _messages([tyrax.encode_hello("000000"), tyrax.encode_bodyrest(take), *tyrax.encode_bodies(take)]),
+        )
     for i, motion in enumerate(_small_motions()):
         path = tmp / f"m{i}.bvh"
         write_bvh(motion, path, units="cm" if i % 2 else "m", rotation_order=None if i % 3 else "XYZ")

@@ -166,7 +166,6 @@ def test_damaged_time_stamp_in_binary_take(tmp_path, where):
     """A .take.bin with a huge time stamp once asked numpy for 50 TiB in resampling."""
     import numpy as np
 
-    from armocap.io.take_bin import read_take_bin
 
     take = sample_take(seconds=0.5)
     src = tmp_path / "in.take.bin"

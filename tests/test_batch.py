@@ -11,7 +11,6 @@ import threading
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from armocap import sample_take, save_take
@@ -78,7 +77,7 @@ def test_mixed_folder_failures_rerun_and_force(tmp_path):
     assert all(str(src) in v["error"] for v in failed.values())  # each names its file
     ok = {k: v for k, v in records.items() if v["status"] == "ok"}
     assert len(ok) == len(records) - 3
-    for key, rec in ok.items():
+    for rec in ok.values():
         assert rec["frames"] > 0 and rec["outputs"]
         for o in rec["outputs"]:
             assert (out / o).exists()

@@ -4,7 +4,6 @@ rebuilt by FK on the rig), pairing and safety, reconnects, kill -9, the monitor 
 
 from __future__ import annotations
 
-import os
 import shutil
 import signal
 import socket
@@ -12,7 +11,6 @@ import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest

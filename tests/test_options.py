@@ -82,7 +82,7 @@ def test_resampling_to_constant_rate(take, tmp_path):
     assert m.n_frames == int(np.floor(take.duration * 30 + 1e-6)) + 1
     path = tmp_path / "r.bvh"
     write_bvh(m, path)
-    frame_time = [l for l in path.read_text().splitlines() if l.startswith("Frame Time")][0]
+    frame_time = [line for line in path.read_text().splitlines() if line.startswith("Frame Time")][0]
     value = frame_time.split(":")[1].strip()
     assert float(value) == pytest.approx(1 / 30, rel=1e-9)
     assert len(value.replace("0.", "", 1).lstrip("0")) >= 8  # at least 8 significant digits

@@ -21,7 +21,7 @@ def open_in_chromium(path, tmp_path):
             f"--user-data-dir={tmp_path / 'profile'}", "--enable-logging=stderr", "--v=0",
             "--virtual-time-budget=5000", "--window-size=1280,1600", "--dump-dom", f"file://{path}"]
     r = subprocess.run(args, capture_output=True, text=True, timeout=120)
-    errors = [l for l in r.stderr.splitlines() if "CONSOLE" in l and ("Error" in l or "error" in l)]
+    errors = [line for line in r.stderr.splitlines() if "CONSOLE" in line and ("Error" in line or "error" in line)]
     return r.stdout, errors
 
 

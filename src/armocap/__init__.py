@@ -14,14 +14,20 @@ from importlib import import_module
 # The public names, imported on first use (PEP 562): ``armocap --help`` and small
 # scripts do not pay for numpy and scipy until they need them.
 _HOMES = {
-    "convert_file": "api", "info": "api", "write_sample": "api",
-    "ConvertOptions": "convert", "take_to_motion": "convert",
+    "convert_file": "api",
+    "info": "api",
+    "write_sample": "api",
+    "ConvertOptions": "convert",
+    "take_to_motion": "convert",
     "ArmocapError": "errors",
-    "read_bvh": "io.bvh", "write_bvh": "io.bvh",
-    "load": "io.formats", "save_take": "io.formats",
+    "read_bvh": "io.bvh",
+    "write_bvh": "io.bvh",
+    "load": "io.formats",
+    "save_take": "io.formats",
     "Motion": "motion",
     "sample_take": "sample",
-    "Skeleton": "skeleton", "forward_kinematics": "skeleton",
+    "Skeleton": "skeleton",
+    "forward_kinematics": "skeleton",
     "Take": "take",
 }
 

@@ -69,15 +69,17 @@ def convert_file(
     return summary
 
 
-def make_motion(data: Take | Motion, options: ConvertOptions | None = None, clean_options=None,
-                rig: str | None = None) -> Motion:
+def make_motion(
+    data: Take | Motion, options: ConvertOptions | None = None, clean_options=None, rig: str | None = None
+) -> Motion:
     """The motion ``convert`` (and with ``clean_options``, ``clean``) writes for a loaded
     take or BVH motion: converted (takes), cleaned, on the rig, at ``options.fps``.
     Its ``info["warnings"]`` holds the reading's and the conversion's warnings."""
     options = options or ConvertOptions()
     if isinstance(data, Motion) and data.n_frames == 0:
-        raise ArmocapError("the motion has no frames (a BVH of no frames is a skeleton: it serves as a --rig)",
-                           data.info.get("source"))
+        raise ArmocapError(
+            "the motion has no frames (a BVH of no frames is a skeleton: it serves as a --rig)", data.info.get("source")
+        )
     if clean_options is not None:
         from .clean.pipeline import clean, clean_take
 
@@ -115,8 +117,13 @@ def _on_rig(motion: Motion, rig: str | None) -> Motion:
     return retarget(motion, rig)
 
 
-def write_motion(motion: Motion, output, rotation_order: str | None = None, units: str = "m",
-                 progress: Callable[[int, int], None] | None = None) -> None:
+def write_motion(
+    motion: Motion,
+    output,
+    rotation_order: str | None = None,
+    units: str = "m",
+    progress: Callable[[int, int], None] | None = None,
+) -> None:
     """Write a motion (metres) in the kind its file name asks for: BVH (in ``units``,
     ``rotation_order``), glTF, USD, FBX or a table; atomically."""
     from .io.gltf import write_gltf
@@ -186,10 +193,16 @@ def retarget_reference_file(reference, output, fps: float = 60.0, input_units=No
     if result is None:
         raise ArmocapError("retarget-reference needs a BVH reference, not a take", os.fspath(reference))
     save_take(truth, output)
-    return {**take_summary(truth), "map": result.map_name, "scale": result.scale,
-            "bone_error_deg_max": max(result.bone_error_deg.values()),
-            "bone_error_deg": result.bone_error_deg, "chain_error_deg": result.chain_error_deg,
-            "warnings": [], "output": os.fspath(output)}
+    return {
+        **take_summary(truth),
+        "map": result.map_name,
+        "scale": result.scale,
+        "bone_error_deg_max": max(result.bone_error_deg.values()),
+        "bone_error_deg": result.bone_error_deg,
+        "chain_error_deg": result.chain_error_deg,
+        "warnings": [],
+        "output": os.fspath(output),
+    }
 
 
 def labels_path_for(output) -> str:
@@ -201,8 +214,9 @@ def labels_path_for(output) -> str:
     return name + ".labels.json"
 
 
-def simulate_file(reference, output, truth_output=None, labels_output=None, seed: int = 0,
-                  params=None, input_units=None) -> dict:
+def simulate_file(
+    reference, output, truth_output=None, labels_output=None, seed: int = 0, params=None, input_units=None
+) -> dict:
     """An ARKit-like capture of a reference BVH (or of a truth take): writes the capture,
     the truth on the same skeleton (``truth_output``) and the labels (JSON)."""
     import json
@@ -219,8 +233,14 @@ def simulate_file(reference, output, truth_output=None, labels_output=None, seed
     with atomic_write(labels_output) as f:
         f.write(json.dumps(labels.to_json()).encode())
     counts = {k: int(v.any(axis=1).sum()) for k, v in labels.masks.items()}
-    return {**take_summary(capture), "labels": os.fspath(labels_output), "labelled_frames": counts,
-            "glitch_frames": int(labels.glitch_frames().sum()), "warnings": [], "output": os.fspath(output)}
+    return {
+        **take_summary(capture),
+        "labels": os.fspath(labels_output),
+        "labelled_frames": counts,
+        "glitch_frames": int(labels.glitch_frames().sum()),
+        "warnings": [],
+        "output": os.fspath(output),
+    }
 
 
 def evaluate_files(candidate, reference, input_units=None) -> dict:
@@ -240,16 +260,35 @@ def report_file(input, output, reference=None, cleaned=None, png=None, input_uni
     def get(x):
         return None if x is None else (x if isinstance(x, (Take, Motion)) else load(x, units=input_units))
 
-    title = f"armocap report: {os.path.basename(os.fspath(input))}" if not isinstance(input, (Take, Motion)) else "armocap report"
+    title = (
+        f"armocap report: {os.path.basename(os.fspath(input))}"
+        if not isinstance(input, (Take, Motion))
+        else "armocap report"
+    )
     data = build_report_data(get(input), get(reference), get(cleaned), title=title)
     write_report(data, output)
     pngs = write_pngs(data, png) if png else []
-    return {"output": os.fspath(output), "png": pngs, "metrics": data["metrics"], "frames": data["frames"],
-            "glitch_stretches": len(data["glitches"]), "lost_gaps": len(data["lost"])}
+    return {
+        "output": os.fspath(output),
+        "png": pngs,
+        "metrics": data["metrics"],
+        "frames": data["frames"],
+        "glitch_stretches": len(data["glitches"]),
+        "lost_gaps": len(data["lost"]),
+    }
 
 
-def clean_file(input, output, clean_options=None, options: ConvertOptions | None = None, rotation_order=None,
-               units: str = "m", input_units=None, progress=None, rig: str | None = None) -> dict:
+def clean_file(
+    input,
+    output,
+    clean_options=None,
+    options: ConvertOptions | None = None,
+    rotation_order=None,
+    units: str = "m",
+    input_units=None,
+    progress=None,
+    rig: str | None = None,
+) -> dict:
     """Clean a take (or a BVH) and write the result in the kind ``output`` names (BVH,
     glTF, USD, FBX or a table), atomically.
 
@@ -260,8 +299,9 @@ def clean_file(input, output, clean_options=None, options: ConvertOptions | None
     options = options or ConvertOptions()
     options.check()
     if kind_of(output) not in MOTION_KINDS + WRITE_ONLY_KINDS:
-        raise ArmocapError(f"a cleaned motion is written as {', '.join(MOTION_KINDS + WRITE_ONLY_KINDS)}",
-                           os.fspath(output))
+        raise ArmocapError(
+            f"a cleaned motion is written as {', '.join(MOTION_KINDS + WRITE_ONLY_KINDS)}", os.fspath(output)
+        )
     data = input if isinstance(input, (Take, Motion)) else load(input, units=input_units)
     motion = make_motion(data, options, clean_options, rig)
     write_motion(motion, output, rotation_order, units, progress)

@@ -47,8 +47,15 @@ def _progress_bar(label: str):
 
     def update(done: int, total: int) -> None:
         if "bar" not in state:
-            state["bar"] = tqdm(total=total, desc=label, unit="frame", delay=1.0, leave=False,
-                                disable=not sys.stderr.isatty(), file=sys.stderr)
+            state["bar"] = tqdm(
+                total=total,
+                desc=label,
+                unit="frame",
+                delay=1.0,
+                leave=False,
+                disable=not sys.stderr.isatty(),
+                file=sys.stderr,
+            )
         bar = state["bar"]
         bar.update(done - bar.n)
         if done >= total:
@@ -86,34 +93,71 @@ def _options(*decorators):
 
 
 CONVERSION_OPTIONS = _options(
-    click.option("--root", type=click.Choice(ROOT_MODES), default="start", show_default=True,
-                 help="Root motion: relative to the first tracked frame, as captured, or without horizontal travel."),
-    click.option("--floor", type=click.Choice(FLOOR_MODES), default="auto", show_default=True,
-                 help="auto: lowest foot or toe over the take touches y = 0; none: keep ARKit's heights."),
+    click.option(
+        "--root",
+        type=click.Choice(ROOT_MODES),
+        default="start",
+        show_default=True,
+        help="Root motion: relative to the first tracked frame, as captured, or without horizontal travel.",
+    ),
+    click.option(
+        "--floor",
+        type=click.Choice(FLOOR_MODES),
+        default="auto",
+        show_default=True,
+        help="auto: lowest foot or toe over the take touches y = 0; none: keep ARKit's heights.",
+    ),
     click.option("--units", type=click.Choice(["m", "cm"]), default="m", show_default=True, help="BVH output unit."),
-    click.option("--rotation-order", type=click.Choice(ROTATION_ORDERS, case_sensitive=False), default=None,
-                 help="BVH Euler order [default: ZXY for takes, the input's own for BVH]."),
-    click.option("--joints", type=click.Choice(JOINT_SETS), default="body", show_default=True,
-                 help="body: solved joints and what reaches them; all: the 91 joints."),
+    click.option(
+        "--rotation-order",
+        type=click.Choice(ROTATION_ORDERS, case_sensitive=False),
+        default=None,
+        help="BVH Euler order [default: ZXY for takes, the input's own for BVH].",
+    ),
+    click.option(
+        "--joints",
+        type=click.Choice(JOINT_SETS),
+        default="body",
+        show_default=True,
+        help="body: solved joints and what reaches them; all: the 91 joints.",
+    ),
     click.option("--freeze-untracked", is_flag=True, help="Write joints that never move as zero rotation."),
     click.option("--fps", type=float, default=None, help="Output frame rate [default: the take's]."),
-    click.option("--input-units", default=None,
-                 help="Unit of an input BVH: m, cm, mm, in, cmu or metres per unit [default: guessed]."),
-    click.option("--rig", default="arkit", show_default=True,
-                 help="Target rig: arkit, mixamo, unity-humanoid, ue5-mannequin, smpl, or a rig file (.json, .bvh, .glb)."),
+    click.option(
+        "--input-units",
+        default=None,
+        help="Unit of an input BVH: m, cm, mm, in, cmu or metres per unit [default: guessed].",
+    ),
+    click.option(
+        "--rig",
+        default="arkit",
+        show_default=True,
+        help="Target rig: arkit, mixamo, unity-humanoid, ue5-mannequin, smpl, or a rig file (.json, .bvh, .glb).",
+    ),
 )
 
 CLEANING_OPTIONS = _options(
-    click.option("--preset", type=click.Choice(["offline", "live", "none"]), default="offline", show_default=True,
-                 help="offline: whole-take, zero-phase; live: frame by frame (causal); none: unchanged."),
-    click.option("--delay-frames", type=int, default=0, show_default=True,
-                 help="With --preset live: frames of look-ahead (latency) for the fixed-lag smoother."),
+    click.option(
+        "--preset",
+        type=click.Choice(["offline", "live", "none"]),
+        default="offline",
+        show_default=True,
+        help="offline: whole-take, zero-phase; live: frame by frame (causal); none: unchanged.",
+    ),
+    click.option(
+        "--delay-frames",
+        type=int,
+        default=0,
+        show_default=True,
+        help="With --preset live: frames of look-ahead (latency) for the fixed-lag smoother.",
+    ),
     click.option("--no-detect", is_flag=True, help="Skip glitch detection."),
     click.option("--no-fill", is_flag=True, help="Do not bridge lost frames and glitches."),
     click.option("--no-smooth", is_flag=True, help="Do not smooth."),
     click.option("--no-feet", is_flag=True, help="Do not lock the feet."),
-    click.option("--max-gap", type=float, default=1.0, show_default=True,
-                 help="Longest gap (s) bridged; longer ones are held."),
+    click.option(
+        "--max-gap", type=float, default=1.0, show_default=True, help="Longest gap (s) bridged; longer ones are held."
+    ),
 )
 
 
@@ -126,15 +170,26 @@ def _conversion(root, floor, joints, freeze_untracked, fps, **_) -> ConvertOptio
 def _cleaning(preset, delay_frames, no_detect, no_fill, no_smooth, no_feet, max_gap, **_):
     from .clean.pipeline import CleanOptions
 
-    return CleanOptions(preset=preset, detect=not no_detect, fill=not no_fill, smooth=not no_smooth,
-                        feet=not no_feet, max_gap_s=max_gap, delay_frames=delay_frames)
+    return CleanOptions(
+        preset=preset,
+        detect=not no_detect,
+        fill=not no_fill,
+        smooth=not no_smooth,
+        feet=not no_feet,
+        max_gap_s=max_gap,
+        delay_frames=delay_frames,
+    )
 
 
 @cli.command()
 @click.argument("input", required=False)
-@click.option("-o", "--output", required=True,
-              help="Output file; its ending picks the kind: .bvh, .gltf/.glb, .usda/.usdc/.usdz, .fbx, .csv, .parquet, "
-                   "or a take form (.take.json, .take.jsonl, .take.bin).")
+@click.option(
+    "-o",
+    "--output",
+    required=True,
+    help="Output file; its ending picks the kind: .bvh, .gltf/.glb, .usda/.usdc/.usdz, .fbx, .csv, .parquet, "
+    "or a take form (.take.json, .take.jsonl, .take.bin).",
+)
 @click.option("--sample", is_flag=True, help="Use the built-in synthetic sample take as INPUT.")
 @CONVERSION_OPTIONS
 @click.option("--clean", "do_clean", is_flag=True, help="Clean the motion too (the cleaning options below apply).")
@@ -145,8 +200,13 @@ def convert(input, output, sample, do_clean, as_json, **o):
     if sample == (input is not None):
         raise ArmocapError("give either INPUT or --sample")
     source = api.sample_take() if sample else input
-    common = dict(rotation_order=o["rotation_order"], units=o["units"], input_units=_units(o["input_units"]),
-                  progress=_progress_bar("writing"), rig=o["rig"])
+    common = dict(
+        rotation_order=o["rotation_order"],
+        units=o["units"],
+        input_units=_units(o["input_units"]),
+        progress=_progress_bar("writing"),
+        rig=o["rig"],
+    )
     if do_clean:
         summary = api.clean_file(source, output, _cleaning(**o), _conversion(**o), **common)
     else:
@@ -164,8 +224,17 @@ def convert(input, output, sample, do_clean, as_json, **o):
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
 def clean(input, output, as_json, **o):
     """Clean a take or BVH: reject misdetections, fill gaps, smooth, plant the feet."""
-    summary = api.clean_file(input, output, _cleaning(**o), _conversion(**o), o["rotation_order"], o["units"],
-                             _units(o["input_units"]), progress=_progress_bar("writing"), rig=o["rig"])
+    summary = api.clean_file(
+        input,
+        output,
+        _cleaning(**o),
+        _conversion(**o),
+        o["rotation_order"],
+        o["units"],
+        _units(o["input_units"]),
+        progress=_progress_bar("writing"),
+        rig=o["rig"],
+    )
     _report(summary, as_json)
     if not as_json:
         c = summary["cleaning"]
@@ -180,19 +249,31 @@ def clean(input, output, as_json, **o):
 @cli.command()
 @click.argument("inputs", nargs=-1, required=True)
 @click.option("-o", "--output", "outdir", required=True, help="Output folder; names mirror the input tree.")
-@click.option("--to", "to", default="bvh", show_default=True,
-              help="Output kinds, comma-separated: bvh, glb, gltf, usdz, usda, usdc, fbx, csv, parquet.")
+@click.option(
+    "--to",
+    "to",
+    default="bvh",
+    show_default=True,
+    help="Output kinds, comma-separated: bvh, glb, gltf, usdz, usda, usdc, fbx, csv, parquet.",
+)
 @CONVERSION_OPTIONS
 @click.option("--clean", "do_clean", is_flag=True, help="Clean every motion (the cleaning options below apply).")
 @CLEANING_OPTIONS
-@click.option("--report", "with_report", is_flag=True,
-              help="Write each take's report page and OUTPUT/index.html over the batch.")
+@click.option(
+    "--report", "with_report", is_flag=True, help="Write each take's report page and OUTPUT/index.html over the batch."
+)
 @click.option("--jobs", type=int, default=None, help="Processes [default: the cores].")
-@click.option("--scheduler", default=None,
-              help="Run on a Dask cluster: its scheduler's address (tcp://HOST:8786), or 'local' for a local one.")
+@click.option(
+    "--scheduler",
+    default=None,
+    help="Run on a Dask cluster: its scheduler's address (tcp://HOST:8786), or 'local' for a local one.",
+)
 @click.option("--force", is_flag=True, help="Redo every input, also those done before.")
-@click.option("--state", default=None,
-              help="With OUTPUT a URL: the local folder for the manifest and lock [default: .armocap-batch/<digest>].")
+@click.option(
+    "--state",
+    default=None,
+    help="With OUTPUT a URL: the local folder for the manifest and lock [default: .armocap-batch/<digest>].",
+)
 @click.option("--json", "as_json", is_flag=True, help="Print the records as JSON lines instead of a table.")
 def batch(inputs, outdir, to, do_clean, with_report, jobs, scheduler, force, state, as_json, **o):
     """Convert (and clean) many takes and BVH files: files, folders, globs or URLs.
@@ -211,17 +292,28 @@ def batch(inputs, outdir, to, do_clean, with_report, jobs, scheduler, force, sta
     cleaning = _cleaning(**o) if do_clean else None
     if cleaning is not None:
         cleaning.check()
-    settings = Settings(tuple(output_kinds(to)), options, cleaning, None if o["rig"] == "arkit" else o["rig"],
-                        o["rotation_order"], o["units"], _units(o["input_units"]), with_report,
-                        outdir if is_url(outdir) else os.path.abspath(outdir))
+    settings = Settings(
+        tuple(output_kinds(to)),
+        options,
+        cleaning,
+        None if o["rig"] == "arkit" else o["rig"],
+        o["rotation_order"],
+        o["units"],
+        _units(o["input_units"]),
+        with_report,
+        outdir if is_url(outdir) else os.path.abspath(outdir),
+    )
     state = os.path.abspath(state or default_state(settings.outdir))
     bar = progress_bar()
     try:
         result = run_batch(list(inputs), settings, jobs, scheduler, force, progress=bar, state=state)
     except KeyboardInterrupt:
         bar.close()
-        click.echo(f"armocap batch: interrupted; {bar.done} inputs are recorded in {state}/armocap-batch.json"
-                   " (run the same command again to finish)", err=True)
+        click.echo(
+            f"armocap batch: interrupted; {bar.done} inputs are recorded in {state}/armocap-batch.json"
+            " (run the same command again to finish)",
+            err=True,
+        )
         sys.exit(130)
     finally:
         bar.close()
@@ -261,7 +353,10 @@ def retarget_reference(reference, output, fps, input_units, as_json):
         click.echo(json.dumps(s, default=str))
         return
     click.echo(f"map: {s['map']}   skeleton scale: {s['scale']:.3f}   frames: {s['frames']} at {s['fps']:g} fps")
-    click.echo(f"bone-direction error of the mapping: max {s['bone_error_deg_max']:.3f} deg over {len(s['bone_error_deg'])} bones")
+    click.echo(
+        f"bone-direction error of the mapping: max {s['bone_error_deg_max']:.3f} deg"
+        f" over {len(s['bone_error_deg'])} bones"
+    )
     for chain, err in s["chain_error_deg"].items():
         click.echo(f"  chain {chain}: {err:.2f} deg between the whole ARKit and reference chains")
     click.echo(f"wrote {output}")
@@ -277,18 +372,36 @@ def retarget_reference(reference, output, fps, input_units, as_json):
 @click.option("--camera-distance", type=float, default=None, help="Metres from the performer [default 3].")
 @click.option("--camera-height", type=float, default=None, help="Metres above the floor [default 1].")
 @click.option("--camera-azimuth", type=float, default=None, help="Degrees round the performer [default 0: in front].")
-@click.option("--handheld", is_flag=True,
-              help="A phone in the hand: it walks and sways round the performer (its pose is in the take per frame).")
+@click.option(
+    "--handheld",
+    is_flag=True,
+    help="A phone in the hand: it walks and sways round the performer (its pose is in the take per frame).",
+)
 @click.option("--input-units", default=None, help="Unit of the reference BVH [default: guessed].")
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
-def simulate(reference, output, truth_output, labels_output, seed, strength, camera_distance, camera_height,
-             camera_azimuth, handheld, input_units, as_json):
+def simulate(
+    reference,
+    output,
+    truth_output,
+    labels_output,
+    seed,
+    strength,
+    camera_distance,
+    camera_height,
+    camera_azimuth,
+    handheld,
+    input_units,
+    as_json,
+):
     """An ARKit-like capture of a reference BVH, with labelled failures."""
     from .lab.simulate import SimParams
 
     params = SimParams(handheld=handheld).scaled(strength)
-    for attr, value in (("camera_distance", camera_distance), ("camera_height", camera_height),
-                        ("camera_azimuth_deg", camera_azimuth)):
+    for attr, value in (
+        ("camera_distance", camera_distance),
+        ("camera_height", camera_height),
+        ("camera_azimuth_deg", camera_azimuth),
+    ):
         if value is not None:
             setattr(params, attr, value)
     s = api.simulate_file(reference, output, truth_output, labels_output, seed, params, _units(input_units))
@@ -312,13 +425,20 @@ def evaluate(candidate, reference, as_json, input_units):
     if as_json:
         click.echo(json.dumps(m))
         return
-    rows = [("frames", "frames", "{:.0f}"), ("MPJPE (root-aligned)", "mpjpe_mm", "{:.1f} mm"),
-            ("PA-MPJPE", "pa_mpjpe_mm", "{:.1f} mm"), ("MPJAE, solved joints", "mpjae_deg", "{:.1f} deg"),
-            ("MPJAE, hips knees shoulders elbows", "mpjae_limbs_deg", "{:.1f} deg"),
-            ("root error", "root_error_mm", "{:.1f} mm"), ("acceleration error", "accel_error", "{:.2f} m/s^2"),
-            ("jitter (mean jerk)", "jitter", "{:.1f} m/s^3"), ("  the reference's", "jitter_reference", "{:.1f} m/s^3"),
-            ("foot skate", "foot_skate_mm", "{:.2f} mm/frame"), ("  the reference's", "foot_skate_reference_mm", "{:.2f} mm/frame"),
-            ("bone length sd", "bone_length_sd_mm", "{:.2f} mm")]
+    rows = [
+        ("frames", "frames", "{:.0f}"),
+        ("MPJPE (root-aligned)", "mpjpe_mm", "{:.1f} mm"),
+        ("PA-MPJPE", "pa_mpjpe_mm", "{:.1f} mm"),
+        ("MPJAE, solved joints", "mpjae_deg", "{:.1f} deg"),
+        ("MPJAE, hips knees shoulders elbows", "mpjae_limbs_deg", "{:.1f} deg"),
+        ("root error", "root_error_mm", "{:.1f} mm"),
+        ("acceleration error", "accel_error", "{:.2f} m/s^2"),
+        ("jitter (mean jerk)", "jitter", "{:.1f} m/s^3"),
+        ("  the reference's", "jitter_reference", "{:.1f} m/s^3"),
+        ("foot skate", "foot_skate_mm", "{:.2f} mm/frame"),
+        ("  the reference's", "foot_skate_reference_mm", "{:.2f} mm/frame"),
+        ("bone length sd", "bone_length_sd_mm", "{:.2f} mm"),
+    ]
     for label, key, fmt in rows:
         click.echo(f"{label:<36}{fmt.format(m[key])}")
 
@@ -333,24 +453,45 @@ def evaluate(candidate, reference, as_json, input_units):
 def report(input, output, reference, cleaned, png, input_units):
     """A report a user reads at a glance: playback, timeline of problems, angles, metrics."""
     s = api.report_file(input, output, reference, cleaned, png, _units(input_units))
-    click.echo(f"{s['frames']} frames shown; {s['lost_gaps']} lost-tracking gap(s), {s['glitch_stretches']} glitch stretch(es)")
+    click.echo(
+        f"{s['frames']} frames shown; {s['lost_gaps']} lost-tracking gap(s), {s['glitch_stretches']} glitch stretch(es)"
+    )
     if s["metrics"]:
         for name, m in s["metrics"].items():
-            click.echo(f"{name}: MPJPE {m['mpjpe_mm']:.1f} mm, MPJAE {m['mpjae_deg']:.1f} deg, jitter {m['jitter']:.0f} m/s^3")
+            click.echo(
+                f"{name}: MPJPE {m['mpjpe_mm']:.1f} mm, MPJAE {m['mpjae_deg']:.1f} deg, jitter {m['jitter']:.0f} m/s^3"
+            )
     click.echo(f"wrote {output}" + (f" and {len(s['png'])} PNG files in {png}" if png else ""))
 
 
 @cli.command("serve")
 @click.option("--port", type=int, default=7798, show_default=True, help="The port the phone and the monitor page use.")
-@click.option("--bind", default="0.0.0.0", show_default=True, help="The address to listen on (0.0.0.0: every interface).")
-@click.option("--vmc", "vmc", multiple=True, default=["127.0.0.1:39539"], show_default=True,
-              help="A VMC receiver HOST:PORT (VSeeFace, Warudo, VMC4B, EVMC4U, VMC4UE); repeat for several.")
+@click.option(
+    "--bind", default="0.0.0.0", show_default=True, help="The address to listen on (0.0.0.0: every interface)."
+)
+@click.option(
+    "--vmc",
+    "vmc",
+    multiple=True,
+    default=["127.0.0.1:39539"],
+    show_default=True,
+    help="A VMC receiver HOST:PORT (VSeeFace, Warudo, VMC4B, EVMC4U, VMC4UE); repeat for several.",
+)
 @click.option("--no-vmc", is_flag=True, help="Send no VMC.")
-@click.option("--no-bundle", is_flag=True, help="One VMC message per datagram (for receivers that cannot read bundles).")
-@click.option("--record", "record", default=None, help="Record every connection's raw frames into this folder (.take.jsonl).")
+@click.option(
+    "--no-bundle", is_flag=True, help="One VMC message per datagram (for receivers that cannot read bundles)."
+)
+@click.option(
+    "--record", "record", default=None, help="Record every connection's raw frames into this folder (.take.jsonl)."
+)
 @click.option("--preset", type=click.Choice(["live", "none"]), default="live", show_default=True, help="Live cleaning.")
-@click.option("--delay-frames", type=int, default=0, show_default=True,
-              help="Frames of look-ahead for smoother output (each costs one frame of latency).")
+@click.option(
+    "--delay-frames",
+    type=int,
+    default=0,
+    show_default=True,
+    help="Frames of look-ahead for smoother output (each costs one frame of latency).",
+)
 @click.option("--rig", default="unity-humanoid", show_default=True, help="The VMC bone map: a rig preset or rig file.")
 @click.option("--code", default=None, help="The six-digit pairing code [default: a random one].")
 @click.option("--performers", type=int, default=1, show_default=True, help="How many phones may stream at once.")
@@ -360,8 +501,18 @@ def serve_cmd(port, bind, vmc, no_vmc, no_bundle, record, preset, delay_frames, 
     from .live.vmc import parse_target
 
     targets = [] if no_vmc else [parse_target(v) for v in vmc]
-    options = ServeOptions(port=port, bind=bind, vmc=targets, vmc_bundle=not no_bundle, record=record, preset=preset,
-                           delay_frames=delay_frames, rig=rig, code=code, performers=performers)
+    options = ServeOptions(
+        port=port,
+        bind=bind,
+        vmc=targets,
+        vmc_bundle=not no_bundle,
+        record=record,
+        preset=preset,
+        delay_frames=delay_frames,
+        rig=rig,
+        code=code,
+        performers=performers,
+    )
     serve_forever(options, echo=lambda line: click.echo(line))
 
 

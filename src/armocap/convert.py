@@ -146,8 +146,15 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
     # numpy releases the GIL in its kernels: chunks run on both cores
     with ThreadPoolExecutor(max_workers=cores()) as pool:
         parts = list(pool.map(convert_chunk, range(0, n_frames, _CHUNK)))
-        bones = (list(pool.map(lambda k: captured_bones(take, keep, hold[sample[k : k + _CHUNK]]),
-                               range(0, len(sample), _CHUNK))) if n_keep > 1 else [])
+        bones = (
+            list(
+                pool.map(
+                    lambda k: captured_bones(take, keep, hold[sample[k : k + _CHUNK]]), range(0, len(sample), _CHUNK)
+                )
+            )
+            if n_keep > 1
+            else []
+        )
     moved = np.logical_or.reduce([p[0] for p in parts])
     offsets = np.zeros((n_keep, 3))
     spread = 0.0
@@ -210,8 +217,9 @@ def root_origin(root_q: np.ndarray, root_pos: np.ndarray) -> tuple[np.ndarray, n
     return np.array([0.0, np.sin(half), 0.0, np.cos(half)]), np.asarray(root_pos, float) * [1.0, 0.0, 1.0]
 
 
-def apply_root_origin(root_q: np.ndarray, root_pos: np.ndarray, origin: tuple[np.ndarray, np.ndarray],
-                      mode: str = "start") -> tuple[np.ndarray, np.ndarray]:
+def apply_root_origin(
+    root_q: np.ndarray, root_pos: np.ndarray, origin: tuple[np.ndarray, np.ndarray], mode: str = "start"
+) -> tuple[np.ndarray, np.ndarray]:
     """Root rotations (..., 4) and positions (..., 3) relative to ``origin`` (see
     ``root_origin``); ``mode="in-place"`` also drops the horizontal travel."""
     heading_inv, start = origin
@@ -222,8 +230,9 @@ def apply_root_origin(root_q: np.ndarray, root_pos: np.ndarray, origin: tuple[np
     return root_q, root_pos
 
 
-def bvh_rotations(take: Take, keep: np.ndarray, kp_local: np.ndarray, q_neutral: np.ndarray,
-                  hold: np.ndarray, anchors: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def bvh_rotations(
+    take: Take, keep: np.ndarray, kp_local: np.ndarray, q_neutral: np.ndarray, hold: np.ndarray, anchors: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """BVH local rotations of the kept joints, joint k taken at frame ``hold[i, k]``.
 
     With model transforms M: Q_j = inverse(M_p N_p^-1) (M_j N_j^-1), the same as

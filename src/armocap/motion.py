@@ -115,8 +115,13 @@ class Motion:
         self._rotations = np.asarray(value, dtype=np.float64)
         self._euler = None
 
-    def replace(self, rotations: np.ndarray | None = None, translations: np.ndarray | None = None,
-                fps: float | None = None, info: dict | None = None) -> "Motion":
+    def replace(
+        self,
+        rotations: np.ndarray | None = None,
+        translations: np.ndarray | None = None,
+        fps: float | None = None,
+        info: dict | None = None,
+    ) -> "Motion":
         """A new motion on the same skeleton, position channels and rotation order, with
         the given (F, J, 4) rotations, (F, J, 3) translations (metres), fps or info in
         place of this one's (each defaults to this motion's; ``info`` to a copy).
@@ -127,10 +132,15 @@ class Motion:
         >>> m.replace(fps=60.0).fps, m.replace(fps=60.0).n_frames
         (60.0, 2)
         """
-        return Motion(self.skeleton, self.fps if fps is None else fps,
-                      self.rotations if rotations is None else rotations,
-                      self.translations if translations is None else translations, self.position_channels,
-                      self.rotation_order, dict(self.info) if info is None else info)
+        return Motion(
+            self.skeleton,
+            self.fps if fps is None else fps,
+            self.rotations if rotations is None else rotations,
+            self.translations if translations is None else translations,
+            self.position_channels,
+            self.rotation_order,
+            dict(self.info) if info is None else info,
+        )
 
     @property
     def euler_channels(self) -> EulerChannels | None:

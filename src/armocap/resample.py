@@ -42,11 +42,14 @@ def resample(motion: Motion, times: np.ndarray, fps: float) -> Motion:
     n_joints = motion.rotations.shape[1]
     rotations = np.empty((len(out_t), n_joints, 4))
     translations = np.empty((len(out_t), n_joints, 3))
+
     def resample_chunk(f0: int) -> None:
         rows = slice(f0, f0 + _CHUNK)
         a, b, w = i0[rows], i1[rows], alpha[rows]
         rotations[rows] = quat_slerp(motion.rotations[a], motion.rotations[b], w[:, None])
-        translations[rows] = motion.translations[a] + w[:, None, None] * (motion.translations[b] - motion.translations[a])
+        translations[rows] = motion.translations[a] + w[:, None, None] * (
+            motion.translations[b] - motion.translations[a]
+        )
 
     # chunks keep temporaries in cache, and run on both cores (numpy releases the GIL)
     with ThreadPoolExecutor(max_workers=cores()) as pool:

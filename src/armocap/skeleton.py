@@ -164,7 +164,7 @@ class FrameFK:
     def __init__(self, parents: np.ndarray, offsets: np.ndarray, targets=None):
         parents = np.asarray(parents)
         need = np.zeros(len(parents), bool)
-        for j in (range(len(parents)) if targets is None else targets):
+        for j in range(len(parents)) if targets is None else targets:
             while j >= 0 and not need[j]:
                 need[j] = True
                 j = int(parents[j])
@@ -187,14 +187,26 @@ class FrameFK:
                 poss.append([float(root[0]), float(root[1]), float(root[2])])
                 continue
             a, (ox, oy, oz), pp = rots[p], self._offset[k], poss[p]
-            rots.append([a[0] * m[0] + a[1] * m[3] + a[2] * m[6], a[0] * m[1] + a[1] * m[4] + a[2] * m[7],
-                         a[0] * m[2] + a[1] * m[5] + a[2] * m[8],
-                         a[3] * m[0] + a[4] * m[3] + a[5] * m[6], a[3] * m[1] + a[4] * m[4] + a[5] * m[7],
-                         a[3] * m[2] + a[4] * m[5] + a[5] * m[8],
-                         a[6] * m[0] + a[7] * m[3] + a[8] * m[6], a[6] * m[1] + a[7] * m[4] + a[8] * m[7],
-                         a[6] * m[2] + a[7] * m[5] + a[8] * m[8]])
-            poss.append([pp[0] + a[0] * ox + a[1] * oy + a[2] * oz, pp[1] + a[3] * ox + a[4] * oy + a[5] * oz,
-                         pp[2] + a[6] * ox + a[7] * oy + a[8] * oz])
+            rots.append(
+                [
+                    a[0] * m[0] + a[1] * m[3] + a[2] * m[6],
+                    a[0] * m[1] + a[1] * m[4] + a[2] * m[7],
+                    a[0] * m[2] + a[1] * m[5] + a[2] * m[8],
+                    a[3] * m[0] + a[4] * m[3] + a[5] * m[6],
+                    a[3] * m[1] + a[4] * m[4] + a[5] * m[7],
+                    a[3] * m[2] + a[4] * m[5] + a[5] * m[8],
+                    a[6] * m[0] + a[7] * m[3] + a[8] * m[6],
+                    a[6] * m[1] + a[7] * m[4] + a[8] * m[7],
+                    a[6] * m[2] + a[7] * m[5] + a[8] * m[8],
+                ]
+            )
+            poss.append(
+                [
+                    pp[0] + a[0] * ox + a[1] * oy + a[2] * oz,
+                    pp[1] + a[3] * ox + a[4] * oy + a[5] * oz,
+                    pp[2] + a[6] * ox + a[7] * oy + a[8] * oz,
+                ]
+            )
         rot = np.zeros((self.n, 3, 3))
         pos = np.zeros((self.n, 3))
         rot[self.joints] = np.array(rots).reshape(-1, 3, 3)

@@ -53,12 +53,15 @@ def format_summary(summary: dict) -> list[str]:
     """The summary as short lines for a terminal."""
     lines = [
         f"frames: {summary['frames']}   duration: {summary['duration_s']:.3f} s   "
-        f"fps: {summary['fps']:.6g}" + (f" (measured {summary['measured_fps']:.4g})" if "measured_fps" in summary else "")
+        f"fps: {summary['fps']:.6g}"
+        + (f" (measured {summary['measured_fps']:.4g})" if "measured_fps" in summary else "")
         + f"   joints: {summary['joints']}"
     ]
     if "tracked_frames" in summary:
-        lines.append(f"tracked frames: {summary['tracked_frames']} of {summary['frames']} ({summary['transforms']} transforms,"
-                     f" scale {summary['scale']:.3g})")
+        lines.append(
+            f"tracked frames: {summary['tracked_frames']} of {summary['frames']} ({summary['transforms']} transforms,"
+            f" scale {summary['scale']:.3g})"
+        )
     if "units" in summary:
         lines.append(f"units read: {summary['units']}")
     gaps = summary.get("gaps")
@@ -79,9 +82,12 @@ def format_summary(summary: dict) -> list[str]:
         lines.append(f"written as zero rotation (--freeze-untracked): {len(summary['frozen'])} joints")
     if summary.get("basis_scale"):
         b = summary["basis_scale"]
-        lines.append("scale in the matrices' bases (removed; positions kept): "
-                     + ", ".join(f"{k} {lo:.3g}-{hi:.3g}" if abs(hi - lo) > 5e-4 else f"{k} {lo:.3g}"
-                                 for k, (lo, hi) in b.items()))
+        lines.append(
+            "scale in the matrices' bases (removed; positions kept): "
+            + ", ".join(
+                f"{k} {lo:.3g}-{hi:.3g}" if abs(hi - lo) > 5e-4 else f"{k} {lo:.3g}" for k, (lo, hi) in b.items()
+            )
+        )
     if summary.get("floor_shift_m"):
         lines.append(f"floor: moved up {summary['floor_shift_m']:.3f} m so the lowest foot touches y = 0")
     return lines

@@ -191,8 +191,11 @@ def validate_take(take: Take, file: str | None = None) -> Take:
         )
     bad = np.flatnonzero(~plausible(take.neutral_local).all(axis=(1, 2)))
     if len(bad):
-        raise ArmocapError(f"non-finite number, or one beyond {MAX_ABS_VALUE:g}", file,
-                           f"skeleton.neutral_local, joint {take.names[bad[0]]}")
+        raise ArmocapError(
+            f"non-finite number, or one beyond {MAX_ABS_VALUE:g}",
+            file,
+            f"skeleton.neutral_local, joint {take.names[bad[0]]}",
+        )
     if not np.isfinite(take.fps) or not 0 < take.fps <= MAX_FPS:
         raise ArmocapError(f"fps must be a number in (0, {MAX_FPS:g}], not {take.fps}", file, "fps")
     if f == 0:
@@ -282,8 +285,10 @@ def remove_basis_scale(take: Take, file: str | None = None, with_neutral: bool =
         anchors=anchors,
         transforms=model if take.space == "model" else local_from_model(take.parents, model),
         neutral_local=neutral_local,
-        basis_scale={name: (float(s.min()), float(s.max()))
-                     for name, s in (("anchor", s_anchor), ("joints", s_joint), ("neutral", s_neutral))},
+        basis_scale={
+            name: (float(s.min()), float(s.max()))
+            for name, s in (("anchor", s_anchor), ("joints", s_joint), ("neutral", s_neutral))
+        },
         warnings=warnings,
     )
 

@@ -133,8 +133,7 @@ def approximate_neutral_local(scale: float = 1.0) -> np.ndarray:
         # (a real check: as an ``assert a == b if c else d`` it asserted a non-empty string)
         want = parent_name.replace("left_", "right_") if name.startswith("right_") else parent_name
         if names[parents[j]] != want:
-            raise ValueError(f"the offset table gives {name} the parent {want}, ARKit's definition "
-                             f"{names[parents[j]]}")
+            raise ValueError(f"the offset table gives {name} the parent {want}, ARKit's definition {names[parents[j]]}")
         pos[j] = pos[parents[j]] + off
     rot = np.tile(np.eye(3), (len(names), 1, 1))
     for j, name in enumerate(names):

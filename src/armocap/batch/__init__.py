@@ -50,9 +50,15 @@ def default_state(outdir: str) -> str:
     return os.path.join(".armocap-batch", hashlib.sha256(outdir.encode()).hexdigest()[:16])
 
 
-def run_batch(inputs: list[str], settings: Settings, jobs: int | None = None, scheduler: str | None = None,
-              force: bool = False, progress: Callable[[int, int, dict], None] | None = None,
-              state: str | None = None) -> BatchResult:
+def run_batch(
+    inputs: list[str],
+    settings: Settings,
+    jobs: int | None = None,
+    scheduler: str | None = None,
+    force: bool = False,
+    progress: Callable[[int, int, dict], None] | None = None,
+    state: str | None = None,
+) -> BatchResult:
     """Run the batch: every input found in ``inputs`` whose outputs are not already done
     (same size, modification time and settings; ``force`` redoes all) is processed by
     the engine; every record goes to the manifest as it arrives.
@@ -81,8 +87,15 @@ def run_batch(inputs: list[str], settings: Settings, jobs: int | None = None, sc
             job = todo[i]
             if error is not None:
                 error = error if job.input in error else f"{job.input}: {error}"  # every line names its file
-                record = {"input": job.input, "status": "failed", "error": error, "outputs": [], "size": job.size,
-                          "mtime_ns": job.mtime_ns, "settings": key}
+                record = {
+                    "input": job.input,
+                    "status": "failed",
+                    "error": error,
+                    "outputs": [],
+                    "size": job.size,
+                    "mtime_ns": job.mtime_ns,
+                    "settings": key,
+                }
             manifest.add(record)
             records.append(record)
             if progress:
@@ -92,7 +105,8 @@ def run_batch(inputs: list[str], settings: Settings, jobs: int | None = None, sc
         from .index import write_index
 
         wanted = {j.input for j in jobs_found}
-        index = write_index([r for k, r in sorted(manifest.records.items()) if k in wanted], settings.outdir,
-                            manifest.outdir)
+        index = write_index(
+            [r for k, r in sorted(manifest.records.items()) if k in wanted], settings.outdir, manifest.outdir
+        )
     counts = {s: sum(r["status"] == s for r in records) for s in ("ok", "skipped", "failed")}
     return BatchResult(records, time.perf_counter() - t0, index, counts)

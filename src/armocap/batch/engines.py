@@ -35,8 +35,9 @@ def _call(fn: Callable, item: Any) -> tuple[Any, str | None]:
         return None, f"internal error: {type(e).__name__}: {e}".splitlines()[0]
 
 
-def fan_out(fn: Callable, items: Sequence, jobs: int | None = None, scheduler: str | None = None,
-            max_pool_restarts: int = 3) -> Iterator[tuple[int, Any, str | None]]:
+def fan_out(
+    fn: Callable, items: Sequence, jobs: int | None = None, scheduler: str | None = None, max_pool_restarts: int = 3
+) -> Iterator[tuple[int, Any, str | None]]:
     """Run ``fn(item)`` for every item; yield ``(index, result, error)`` as each ends.
 
     Args:
@@ -111,8 +112,9 @@ def _dask(fn, items, jobs: int, scheduler: str):
     cluster = None
     try:
         if scheduler == "local":
-            cluster = LocalCluster(n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None,
-                                   host="127.0.0.1")
+            cluster = LocalCluster(
+                n_workers=jobs, threads_per_worker=1, processes=True, dashboard_address=None, host="127.0.0.1"
+            )
             client = Client(cluster)
         else:
             client = Client(scheduler, timeout="20s")

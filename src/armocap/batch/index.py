@@ -14,17 +14,39 @@ from . import storage
 from .plan import is_url
 
 
-def write_index(records: list[dict], outdir: str | os.PathLike, staging: str | os.PathLike | None = None,
-                title: str = "armocap batch") -> str:
+def write_index(
+    records: list[dict],
+    outdir: str | os.PathLike,
+    staging: str | os.PathLike | None = None,
+    title: str = "armocap batch",
+) -> str:
     """Write the index page of ``records`` (manifest records) in ``outdir`` (a folder,
     or a URL: made in ``staging`` then published); its path or URL."""
     rows = []
     for r in records:
         report = next((o for o in r.get("outputs") or [] if o.endswith(".report.html")), None)
         name = r["input"].replace("\\", "/").rsplit("/", 1)[-1]
-        rows.append({**{k: r.get(k) for k in ("status", "error", "frames", "duration_s", "gaps", "lost_frames",
-                                              "glitch_frames", "never_moving", "seconds", "timeline")},
-                     "name": name, "report": report if r.get("status") == "ok" else None})
+        rows.append(
+            {
+                **{
+                    k: r.get(k)
+                    for k in (
+                        "status",
+                        "error",
+                        "frames",
+                        "duration_s",
+                        "gaps",
+                        "lost_frames",
+                        "glitch_frames",
+                        "never_moving",
+                        "seconds",
+                        "timeline",
+                    )
+                },
+                "name": name,
+                "report": report if r.get("status") == "ok" else None,
+            }
+        )
     page = resources.files(__package__).joinpath("index.html").read_text(encoding="utf-8")
     payload = json.dumps(rows, separators=(",", ":")).replace("</", "<\\/")
     page = page.replace("__TITLE__", html.escape(title)).replace("__DATA__", payload)

@@ -26,8 +26,22 @@ from .plan import is_url
 NAME = "armocap-batch"
 FORMAT = "armocap.batch"
 VERSION = 1
-CSV_COLUMNS = ("input", "status", "error", "frames", "duration_s", "fps", "gaps", "lost_frames", "never_moving",
-               "glitch_frames", "outputs", "seconds", "size", "mtime_ns")
+CSV_COLUMNS = (
+    "input",
+    "status",
+    "error",
+    "frames",
+    "duration_s",
+    "fps",
+    "gaps",
+    "lost_frames",
+    "never_moving",
+    "glitch_frames",
+    "outputs",
+    "seconds",
+    "size",
+    "mtime_ns",
+)
 
 
 class Manifest:
@@ -96,14 +110,21 @@ class Manifest:
         """Write the JSON and CSV atomically; the journal is then redundant."""
         files = [self.records[k] for k in sorted(self.records)]
         with atomic_write(self.json_path) as f:
-            f.write(json.dumps({"format": FORMAT, "version": VERSION, "files": files}, indent=1,
-                               default=str).encode("utf-8"))
+            f.write(
+                json.dumps({"format": FORMAT, "version": VERSION, "files": files}, indent=1, default=str).encode(
+                    "utf-8"
+                )
+            )
         text = io.StringIO()
         w = csv.writer(text)
         w.writerow(CSV_COLUMNS)
         for r in files:
-            w.writerow([";".join(map(str, v)) if isinstance(v, list) else ("" if v is None else v)
-                        for v in (r.get(c) for c in CSV_COLUMNS)])
+            w.writerow(
+                [
+                    ";".join(map(str, v)) if isinstance(v, list) else ("" if v is None else v)
+                    for v in (r.get(c) for c in CSV_COLUMNS)
+                ]
+            )
         with atomic_write(self.outdir / f"{NAME}.csv") as f:
             f.write(text.getvalue().encode("utf-8"))
         if is_url(self.target):  # beside the outputs too
@@ -131,6 +152,11 @@ class Manifest:
         """Whether ``job`` finished before, unchanged since, with these settings, and its
         outputs are all there."""
         r = self.records.get(job.input)
-        return (r is not None and r.get("status") == "ok" and r.get("size") == job.size
-                and r.get("mtime_ns") == job.mtime_ns and r.get("settings") == settings_key
-                and all(storage.exists(self.target, o) for o in outputs))
+        return (
+            r is not None
+            and r.get("status") == "ok"
+            and r.get("size") == job.size
+            and r.get("mtime_ns") == job.mtime_ns
+            and r.get("settings") == settings_key
+            and all(storage.exists(self.target, o) for o in outputs)
+        )

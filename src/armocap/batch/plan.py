@@ -19,8 +19,17 @@ from ..errors import ArmocapError
 from ..io.formats import MOTION_KINDS, TAKE_READERS, WRITE_ONLY_KINDS
 
 READABLE = tuple(TAKE_READERS) + tuple(MOTION_KINDS)  # what a batch picks up in a folder
-OUTPUT_KINDS = {"bvh": ".bvh", "glb": ".glb", "gltf": ".gltf", "usdz": ".usdz", "usda": ".usda", "usdc": ".usdc",
-                "fbx": ".fbx", "csv": ".csv", "parquet": ".parquet"}
+OUTPUT_KINDS = {
+    "bvh": ".bvh",
+    "glb": ".glb",
+    "gltf": ".gltf",
+    "usdz": ".usdz",
+    "usda": ".usda",
+    "usdc": ".usdc",
+    "fbx": ".fbx",
+    "csv": ".csv",
+    "parquet": ".parquet",
+}
 
 
 @dataclass(frozen=True)
@@ -139,7 +148,7 @@ def plan(inputs: list[str], outdir: str | os.PathLike) -> list[Job]:
         stems.setdefault(rel[: len(rel) - len(kind)], []).append((path, rel, kind))
     jobs = []
     for stem, group in stems.items():
-        for path, rel, kind in group:
+        for path, _rel, kind in group:
             name = stem if len(group) == 1 else stem + "." + kind.strip(".").replace(".", "-")
             size, mtime = _stat(path)
             jobs.append(Job(path, name, size, mtime))

@@ -22,8 +22,9 @@ class progress_bar:
 
         self.done = done
         if self.bar is None:
-            self.bar = tqdm(total=total, unit="file", desc="batch", disable=not sys.stderr.isatty(), file=sys.stderr,
-                            smoothing=0.1)
+            self.bar = tqdm(
+                total=total, unit="file", desc="batch", disable=not sys.stderr.isatty(), file=sys.stderr, smoothing=0.1
+            )
         self.bar.update(done - self.bar.n)
         if record["status"] == "failed":
             self.bar.write(f"failed: {record['error']}", file=sys.stderr)
@@ -48,12 +49,16 @@ def print_table(result, outdir: str, as_json: bool, echo=print) -> None:
             echo(f"{name:<40} failed   {r['error']}")
             continue
         glitch = "" if r.get("glitch_frames") is None else r["glitch_frames"]
-        echo(f"{name:<40} {r['status']:<8} {r['frames']:>7} {r['duration_s']:>7.1f} {r['gaps']:>5} {glitch:>7}"
-             f" {r['seconds']:>6.2f}")
+        echo(
+            f"{name:<40} {r['status']:<8} {r['frames']:>7} {r['duration_s']:>7.1f} {r['gaps']:>5} {glitch:>7}"
+            f" {r['seconds']:>6.2f}"
+        )
     c = result.counts
     done = c["ok"]
     rate = f", {60 * done / result.seconds:.0f} files/min" if done and result.seconds > 0 else ""
-    echo(f"{len(result.records)} inputs: {c['ok']} done, {c['skipped']} skipped (done before), {c['failed']} failed"
-         f" in {result.seconds:.1f} s{rate}; manifest {outdir}/armocap-batch.json")
+    echo(
+        f"{len(result.records)} inputs: {c['ok']} done, {c['skipped']} skipped (done before), {c['failed']} failed"
+        f" in {result.seconds:.1f} s{rate}; manifest {outdir}/armocap-batch.json"
+    )
     if result.index:
         echo(f"index: {result.index}")

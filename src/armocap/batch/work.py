@@ -83,8 +83,10 @@ def process(task: tuple[Job, Settings]) -> dict:
     job, s = task
     t0 = time.perf_counter()
     remote = is_url(s.outdir)
-    with _local_copy(job.input) as local, (tempfile.TemporaryDirectory(prefix="armocap-batch-") if remote
-                                           else contextlib.nullcontext()) as staging:
+    with (
+        _local_copy(job.input) as local,
+        tempfile.TemporaryDirectory(prefix="armocap-batch-") if remote else contextlib.nullcontext() as staging,
+    ):
         data = load(local, units=s.input_units)
         motion = make_motion(data, s.convert, s.clean, s.rig)
         timeline = None
@@ -94,8 +96,9 @@ def process(task: tuple[Job, Settings]) -> dict:
             target = Path(staging) / rel.rsplit("/", 1)[-1] if remote else Path(storage.join(s.outdir, rel))
             target.parent.mkdir(parents=True, exist_ok=True)
             if rel.endswith(".report.html"):
-                timeline = _report(data if isinstance(data, Take) else motion, motion if s.clean else None, target,
-                                   job.input)
+                timeline = _report(
+                    data if isinstance(data, Take) else motion, motion if s.clean else None, target, job.input
+                )
             else:
                 write_motion(motion, target, s.rotation_order, s.units)
             if remote:
@@ -130,5 +133,8 @@ def _report(raw, cleaned, target: Path, source: str) -> dict:
     data = build_report_data(raw, None, cleaned, title=f"armocap report: {source.rsplit('/', 1)[-1]}")
     write_report(data, target)  # atomically
     step_s = 1.0 / data["fps"]
-    return {"length_s": data["frames"] * step_s, "lost": [[a * step_s, (b + 1) * step_s] for a, b in data["lost"]],
-            "glitches": [[a * step_s, (b + 1) * step_s] for a, b in data["glitches"]]}
+    return {
+        "length_s": data["frames"] * step_s,
+        "lost": [[a * step_s, (b + 1) * step_s] for a, b in data["lost"]],
+        "glitches": [[a * step_s, (b + 1) * step_s] for a, b in data["glitches"]],
+    }

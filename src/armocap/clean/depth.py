@@ -31,8 +31,9 @@ MIN_CAMERA_DISTANCE_M = 1.0  # ARKit needs the whole body in view: the phone sta
 DEPTH_LIMBS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("arm", "forearm", "upLeg", "leg"))
 
 
-def resolve_depth(motion: Motion, camera: np.ndarray, near_cos: float = 0.5, prior: float = 0.005
-                  ) -> tuple[Motion, np.ndarray]:
+def resolve_depth(
+    motion: Motion, camera: np.ndarray, near_cos: float = 0.5, prior: float = 0.005
+) -> tuple[Motion, np.ndarray]:
     """The motion with reflected limb bones reflected back, and the (F, J) mask of the
     frames and joints that were (``camera``: the camera's position in the motion's
     world, metres, (3,) for a phone that stood still or (F, 3) per frame; ``near_cos``:

@@ -25,7 +25,15 @@ from scipy.ndimage import median_filter
 from ..errors import check_ranges
 from ..machine import cores
 from ..motion import Motion
-from ..transforms import quat_apply, quat_continuous, quat_inverse, quat_multiply, quat_slerp, quat_step_angles, quat_to_rotvec
+from ..transforms import (
+    quat_apply,
+    quat_continuous,
+    quat_inverse,
+    quat_multiply,
+    quat_slerp,
+    quat_step_angles,
+    quat_to_rotvec,
+)
 
 
 @dataclass
@@ -48,11 +56,27 @@ class DetectParams:
 
     def check(self) -> None:
         POS, NONNEG, UNIT = (("gt", 0.0), None), (0.0, None), (0.0, 1.0)
-        check_ranges("glitch detection", self, {
-            "window_s": POS, "k": POS, "floor_deg": NONNEG, "root_floor_m": NONNEG, "max_speed": POS,
-            "hinge_off_axis_deg": (0.0, 180.0), "jump_deg": POS, "jump_noise_k": POS, "return_ratio": UNIT,
-            "max_glitch_s": POS, "path_ratio": UNIT, "jump_m": POS, "depth_cos": UNIT, "depth_prior": NONNEG,
-            "chunk": (1, None)})
+        check_ranges(
+            "glitch detection",
+            self,
+            {
+                "window_s": POS,
+                "k": POS,
+                "floor_deg": NONNEG,
+                "root_floor_m": NONNEG,
+                "max_speed": POS,
+                "hinge_off_axis_deg": (0.0, 180.0),
+                "jump_deg": POS,
+                "jump_noise_k": POS,
+                "return_ratio": UNIT,
+                "max_glitch_s": POS,
+                "path_ratio": UNIT,
+                "jump_m": POS,
+                "depth_cos": UNIT,
+                "depth_prior": NONNEG,
+                "chunk": (1, None),
+            },
+        )
 
 
 @dataclass
@@ -73,8 +97,9 @@ class Detection:
 HINGES = ("left_leg_joint", "right_leg_joint", "left_forearm_joint", "right_forearm_joint")
 
 
-def detect(motion: Motion, lost: np.ndarray | None = None, params: DetectParams | None = None,
-           camera: np.ndarray | None = None) -> Detection:
+def detect(
+    motion: Motion, lost: np.ndarray | None = None, params: DetectParams | None = None, camera: np.ndarray | None = None
+) -> Detection:
     """Detect glitches in ``motion`` (BVH-space rotations, metres).
 
     Args:
@@ -222,8 +247,9 @@ def _jump_segments(q: np.ndarray, fps: float, p: DetectParams, segments: list) -
                 for a, b in zip(edges[0::2], edges[1::2]):
                     wrong[a - s : b - s] = True
             alpha = (inside - (s - 1)) / (end - (s - 1))
-            path = quat_slerp(np.broadcast_to(before, (len(inside), 4)),
-                              np.broadcast_to(q[end, j], (len(inside), 4)), alpha)
+            path = quat_slerp(
+                np.broadcast_to(before, (len(inside), 4)), np.broadcast_to(q[end, j], (len(inside), 4)), alpha
+            )
             off = 2 * np.arccos(np.clip(np.abs(np.sum(path * q[inside, j], axis=-1)), 0, 1))
             out[inside, j] = wrong & (off > p.path_ratio * size)
             if len(inner) % 2 == 0 and len(inner):
@@ -247,8 +273,10 @@ def _position_jump_segments(x: np.ndarray, fps: float, p: DetectParams, segments
     while i < len(jumps):
         s = jumps[i]
         size = steps[s]
-        end = next((e for e in jumps[i + 1 :] if e - s <= max_len
-                    and np.linalg.norm(x[e] - x[s - 1]) < p.return_ratio * size), None)
+        end = next(
+            (e for e in jumps[i + 1 :] if e - s <= max_len and np.linalg.norm(x[e] - x[s - 1]) < p.return_ratio * size),
+            None,
+        )
         if end is None:
             i += 1
             continue
@@ -298,4 +326,3 @@ def _swaps(motion: Motion) -> np.ndarray:
         side = np.sum((pos[:, ia] - pos[:, ib]) * left_axis, axis=-1)
         out[:, ia] = out[:, ib] = side < -0.05
     return out
-

@@ -15,8 +15,15 @@ from scipy.ndimage import binary_closing, binary_opening
 from ..errors import check_ranges
 from ..intervals import true_runs
 from ..motion import Motion
-from ..transforms import (quat_apply, quat_between, quat_from_rotvec, quat_inverse, quat_multiply, quat_slerp,
-                          quat_to_rotvec)
+from ..transforms import (
+    quat_apply,
+    quat_between,
+    quat_from_rotvec,
+    quat_inverse,
+    quat_multiply,
+    quat_slerp,
+    quat_to_rotvec,
+)
 from .smooth import smooth_positions_zero_phase
 
 
@@ -30,9 +37,17 @@ class FeetParams:
     exact: bool = False  # True: exact on contact frames, at the cost of some knee jitter
 
     def check(self) -> None:
-        check_ranges("foot locking", self, {"contact_height_m": (0.0, None), "contact_speed_m_s": (("gt", 0.0), None),
-                                            "min_contact_s": (0.0, None), "blend_frames": (0, None),
-                                            "correction_hz": (("gt", 0.0), None)})
+        check_ranges(
+            "foot locking",
+            self,
+            {
+                "contact_height_m": (0.0, None),
+                "contact_speed_m_s": (("gt", 0.0), None),
+                "min_contact_s": (0.0, None),
+                "blend_frames": (0, None),
+                "correction_hz": (("gt", 0.0), None),
+            },
+        )
 
 
 def leg_joints(names: list[str], side: str) -> list[int] | None:
@@ -40,8 +55,9 @@ def leg_joints(names: list[str], side: str) -> list[int] | None:
     return [names.index(w) for w in want] if all(w in names for w in want) else None
 
 
-def foot_contacts(ankle: np.ndarray, toes: np.ndarray, fps: float, floor: float, rest_ankle: float,
-                  p: FeetParams) -> np.ndarray:
+def foot_contacts(
+    ankle: np.ndarray, toes: np.ndarray, fps: float, floor: float, rest_ankle: float, p: FeetParams
+) -> np.ndarray:
     """(F,) bools: the foot is on the ground (ankle near its resting height or toes near
     the floor, and slower than ``contact_speed_m_s`` over a tenth of a second), cleaned
     of contacts shorter than ``min_contact_s``. ``ankle``, ``toes``: (F, 3) metres."""
@@ -49,7 +65,7 @@ def foot_contacts(ankle: np.ndarray, toes: np.ndarray, fps: float, floor: float,
     # capture's noise more than the foot's motion
     half = max(1, round(0.05 * fps))
     padded = np.concatenate([np.repeat(ankle[:1], half, axis=0), ankle, np.repeat(ankle[-1:], half, axis=0)])
-    speed = np.linalg.norm(padded[2 * half:] - padded[:-2 * half], axis=-1) * fps / (2 * half)
+    speed = np.linalg.norm(padded[2 * half :] - padded[: -2 * half], axis=-1) * fps / (2 * half)
     low = (ankle[:, 1] - floor < rest_ankle + p.contact_height_m) | (toes[:, 1] - floor < p.contact_height_m)
     contact = low & (speed < p.contact_speed_m_s)
     k = max(1, int(p.min_contact_s * fps))
@@ -97,7 +113,7 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
     rest = motion.skeleton.rest_positions()
     report = {"floor_m": floor, "contact_frames": {}}
     targets, weights, foot_turns = {}, {}, {}
-    for side, (hip, knee, ankle, toe) in legs.items():
+    for side, (_hip, _knee, ankle, toe) in legs.items():
         rest_ankle = rest[ankle, 1] - rest[toe, 1] if rest[ankle, 1] > rest[toe, 1] else 0.08
         contact = foot_contacts(pos[:, ankle], pos[:, toe], motion.fps, floor, rest_ankle, p)
         report["contact_frames"][side] = int(contact.sum())
@@ -114,7 +130,7 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
         foot_turns[side] = quat_slerp(world_q[:, ankle], turn, w)
     # the root comes down where a locked foot is out of reach
     deficit = np.zeros(motion.n_frames)
-    for side, (hip, knee, ankle, toe) in legs.items():
+    for side, (hip, knee, ankle, _toe) in legs.items():
         a = np.linalg.norm(rest[knee] - rest[hip])
         b = np.linalg.norm(rest[ankle] - rest[knee])
         want = pos[:, ankle] + weights[side][:, None] * (targets[side] - pos[:, ankle])
@@ -127,7 +143,7 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
         tr[:, 0, 1] -= drop
         world_q, pos = _fk(motion, q, tr)
     before = q.copy()
-    for side, (hip, knee, ankle, toe) in legs.items():
+    for side, (hip, knee, ankle, _toe) in legs.items():
         w = weights[side]
         rows = np.flatnonzero(w > 0)
         if not len(rows):
@@ -142,11 +158,12 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
     q[:, joints] = quat_multiply(before[:, joints], quat_from_rotvec(corr))
     if p.exact:  # and a last exact pass puts the planted ankle on its target
         world_q, pos = _fk(motion, q, tr)
-        for side, (hip, knee, ankle, toe) in legs.items():
+        for side, (hip, knee, ankle, _toe) in legs.items():
             rows = np.flatnonzero(weights[side] >= 1.0)
             if len(rows):
-                _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, targets[side][rows],
-                             foot_turns[side][rows])
+                _two_bone_ik(
+                    q, world_q, pos, parents, rows, hip, knee, ankle, targets[side][rows], foot_turns[side][rows]
+                )
     report["root_lowered_max_m"] = float(deficit.max())
     out = motion.replace(q, tr)
     return out, report
@@ -172,7 +189,9 @@ def _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, target, foot_
     perp = kh - np.sum(kh * u, axis=-1, keepdims=True) * u
     pn = np.linalg.norm(perp, axis=-1, keepdims=True)
     fallback = np.cross(u, [1.0, 0.0, 0.0])
-    perp = np.where(pn > 1e-6, perp / np.maximum(pn, 1e-12), fallback / (np.linalg.norm(fallback, axis=-1, keepdims=True) + 1e-12))
+    perp = np.where(
+        pn > 1e-6, perp / np.maximum(pn, 1e-12), fallback / (np.linalg.norm(fallback, axis=-1, keepdims=True) + 1e-12)
+    )
     cos_a = np.clip((l1**2 + d**2 - l2**2) / (2 * l1 * d), -1, 1)
     sin_a = np.sqrt(1 - cos_a**2)
     k_new = h + l1[:, None] * (cos_a[:, None] * u + sin_a[:, None] * perp)
@@ -180,7 +199,9 @@ def _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, target, foot_
     # hip: turn the thigh onto the new knee
     d1 = quat_between(k - h, k_new - h)
     g_hip_parent = world_q[rows, parents[hip]]
-    q[rows, hip] = quat_multiply(quat_multiply(quat_inverse(g_hip_parent), quat_multiply(d1, g_hip_parent)), q[rows, hip])
+    q[rows, hip] = quat_multiply(
+        quat_multiply(quat_inverse(g_hip_parent), quat_multiply(d1, g_hip_parent)), q[rows, hip]
+    )
     g_hip = quat_multiply(g_hip_parent, q[rows, hip])
     # knee: turn the (moved) shin onto the new ankle
     shin_now = quat_apply(d1, a - k)

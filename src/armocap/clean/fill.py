@@ -70,5 +70,3 @@ def fill_positions(x: np.ndarray, bad: np.ndarray, max_gap: int) -> tuple[np.nda
         out[hf] = x[src]
         held[hf] = True
     return out, held
-
-

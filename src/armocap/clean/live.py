@@ -32,8 +32,15 @@ import numpy as np
 from ..errors import ArmocapError
 from ..motion import Motion
 from ..skeleton import FrameFK, Skeleton
-from ..transforms import quat_angle, quat_between, quat_from_matrix, quat_from_rotvec, quat_inverse, \
-    quat_multiply, quat_to_rotvec
+from ..transforms import (
+    quat_angle,
+    quat_between,
+    quat_from_matrix,
+    quat_from_rotvec,
+    quat_inverse,
+    quat_multiply,
+    quat_to_rotvec,
+)
 from .depth import DEPTH_LIMBS, MIN_CAMERA_DISTANCE_M
 
 
@@ -56,8 +63,16 @@ class LiveParams:
     delay_frames: int = 0
 
     def check(self) -> None:
-        for name in ("gate_deg", "root_gate_deg", "root_gate_m", "max_glitch_s", "rotation_noise_deg",
-                     "rotation_accel", "root_noise_m", "root_accel"):
+        for name in (
+            "gate_deg",
+            "root_gate_deg",
+            "root_gate_m",
+            "max_glitch_s",
+            "rotation_noise_deg",
+            "rotation_accel",
+            "root_noise_m",
+            "root_accel",
+        ):
             if not getattr(self, name) > 0:
                 raise ArmocapError(f"live cleaning: {name} must be positive, not {getattr(self, name)}")
         if not 0 <= self.depth_cos < 1:
@@ -106,9 +121,11 @@ class LiveCleaner:
         depth = np.zeros(n, int)
         for k in range(1, n):
             depth[k] = depth[parents[k]] + 1
-        self.limbs = [(j, int(np.flatnonzero(parents == j)[0])) for j in
-                      sorted((names.index(m) for m in DEPTH_LIMBS if m in names), key=lambda k: depth[k])
-                      if (parents == j).any()]
+        self.limbs = [
+            (j, int(np.flatnonzero(parents == j)[0]))
+            for j in sorted((names.index(m) for m in DEPTH_LIMBS if m in names), key=lambda k: depth[k])
+            if (parents == j).any()
+        ]
         self.prior = np.radians(self.p.depth_prior_deg)
         self.fk = FrameFK(parents, skeleton.offsets, [t for _, t in self.limbs])
         self.started = False
@@ -148,8 +165,9 @@ class LiveCleaner:
                     if math.acos(max(-1.0, min(1.0, cos_back))) + self.prior < math.acos(max(-1.0, min(1.0, cos_d))):
                         gp = quat_from_matrix(world[self.skeleton.parents[j]])
                         q = q.copy()
-                        q[j] = quat_multiply(quat_multiply(quat_inverse(gp), quat_multiply(quat_between(d, back), gp)),
-                                             q[j])
+                        q[j] = quat_multiply(
+                            quat_multiply(quat_inverse(gp), quat_multiply(quat_between(d, back), gp)), q[j]
+                        )
                         world, pos = self._pose(q, root)  # the subtree moved: the limbs below see it
                         pts = pos.tolist()
                         d = back
@@ -174,8 +192,11 @@ class LiveCleaner:
         root_away = float(np.linalg.norm(root - self.held_root))
         root_jumped = root_step > self.p.root_gate_m
         if self.root_glitch:
-            if (root_jumped and root_away < np.linalg.norm(self.last_root - self.held_root)) or \
-                    root_away <= self.p.root_gate_m or self.root_glitch_frames >= self.max_glitch:
+            if (
+                (root_jumped and root_away < np.linalg.norm(self.last_root - self.held_root))
+                or root_away <= self.p.root_gate_m
+                or self.root_glitch_frames >= self.max_glitch
+            ):
                 self.root_glitch = False
         elif root_jumped:
             self.root_glitch = True
@@ -224,8 +245,9 @@ class LiveCleaner:
 
     # -- the interface ----------------------------------------------------------------
 
-    def step(self, q: np.ndarray, root: np.ndarray, lost: bool = False, camera: np.ndarray | None = None
-             ) -> tuple[np.ndarray, np.ndarray] | None:
+    def step(
+        self, q: np.ndarray, root: np.ndarray, lost: bool = False, camera: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray] | None:
         """Take frame t: ``q`` (J, 4) local rotations, ``root`` (3,) world position
         (metres), ``lost`` (no tracking: ignored), ``camera`` (3,) the phone's position
         in the same world (enables the depth test). Returns the cleaned (q (J, 4),
@@ -267,8 +289,9 @@ class LiveCleaner:
         return out
 
 
-def clean_live(motion: Motion, lost: np.ndarray | None = None, params: LiveParams | None = None,
-               camera: np.ndarray | None = None) -> Motion:
+def clean_live(
+    motion: Motion, lost: np.ndarray | None = None, params: LiveParams | None = None, camera: np.ndarray | None = None
+) -> Motion:
     """The live cleaner run over a whole motion, a frame at a time, exactly as the live
     link runs it. ``lost`` (F,) frames without tracking; ``camera`` (3,) the phone's
     position in the motion's world. Frames before the first tracked one repeat it."""
@@ -287,8 +310,12 @@ def clean_live(motion: Motion, lost: np.ndarray | None = None, params: LiveParam
     tr = motion.translations.copy()
     tr[:, 0] = [r for _, r in outs]
     result = motion.replace(np.array([q for q, _ in outs]), tr)
-    result.info["cleaning"] = {"preset": "live", "delay_frames": cleaner.p.delay_frames, "gated": cleaner.gated,
-                               "depth_reflected": cleaner.reflected}
+    result.info["cleaning"] = {
+        "preset": "live",
+        "delay_frames": cleaner.p.delay_frames,
+        "gated": cleaner.gated,
+        "depth_reflected": cleaner.reflected,
+    }
     return result
 
 

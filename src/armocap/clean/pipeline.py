@@ -37,8 +37,17 @@ NOISE_DEG = {"root": 0.6, "spine": 0.6, "neck": 1.6, "leg": 1.8, "arm": 3.7, "ot
 def cutoff_group(name: str) -> str:
     if name == "root" or name == "hips_joint":
         return "root"
-    for key, group in (("spine", "spine"), ("neck", "neck"), ("head", "neck"), ("Leg", "leg"), ("foot", "leg"),
-                       ("toes", "leg"), ("shoulder", "arm"), ("arm", "arm"), ("hand", "arm")):
+    for key, group in (
+        ("spine", "spine"),
+        ("neck", "neck"),
+        ("head", "neck"),
+        ("Leg", "leg"),
+        ("foot", "leg"),
+        ("toes", "leg"),
+        ("shoulder", "arm"),
+        ("arm", "arm"),
+        ("hand", "arm"),
+    ):
         if key in name:
             return group
     return "other"
@@ -68,8 +77,12 @@ class CleanOptions:
             raise ArmocapError("--delay-frames is for --preset live")
 
 
-def clean(motion: Motion, lost: np.ndarray | None = None, options: CleanOptions | None = None,
-          camera: np.ndarray | None = None) -> Motion:
+def clean(
+    motion: Motion,
+    lost: np.ndarray | None = None,
+    options: CleanOptions | None = None,
+    camera: np.ndarray | None = None,
+) -> Motion:
     """Clean a motion (BVH-space rotations, metres). ``lost``: (F,) frames without
     tracking; ``camera``: (3,) or per frame (F, 3) the camera's position in the motion's world, when known
     (ARKit's world origin is the phone), which lets limbs mirrored in depth be
@@ -91,8 +104,9 @@ def clean(motion: Motion, lost: np.ndarray | None = None, options: CleanOptions 
         camera = None
     if o.detect and camera is not None:
         # limbs reflected in depth are reflected back first: that keeps their motion
-        motion, depth_mask = resolve_depth(motion, np.asarray(camera, float), o.detect_params.depth_cos,
-                                           o.detect_params.depth_prior)
+        motion, depth_mask = resolve_depth(
+            motion, np.asarray(camera, float), o.detect_params.depth_cos, o.detect_params.depth_prior
+        )
         q = motion.rotations.copy()
         report["depth_reflected"] = int(depth_mask.any(axis=1).sum())
     if o.detect:
@@ -155,8 +169,15 @@ def clean_take(take: Take, options: CleanOptions | None = None, convert: Convert
     if o.preset == "live":  # frame by frame exactly as the live link serves it
         from ..live.pipeline import run_live
 
-        return run_live(take, "live", LiveParams(delay_frames=o.delay_frames), convert.joints, convert.root,
-                        convert.floor, convert.fps)
+        return run_live(
+            take,
+            "live",
+            LiveParams(delay_frames=o.delay_frames),
+            convert.joints,
+            convert.root,
+            convert.floor,
+            convert.fps,
+        )
     world = ConvertOptions.as_captured(convert.joints, freeze_untracked=convert.freeze_untracked, fps=convert.fps)
     motion = take_to_motion(take, world)
     lost = lost_on_grid(take, motion.fps, motion.n_frames)

@@ -17,8 +17,7 @@ from scipy.ndimage import uniform_filter1d
 from scipy.signal import butter, sosfiltfilt
 
 from ..motion import Motion
-from ..transforms import (quat_continuous, quat_from_rotvec, quat_inverse, quat_multiply, quat_slerp,
-                          quat_to_rotvec)
+from ..transforms import quat_continuous, quat_from_rotvec, quat_inverse, quat_multiply, quat_slerp, quat_to_rotvec
 
 
 def _with(motion: Motion, rotations: np.ndarray, root: np.ndarray) -> Motion:
@@ -47,8 +46,9 @@ def tangent_residual(q: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]
     return base, quat_to_rotvec(quat_multiply(quat_inverse(base), q))
 
 
-def smooth_tangent(base: np.ndarray, residual: np.ndarray, fps: float, cutoff_hz: np.ndarray | float,
-                   order: int = 2) -> np.ndarray:
+def smooth_tangent(
+    base: np.ndarray, residual: np.ndarray, fps: float, cutoff_hz: np.ndarray | float, order: int = 2
+) -> np.ndarray:
     """(F, J, 4) quats: the ``residual`` (F, J, 3) of ``tangent_residual`` low-passed at
     ``cutoff_hz`` (a number, or (J,) per joint) by a zero-phase Butterworth filter."""
     n = len(residual)
@@ -59,7 +59,9 @@ def smooth_tangent(base: np.ndarray, residual: np.ndarray, fps: float, cutoff_hz
     for c in np.unique(cut):  # one filter per cut-off
         cols = np.flatnonzero(cut == c)
         sos = butter(order, min(c / (fps / 2), 0.99), output="sos")
-        out[:, cols] = sosfiltfilt(sos, residual[:, cols], axis=0, padtype="odd", padlen=min(3 * 2 * (order + 1), n - 1))
+        out[:, cols] = sosfiltfilt(
+            sos, residual[:, cols], axis=0, padtype="odd", padlen=min(3 * 2 * (order + 1), n - 1)
+        )
     return quat_multiply(base, quat_from_rotvec(out))
 
 
@@ -106,8 +108,9 @@ class OneEuro:
     ``step(q (J, 4), p (P, 3))`` returns the filtered frame.
     """
 
-    def __init__(self, fps: float, min_cutoff: float = 1.5, beta: float = 0.3, d_cutoff: float = 1.0,
-                 beta_position: float = 3.0):
+    def __init__(
+        self, fps: float, min_cutoff: float = 1.5, beta: float = 0.3, d_cutoff: float = 1.0, beta_position: float = 3.0
+    ):
         self.dt = 1.0 / fps
         self.min_cutoff, self.beta, self.d_cutoff, self.beta_p = min_cutoff, beta, d_cutoff, beta_position
         self.q = self.p = self.dq = self.dp = None

@@ -54,8 +54,9 @@ def pack_joints(names: list[str], parents: np.ndarray) -> bytes:
     return bytes(out)
 
 
-def frame_records(data: bytes, start: int, dtype: np.dtype, path: str, expected: int | None = None
-                  ) -> tuple[np.ndarray, list[str]]:
+def frame_records(
+    data: bytes, start: int, dtype: np.dtype, path: str, expected: int | None = None
+) -> tuple[np.ndarray, list[str]]:
     """Fixed-size frame records from ``start`` to the end; a cut-off last record is
     dropped with a warning (a recorder killed mid-write)."""
     size = dtype.itemsize

@@ -73,7 +73,9 @@ def _parse_hierarchy(text: bytes, path: str) -> tuple[list[_Joint], int]:
         try:
             return float(tok)
         except ValueError:
-            raise ArmocapError(f"expected a number, found {tok.decode(errors='replace')!r}", path, f"line {line_of(pos)}")
+            raise ArmocapError(
+                f"expected a number, found {tok.decode(errors='replace')!r}", path, f"line {line_of(pos)}"
+            )
 
     first = next(tokens, None)
     if first is None or first.group().upper() != b"HIERARCHY":
@@ -87,7 +89,9 @@ def _parse_hierarchy(text: bytes, path: str) -> tuple[list[_Joint], int]:
             if stack and stack[-1] == -2:
                 raise ArmocapError("a JOINT inside an End Site", path, f"line {line_of(pos)}")
             if word == b"ROOT" and joints:
-                raise ArmocapError("more than one ROOT: only one skeleton per file is read", path, f"line {line_of(pos)}")
+                raise ArmocapError(
+                    "more than one ROOT: only one skeleton per file is read", path, f"line {line_of(pos)}"
+                )
             name = need("a joint name", pos).decode(errors="replace")
             pending = (name, stack[-1] if stack else -1)
         elif word == b"END":
@@ -126,10 +130,12 @@ def _parse_hierarchy(text: bytes, path: str) -> tuple[list[_Joint], int]:
             try:
                 count = int(count_tok)
             except ValueError:
-                raise ArmocapError(f"bad channel count {count_tok.decode(errors='replace')!r}", path, f"line {line_of(pos)}")
+                raise ArmocapError(
+                    f"bad channel count {count_tok.decode(errors='replace')!r}", path, f"line {line_of(pos)}"
+                )
             chans = [need("a channel name", pos).decode(errors="replace") for _ in range(count)]
             joint = joints[stack[-1]]
-            _check_channels(chans, joint.name, path, lambda: line_of(pos))
+            _check_channels(chans, joint.name, path, lambda at=pos: line_of(at))
             joint.channels = chans
         elif word == b"MOTION":
             if stack:
@@ -138,7 +144,9 @@ def _parse_hierarchy(text: bytes, path: str) -> tuple[list[_Joint], int]:
                 raise ArmocapError("the HIERARCHY has no joints", path, f"line {line_of(pos)}")
             return joints, m.end()
         else:
-            raise ArmocapError(f"unexpected {tok.decode(errors='replace')!r} in the HIERARCHY", path, f"line {line_of(pos)}")
+            raise ArmocapError(
+                f"unexpected {tok.decode(errors='replace')!r} in the HIERARCHY", path, f"line {line_of(pos)}"
+            )
     raise ArmocapError("no MOTION section", path, f"line {line_of(len(text))}")
 
 
@@ -309,8 +317,14 @@ def _parse_regular(body: bytes, n_channels: int) -> np.ndarray | None:
     if not _END_OF_LINE.match(body):  # the rest of the Frame Time line, then the frames
         return None
     try:
-        frame = pl.read_csv(body, skip_lines=1, separator=" ", has_header=False, quote_char=None,
-                            schema={f"c{k}": pl.Float64 for k in range(n_channels)})
+        frame = pl.read_csv(
+            body,
+            skip_lines=1,
+            separator=" ",
+            has_header=False,
+            quote_char=None,
+            schema={f"c{k}": pl.Float64 for k in range(n_channels)},
+        )
     except pl.exceptions.PolarsError:  # a layout or a token it does not take: not regular
         return None
     if frame.null_count().sum_horizontal().item():  # short lines or blank lines
@@ -405,7 +419,12 @@ def bvh_text_header(motion: Motion, order: str, scale: float) -> tuple[str, list
             end = sk.end_sites.get(j)
             if end is None:
                 end = _default_end_site(sk, j)
-            lines += [f"{ind}\tEnd Site", f"{ind}\t{{", f"{ind}\t\tOFFSET {' '.join(_fmt(v) for v in end * scale)}", f"{ind}\t}}"]
+            lines += [
+                f"{ind}\tEnd Site",
+                f"{ind}\t{{",
+                f"{ind}\t\tOFFSET {' '.join(_fmt(v) for v in end * scale)}",
+                f"{ind}\t}}",
+            ]
         open_stack.append(j)
     while open_stack:
         lines.append("\t" * min(depth[open_stack.pop()], _MAX_INDENT) + "}")

@@ -31,13 +31,24 @@ def write_fbx(motion: Motion, path: str | os.PathLike) -> None:
         bvh = os.path.join(folder, "take.bvh")
         # a rest-pose frame first: FBX stores each bone's transform at the current
         # frame, which importers take for the rest, so the export is made from it
-        rest = Motion(motion.skeleton, motion.fps, np.concatenate([np.tile([0.0, 0.0, 0.0, 1.0], (1, motion.skeleton.n_joints, 1)),
-                                                                  motion.rotations]),
-                      np.concatenate([motion.translations[:1], motion.translations]), motion.position_channels)
+        rest = Motion(
+            motion.skeleton,
+            motion.fps,
+            np.concatenate([np.tile([0.0, 0.0, 0.0, 1.0], (1, motion.skeleton.n_joints, 1)), motion.rotations]),
+            np.concatenate([motion.translations[:1], motion.translations]),
+            motion.position_channels,
+        )
         write_bvh(rest, bvh, units="m")
         bpy.ops.wm.read_factory_settings(use_empty=True)
-        bpy.ops.import_anim.bvh(filepath=bvh, global_scale=1.0, rotate_mode="NATIVE", axis_forward="-Z",
-                                axis_up="Y", update_scene_fps=True, update_scene_duration=True)
+        bpy.ops.import_anim.bvh(
+            filepath=bvh,
+            global_scale=1.0,
+            rotate_mode="NATIVE",
+            axis_forward="-Z",
+            axis_up="Y",
+            update_scene_fps=True,
+            update_scene_duration=True,
+        )
         scene = bpy.context.scene
         arm = next(o for o in scene.objects if o.type == "ARMATURE")
         _shift_keys(arm, -2.0)  # the importer keys from frame 1: rest at -1, the take at 0 .. F-1
@@ -47,10 +58,17 @@ def write_fbx(motion: Motion, path: str | os.PathLike) -> None:
         base = os.path.splitext(os.path.basename(path))[0] or "take"
         arm.name = arm.data.name = base
         out = os.path.join(folder, base + ".fbx")
-        result = bpy.ops.export_scene.fbx(filepath=out, object_types={"ARMATURE"}, bake_anim=True,
-                                          bake_anim_use_all_actions=False, bake_anim_use_nla_strips=False,
-                                          bake_anim_simplify_factor=0.0, add_leaf_bones=False,
-                                          axis_forward="-Z", axis_up="Y")
+        result = bpy.ops.export_scene.fbx(
+            filepath=out,
+            object_types={"ARMATURE"},
+            bake_anim=True,
+            bake_anim_use_all_actions=False,
+            bake_anim_use_nla_strips=False,
+            bake_anim_simplify_factor=0.0,
+            add_leaf_bones=False,
+            axis_forward="-Z",
+            axis_up="Y",
+        )
         if "FINISHED" not in result or not os.path.exists(out):
             raise ArmocapError("Blender's FBX exporter failed", path)
         os.replace(out, path)

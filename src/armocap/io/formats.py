@@ -24,7 +24,16 @@ TAKE_WRITERS = {
     ".take.bin": write_take_bin,
 }
 MOTION_KINDS = (".bvh",)
-WRITE_ONLY_KINDS = (".csv", ".parquet", ".gltf", ".glb", ".usda", ".usdc", ".usdz", ".fbx")  # written from a motion, not read
+WRITE_ONLY_KINDS = (
+    ".csv",
+    ".parquet",
+    ".gltf",
+    ".glb",
+    ".usda",
+    ".usdc",
+    ".usdz",
+    ".fbx",
+)  # written from a motion, not read
 
 
 def kind_of(path: str | os.PathLike) -> str:

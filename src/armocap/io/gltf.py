@@ -32,8 +32,7 @@ class _Buffer:
         self.views: list[dict] = []
         self.accessors: list[dict] = []
 
-    def add(self, array: np.ndarray, component: int, kind: str, target: int | None = None,
-            minmax: bool = False) -> int:
+    def add(self, array: np.ndarray, component: int, kind: str, target: int | None = None, minmax: bool = False) -> int:
         raw = np.ascontiguousarray(array).tobytes()
         while len(self.data) % 4:
             self.data.append(0)
@@ -42,7 +41,12 @@ class _Buffer:
             view["target"] = target
         self.data += raw
         self.views.append(view)
-        acc = {"bufferView": len(self.views) - 1, "componentType": component, "count": int(array.shape[0]), "type": kind}
+        acc = {
+            "bufferView": len(self.views) - 1,
+            "componentType": component,
+            "count": int(array.shape[0]),
+            "type": kind,
+        }
         if minmax:
             flat = array.reshape(array.shape[0], -1)
             acc["min"] = [float(v) for v in flat.min(axis=0)]
@@ -79,8 +83,7 @@ def bone_tube_mesh(rest: np.ndarray, parents: np.ndarray, radius: float = 0.02, 
         for k in range(sides):
             i0, i1 = base + 2 * k, base + 2 * ((k + 1) % sides)
             idx += [i0, i1, i0 + 1, i1, i1 + 1, i0 + 1]
-    return (np.array(pos, np.float32), np.array(nor, np.float32), np.array(jnt, np.uint16),
-            np.array(idx, np.uint32))
+    return (np.array(pos, np.float32), np.array(nor, np.float32), np.array(jnt, np.uint16), np.array(idx, np.uint32))
 
 
 def gltf_document(motion: Motion, name: str = "armocap") -> tuple[dict, bytes]:
@@ -131,12 +134,25 @@ def gltf_document(motion: Motion, name: str = "armocap") -> tuple[dict, bytes]:
         "scene": 0,
         "scenes": [{"name": name, "nodes": [0, mesh_node]}],
         "nodes": nodes,
-        "skins": [{"name": f"{name}_skeleton", "joints": list(range(n_joints)), "skeleton": 0,
-                   "inverseBindMatrices": ibm_acc}],
-        "meshes": [{"name": f"{name}_figure", "primitives": [{"attributes": attrs, "indices": indices,
-                                                               "material": 0, "mode": 4}]}],
-        "materials": [{"name": "figure", "pbrMetallicRoughness": {"baseColorFactor": [0.85, 0.55, 0.3, 1.0],
-                                                                    "metallicFactor": 0.0, "roughnessFactor": 0.8}}],
+        "skins": [
+            {"name": f"{name}_skeleton", "joints": list(range(n_joints)), "skeleton": 0, "inverseBindMatrices": ibm_acc}
+        ],
+        "meshes": [
+            {
+                "name": f"{name}_figure",
+                "primitives": [{"attributes": attrs, "indices": indices, "material": 0, "mode": 4}],
+            }
+        ],
+        "materials": [
+            {
+                "name": "figure",
+                "pbrMetallicRoughness": {
+                    "baseColorFactor": [0.85, 0.55, 0.3, 1.0],
+                    "metallicFactor": 0.0,
+                    "roughnessFactor": 0.8,
+                },
+            }
+        ],
         "animations": [{"name": f"{name}_take", "samplers": samplers, "channels": channels}],
         "accessors": buf.accessors,
         "bufferViews": buf.views,

@@ -53,7 +53,12 @@ def write_parquet(motion: Motion, path: str | os.PathLike) -> None:
     names, data = table_columns(motion)
     arrays = [pa.array(data[:, 0].astype(np.int64))] + [pa.array(data[:, k]) for k in range(1, data.shape[1])]
     table = pa.Table.from_arrays(arrays, names=names)
-    table = table.replace_schema_metadata({"armocap.fps": str(motion.fps), "armocap.units": "m",
-                                           "armocap.parents": ",".join(str(int(p)) for p in motion.skeleton.parents)})
+    table = table.replace_schema_metadata(
+        {
+            "armocap.fps": str(motion.fps),
+            "armocap.units": "m",
+            "armocap.parents": ",".join(str(int(p)) for p in motion.skeleton.parents),
+        }
+    )
     with atomic_write(path) as f:
         pq.write_table(table, f)

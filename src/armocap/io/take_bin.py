@@ -48,11 +48,23 @@ REASONS = ("", "initializing", "excessiveMotion", "insufficientFeatures", "reloc
 
 
 def _frame_dtype(n_joints: int, with_bits: bool, with_camera: bool = False) -> np.dtype:
-    fields = [("t", "<f4"), ("scale", "<f4"), ("flags", "<u4"), ("anchor", "<f4", 16), ("joints", "<f4", (n_joints, 16))]
+    fields = [
+        ("t", "<f4"),
+        ("scale", "<f4"),
+        ("flags", "<u4"),
+        ("anchor", "<f4", 16),
+        ("joints", "<f4", (n_joints, 16)),
+    ]
     if with_bits:
         fields.append(("bits", "<u4", ((n_joints + 31) // 32,)))
     if with_camera:
-        fields += [("camera", "<f4", 16), ("intrinsics", "<f4", 9), ("state", "u1"), ("reason", "u1"), ("pad", "u1", (2,))]
+        fields += [
+            ("camera", "<f4", 16),
+            ("intrinsics", "<f4", 9),
+            ("state", "u1"),
+            ("reason", "u1"),
+            ("pad", "u1", (2,)),
+        ]
     return np.dtype(fields)
 
 
@@ -87,14 +99,19 @@ def read_take_bin(path: str | os.PathLike) -> Take:
         j = np.arange(n_joints)
         joint_tracked = (words[:, j // 32] >> (j % 32).astype(np.uint32)) & 1 == 1
     take = Take(
-        names=names, parents=parents, neutral_local=neutral, fps=float(fps),
+        names=names,
+        parents=parents,
+        neutral_local=neutral,
+        fps=float(fps),
         times=records["t"].astype(np.float64),
         anchors=from_column_major(records["anchor"]),
         transforms=from_column_major(records["joints"]),
         space="local" if flags & 1 else "model",
         tracked=(records["flags"] & 1) == 1,
         scale=records["scale"].astype(np.float64),
-        joint_tracked=joint_tracked, source=source if isinstance(source, dict) else {}, warnings=warnings,
+        joint_tracked=joint_tracked,
+        source=source if isinstance(source, dict) else {},
+        warnings=warnings,
     )
     if with_camera:
         cam = records["camera"].astype(np.float64)

@@ -91,8 +91,11 @@ def _parse_header(doc: dict, path: str) -> dict:
     if doc.get("format") != FORMAT:
         raise ArmocapError(f"'format' must be {FORMAT!r}, not {doc.get('format')!r}", path, "format")
     if doc.get("version") not in READS:
-        raise ArmocapError(f"unsupported version {doc.get('version')!r} (this reader knows {', '.join(map(str, READS))})",
-                           path, "version")
+        raise ArmocapError(
+            f"unsupported version {doc.get('version')!r} (this reader knows {', '.join(map(str, READS))})",
+            path,
+            "version",
+        )
     fps = doc.get("fps")
     if not _is_number(fps) or fps is None or not np.isfinite(float(fps)) or fps <= 0:
         raise ArmocapError(f"'fps' must be a positive number, not {fps!r}", path, "fps")
@@ -102,11 +105,13 @@ def _parse_header(doc: dict, path: str) -> dict:
     names, parents = sk.get("joints"), sk.get("parents")
     if not isinstance(names, list) or not isinstance(parents, list):
         raise ArmocapError("'skeleton' needs 'joints' and 'parents' lists", path, "skeleton")
-    bad = [i for i, p in enumerate(parents)
-           if not isinstance(p, int) or isinstance(p, bool) or not -1 <= p < len(parents)]
+    bad = [
+        i for i, p in enumerate(parents) if not isinstance(p, int) or isinstance(p, bool) or not -1 <= p < len(parents)
+    ]
     if bad:
-        raise ArmocapError(f"parent indices must be integers from -1 to {len(parents) - 1}", path,
-                           f"skeleton.parents[{bad[0]}]")
+        raise ArmocapError(
+            f"parent indices must be integers from -1 to {len(parents) - 1}", path, f"skeleton.parents[{bad[0]}]"
+        )
     n = len(names)
     neutral_local = _matrices(sk.get("neutral_local"), n, path, "skeleton.neutral_local", names)
     neutral_model = None
@@ -115,8 +120,14 @@ def _parse_header(doc: dict, path: str) -> dict:
     source = doc.get("source") or {}
     if not isinstance(source, dict):
         raise ArmocapError("'source' must be an object", path, "source")
-    return {"fps": float(fps), "names": names, "parents": np.array(parents, np.int64),
-            "neutral_local": neutral_local, "neutral_model": neutral_model, "source": source}
+    return {
+        "fps": float(fps),
+        "names": names,
+        "parents": np.array(parents, np.int64),
+        "neutral_local": neutral_local,
+        "neutral_model": neutral_model,
+        "source": source,
+    }
 
 
 def _matrices(value: Any, n: int, path: str, where: str, names: list) -> np.ndarray:
@@ -172,8 +183,12 @@ def _build(header: dict, frames: list, path: str, warnings: list[str], where) ->
         joints = np.array([fr[space] for fr in frames], dtype=np.float64)
     except (ValueError, TypeError, OverflowError):  # OverflowError: an integer beyond float range
         times = anchors = joints = None
-    if (joints is None or times.shape != (len(frames),) or anchors.shape != (len(frames), 16)
-            or joints.shape != (len(frames), n, 16)):
+    if (
+        joints is None
+        or times.shape != (len(frames),)
+        or anchors.shape != (len(frames), 16)
+        or joints.shape != (len(frames), n, 16)
+    ):
         _locate_frame_error(frames, space, names, path, where)
     tracked = np.array([fr.get("tracked", True) for fr in frames], dtype=object)
     bad = [k for k, v in enumerate(tracked) if not isinstance(v, bool)]
@@ -186,7 +201,11 @@ def _build(header: dict, frames: list, path: str, warnings: list[str], where) ->
     joint_tracked = None
     if any("joint_tracked" in fr for fr in frames):
         jt = [fr.get("joint_tracked", [True] * n) for fr in frames]
-        bad = [k for k, v in enumerate(jt) if not (isinstance(v, list) and len(v) == n and all(isinstance(b, bool) for b in v))]
+        bad = [
+            k
+            for k, v in enumerate(jt)
+            if not (isinstance(v, list) and len(v) == n and all(isinstance(b, bool) for b in v))
+        ]
         if bad:
             raise ArmocapError(f"'joint_tracked' must be {n} booleans", path, f"{where(bad[0])}, field 'joint_tracked'")
         joint_tracked = np.array(jt, bool)
@@ -289,14 +308,26 @@ def take_header(take: Take) -> dict:
     }
 
 
-def frame_object(t: float, anchor: np.ndarray, transforms: np.ndarray, space: str, tracked: bool = True,
-                 scale: float = 1.0, joint_tracked=None, **extra) -> dict:
+def frame_object(
+    t: float,
+    anchor: np.ndarray,
+    transforms: np.ndarray,
+    space: str,
+    tracked: bool = True,
+    scale: float = 1.0,
+    joint_tracked=None,
+    **extra,
+) -> dict:
     """One frame of a take as its JSON object: ``anchor`` (4, 4) and ``transforms``
     (J, 4, 4) row-major, written column-major; ``extra`` keys are kept as given (the
     reader ignores keys it does not know)."""
-    fr = {"t": float(t), "anchor": np.round(to_column_major(anchor), _DIGITS).tolist(),
-          space: np.round(to_column_major(transforms), _DIGITS).tolist(), "tracked": bool(tracked),
-          "scale": float(scale)}
+    fr = {
+        "t": float(t),
+        "anchor": np.round(to_column_major(anchor), _DIGITS).tolist(),
+        space: np.round(to_column_major(transforms), _DIGITS).tolist(),
+        "tracked": bool(tracked),
+        "scale": float(scale),
+    }
     if joint_tracked is not None:
         fr["joint_tracked"] = [bool(b) for b in joint_tracked]
     fr.update(extra)
@@ -318,8 +349,16 @@ def _frame_objects(take: Take):
                 extra[key] = values[k]
         if take.vision is not None and take.vision[k] is not None:
             extra["vision"] = take.vision[k]
-        yield frame_object(take.times[k], take.anchors[k], take.transforms[k], take.space, take.tracked[k],
-                           take.scale[k], None if jt is None else jt[k], **extra)
+        yield frame_object(
+            take.times[k],
+            take.anchors[k],
+            take.transforms[k],
+            take.space,
+            take.tracked[k],
+            take.scale[k],
+            None if jt is None else jt[k],
+            **extra,
+        )
 
 
 def write_take_json(take: Take, path: str | os.PathLike) -> None:

@@ -42,10 +42,15 @@ def read_tmocap(path: str | os.PathLike) -> Take:
     if len(records) == 0:
         raise ArmocapError("the file holds no frames", path, f"byte {cur.pos}")
     take = Take(
-        names=names, parents=parents, neutral_local=rest, fps=float(fps),
+        names=names,
+        parents=parents,
+        neutral_local=rest,
+        fps=float(fps),
         times=records["t"].astype(np.float64),
         anchors=from_column_major(records["anchor"]),
         transforms=from_column_major(records["joints"]),
-        space="local", source={"format": "tmocap", "flags": int(_flags)}, warnings=warnings,
+        space="local",
+        source={"format": "tmocap", "flags": int(_flags)},
+        warnings=warnings,
     )
     return validate_take(take, path)

@@ -81,7 +81,9 @@ def build_stage(motion: Motion, path: str):
     mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(pos))
     mesh.CreateFaceVertexCountsAttr(Vt.IntArray([3] * (len(idx) // 3)))
     mesh.CreateFaceVertexIndicesAttr(Vt.IntArray(idx.astype(np.int32).tolist()))
-    mesh.CreateExtentAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, pos.min(axis=0))), Gf.Vec3f(*map(float, pos.max(axis=0)))]))
+    mesh.CreateExtentAttr(
+        Vt.Vec3fArray([Gf.Vec3f(*map(float, pos.min(axis=0))), Gf.Vec3f(*map(float, pos.max(axis=0)))])
+    )
     mesh.CreateDisplayColorPrimvar(UsdGeom.Tokens.constant).Set(Vt.Vec3fArray([Gf.Vec3f(0.85, 0.55, 0.3)]))
     binding = UsdSkel.BindingAPI.Apply(mesh.GetPrim())
     binding.CreateSkeletonRel().SetTargets([skel.GetPath()])

@@ -33,8 +33,18 @@ from ..resample import resample
 from ..take import Take
 from ..transforms import quat_angle, quat_apply, quat_from_rotvec, quat_multiply
 
-FOOT_NAMES = ("left_toes_joint", "right_toes_joint", "left_foot_joint", "right_foot_joint",
-              "LeftToeBase", "RightToeBase", "LeftFoot", "RightFoot", "Toes_L", "Toes_R")
+FOOT_NAMES = (
+    "left_toes_joint",
+    "right_toes_joint",
+    "left_foot_joint",
+    "right_foot_joint",
+    "LeftToeBase",
+    "RightToeBase",
+    "LeftFoot",
+    "RightFoot",
+    "Toes_L",
+    "Toes_R",
+)
 # hips, knees, shoulders, elbows: the joint angles Reimer et al. 2022 compared with Vicon
 LIMB_JOINTS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("upLeg", "leg", "arm", "forearm"))
 CONTACT_HEIGHT_M = 0.05  # above the foot's lowest point over the take

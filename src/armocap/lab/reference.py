@@ -24,8 +24,7 @@ from ..motion import Motion
 from ..resample import resample
 from ..synth import take_from_rotations
 from ..take import Take, model_from_local
-from ..transforms import (quat_apply, quat_between, quat_from_matrix, quat_from_rotvec, quat_inverse, quat_multiply,
-                          unit)
+from ..transforms import quat_apply, quat_between, quat_from_matrix, quat_from_rotvec, quat_inverse, quat_multiply, unit
 
 
 @dataclass
@@ -84,8 +83,9 @@ class Retargeted:
     map_name: str
 
 
-def retarget_reference(ref: Motion, fps: float = 60.0, name_map: NameMap | None = None,
-                       path: str | None = None) -> Retargeted:
+def retarget_reference(
+    ref: Motion, fps: float = 60.0, name_map: NameMap | None = None, path: str | None = None
+) -> Retargeted:
     """Map a reference motion (metres, from read_bvh) onto ARKit's 91-joint skeleton.
 
     Args:
@@ -107,11 +107,15 @@ def retarget_reference(ref: Motion, fps: float = 60.0, name_map: NameMap | None 
 
     names, parents = arkit.joint_names(), arkit.joint_parents()
     a_idx = {n: k for k, n in enumerate(names)}
-    leg_ref = sum(np.linalg.norm(r_rest[r_idx[b]] - r_rest[r_idx[a]]) for a, b in zip(name_map.leg[:-1], name_map.leg[1:]))
+    leg_ref = sum(
+        np.linalg.norm(r_rest[r_idx[b]] - r_rest[r_idx[a]]) for a, b in zip(name_map.leg[:-1], name_map.leg[1:])
+    )
     neutral1 = arkit.approximate_neutral_local()
     n_pos1 = model_from_local(parents, neutral1[None])[0][:, :3, 3]
-    leg_ark = sum(np.linalg.norm(n_pos1[a_idx[f"left_{b}_joint"]] - n_pos1[a_idx[f"left_{a}_joint"]])
-                  for a, b in (("upLeg", "leg"), ("leg", "foot")))
+    leg_ark = sum(
+        np.linalg.norm(n_pos1[a_idx[f"left_{b}_joint"]] - n_pos1[a_idx[f"left_{a}_joint"]])
+        for a, b in (("upLeg", "leg"), ("leg", "foot"))
+    )
     scale = float(leg_ref / leg_ark)
     neutral = arkit.approximate_neutral_local(scale)
     n_pos = model_from_local(parents, neutral[None])[0][:, :3, 3]
@@ -179,8 +183,12 @@ def retarget_reference(ref: Motion, fps: float = 60.0, name_map: NameMap | None 
     root = root - quat_apply(world[:, 0], hip_mid)
     times = np.arange(n_frames) / fps
     truth = take_from_rotations(names, parents, neutral, rotations, root, times, fps)
-    truth.source = {"app": "armocap retarget-reference", "reference": ref.info.get("source"), "map": name_map.name,
-                    "scale": scale}
+    truth.source = {
+        "app": "armocap retarget-reference",
+        "reference": ref.info.get("source"),
+        "map": name_map.name,
+        "scale": scale,
+    }
     return Retargeted(truth, bone_err, chain_err, scale, name_map.name)
 
 

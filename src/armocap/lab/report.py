@@ -31,8 +31,12 @@ MAX_FRAMES = 6000  # frames shown; longer takes are shown at a lower rate
 SERIES_COLOURS = {"raw": "#d9534f", "cleaned": "#2b7bd6", "truth": "#3a9d5d"}
 
 
-def build_report_data(raw: Take | Motion, reference: Take | Motion | None = None,
-                      cleaned: Take | Motion | None = None, title: str = "armocap report") -> dict:
+def build_report_data(
+    raw: Take | Motion,
+    reference: Take | Motion | None = None,
+    cleaned: Take | Motion | None = None,
+    title: str = "armocap report",
+) -> dict:
     """Everything the page and the PNGs show, as plain JSON-able values."""
     series = {"raw": raw}
     if cleaned is not None:
@@ -92,10 +96,13 @@ def build_report_data(raw: Take | Motion, reference: Take | Motion | None = None
     return data
 
 
-GROUPS = (("body", ("root", "hips", "spine", "neck", "head")), ("left arm", ("left_shoulder", "left_arm", "left_forearm", "left_hand")),
-          ("right arm", ("right_shoulder", "right_arm", "right_forearm", "right_hand")),
-          ("left leg", ("left_upLeg", "left_leg", "left_foot", "left_toes")),
-          ("right leg", ("right_upLeg", "right_leg", "right_foot", "right_toes")))
+GROUPS = (
+    ("body", ("root", "hips", "spine", "neck", "head")),
+    ("left arm", ("left_shoulder", "left_arm", "left_forearm", "left_hand")),
+    ("right arm", ("right_shoulder", "right_arm", "right_forearm", "right_hand")),
+    ("left leg", ("left_upLeg", "left_leg", "left_foot", "left_toes")),
+    ("right leg", ("right_upLeg", "right_leg", "right_foot", "right_toes")),
+)
 
 
 def _group_runs(glitch: np.ndarray, names: list[str]) -> dict:
@@ -117,7 +124,9 @@ def _display_motion(x: Take | Motion) -> Motion:
 def write_report(data: dict, path: str | os.PathLike) -> None:
     """Write the self-contained HTML page, atomically."""
     payload = json.dumps(data, separators=(",", ":")).replace("</", "<\\/")
-    page = resources.files(__package__).joinpath("report.html").read_text(encoding="utf-8")  # the page's HTML and script
+    page = (
+        resources.files(__package__).joinpath("report.html").read_text(encoding="utf-8")
+    )  # the page's HTML and script
     page = page.replace("__TITLE__", html.escape(data["title"])).replace("__DATA__", payload)
     with atomic_write(path) as f:
         f.write(page.encode("utf-8"))
@@ -139,9 +148,10 @@ def write_pngs(data: dict, folder: str | os.PathLike) -> list[str]:
     out = []
 
     rows = [("lost tracking", "#888888", data["lost"])] + [
-        (f"glitches: {k}", "#d9534f", v) for k, v in data["glitch_groups"].items()]
+        (f"glitches: {k}", "#d9534f", v) for k, v in data["glitch_groups"].items()
+    ]
     fig, ax = plt.subplots(figsize=(10, 0.9 + 0.35 * len(rows)))
-    for row, (label, colour, runs) in enumerate(rows):
+    for row, (_label, colour, runs) in enumerate(rows):
         for a, b in runs:
             ax.broken_barh([(a / fps, (b - a + 1) / fps)], (row - 0.4, 0.8), color=colour)
     ax.set_yticks(range(len(rows)), [r[0] for r in rows], fontsize=8)
@@ -149,8 +159,11 @@ def write_pngs(data: dict, folder: str | os.PathLike) -> list[str]:
     ax.set_xlim(0, max(t[-1], 1e-3) if n else 1)
     ax.set_xlabel("seconds")
     never = data["never_moving"]
-    ax.set_title(f"never-moving joints: {len(never)}" + (f" ({', '.join(never[:6])}{' ...' if len(never) > 6 else ''})" if never else ""),
-                 fontsize=9)
+    ax.set_title(
+        f"never-moving joints: {len(never)}"
+        + (f" ({', '.join(never[:6])}{' ...' if len(never) > 6 else ''})" if never else ""),
+        fontsize=9,
+    )
     fig.tight_layout()
     out.append(_save(fig, folder, "timeline.png"))
 
@@ -163,7 +176,7 @@ def write_pngs(data: dict, folder: str | os.PathLike) -> list[str]:
             ax.plot(t, series[joint], color=data["colours"][key], lw=0.8, label=key)
         ax.set_title(joint.replace("_joint", ""), fontsize=8)
         ax.tick_params(labelsize=7)
-    for ax in axes.ravel()[len(joints):]:
+    for ax in axes.ravel()[len(joints) :]:
         ax.axis("off")
     axes.ravel()[0].legend(fontsize=7)
     fig.suptitle("angle from the T-pose (degrees)", fontsize=10)
@@ -175,8 +188,13 @@ def write_pngs(data: dict, folder: str | os.PathLike) -> list[str]:
         fig, ax = plt.subplots(figsize=(8, 3))
         width = 0.8 / len(data["metrics"])
         for i, (name, m) in enumerate(data["metrics"].items()):
-            ax.bar(np.arange(len(keys)) + i * width, [m[k] for k in keys], width,
-                   color=SERIES_COLOURS.get(name, "#999"), label=name)
+            ax.bar(
+                np.arange(len(keys)) + i * width,
+                [m[k] for k in keys],
+                width,
+                color=SERIES_COLOURS.get(name, "#999"),
+                label=name,
+            )
         ax.set_xticks(np.arange(len(keys)) + 0.4 - width / 2, keys, fontsize=8)
         ax.legend(fontsize=8)
         ax.set_title("error against the truth (lower is better)", fontsize=10)
@@ -194,4 +212,3 @@ def _save(fig, folder, name) -> str:
     plt.close(fig)
     os.replace(tmp, path)
     return path
-

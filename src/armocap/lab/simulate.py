@@ -34,23 +34,37 @@ from ..convert import ConvertOptions, take_to_motion
 from ..skeleton import forward_kinematics
 from ..synth import take_from_rotations
 from ..take import Take
-from ..transforms import (quat_apply, quat_between, quat_from_rotvec, quat_inverse, quat_multiply, quat_step_angles,
-                          unit)
+from ..transforms import quat_apply, quat_between, quat_from_rotvec, quat_inverse, quat_multiply, quat_step_angles, unit
 
 GLITCH_KINDS = ("depth", "occlusion", "heading_flip", "body_jump", "root_jump", "lost")
 ALL_KINDS = GLITCH_KINDS + ("lag", "root_drift", "frozen")
 
 LIMBS = [f"{s}_{j}_joint" for s in ("left", "right") for j in ("arm", "forearm", "upLeg", "leg")]
 # the joint whose rotation carries an occluded limb's wrong pose, and the tip that hides
-OCCLUDERS = {f"{s}_{a}_joint": f"{s}_{t}_joint" for s in ("left", "right")
-             for a, t in (("arm", "forearm"), ("forearm", "hand"), ("upLeg", "leg"), ("leg", "foot"))}
+OCCLUDERS = {
+    f"{s}_{a}_joint": f"{s}_{t}_joint"
+    for s in ("left", "right")
+    for a, t in (("arm", "forearm"), ("forearm", "hand"), ("upLeg", "leg"), ("leg", "foot"))
+}
 FROZEN = [n for n in arkit.joint_names() if n not in arkit.SOLVED_JOINTS and n != "hips_joint"]
 
 
 # every failure off: a capture that is the truth, in ARKit's world (the phone at the origin)
-FLAWLESS = dict(bias_deg=0, jitter_deg=0, root_jitter_m=0, depth_prob=0, occlusion_prob=0, heading_flip_rate=0,
-                body_jump_rate=0, root_drift_m=0, root_jump_rate=0, lost_rate=0, lag_speed=1e9, freeze=False,
-                time_jitter_s=0)
+FLAWLESS = dict(
+    bias_deg=0,
+    jitter_deg=0,
+    root_jitter_m=0,
+    depth_prob=0,
+    occlusion_prob=0,
+    heading_flip_rate=0,
+    body_jump_rate=0,
+    root_drift_m=0,
+    root_jump_rate=0,
+    lost_rate=0,
+    lag_speed=1e9,
+    freeze=False,
+    time_jitter_s=0,
+)
 
 
 @dataclass
@@ -95,25 +109,61 @@ class SimParams:
 
     def check(self) -> None:
         POS, NONNEG, UNIT = (("gt", 0.0), None), (0.0, None), (0.0, 1.0)
-        check_ranges("simulate", self, {
-            "bias_deg": NONNEG, "bias_hz": POS, "jitter_deg": NONNEG, "jitter_distal": NONNEG,
-            "root_jitter_m": NONNEG, "jitter_frames": NONNEG, "depth_cos": UNIT, "depth_prob": UNIT,
-            "occlusion_prob": UNIT, "occlusion_deg": (0.0, 180.0), "occlusion_frames": (1, None),
-            "heading_flip_rate": NONNEG, "heading_flip_frames": (1, None), "body_jump_rate": NONNEG,
-            "body_jump_deg": (0.0, 180.0), "body_jump_frames": (1, None), "root_drift_m": NONNEG,
-            "root_jump_rate": NONNEG, "root_jump_m": NONNEG, "root_jump_frames": (1, None), "lost_rate": NONNEG,
-            "lost_frames": (1, None), "lag_speed": POS, "lag_frames": (0, None),
-            "camera_distance": (("gt", 0.5), None), "camera_height": (0.0, 3.0), "camera_azimuth_deg": (-360.0, 360.0),
-            "time_jitter_s": (0.0, 0.01), "handheld_arc_deg": (0.0, 180.0), "handheld_distance_m": NONNEG,
-            "handheld_sway_m": (0.0, 0.5)})
+        check_ranges(
+            "simulate",
+            self,
+            {
+                "bias_deg": NONNEG,
+                "bias_hz": POS,
+                "jitter_deg": NONNEG,
+                "jitter_distal": NONNEG,
+                "root_jitter_m": NONNEG,
+                "jitter_frames": NONNEG,
+                "depth_cos": UNIT,
+                "depth_prob": UNIT,
+                "occlusion_prob": UNIT,
+                "occlusion_deg": (0.0, 180.0),
+                "occlusion_frames": (1, None),
+                "heading_flip_rate": NONNEG,
+                "heading_flip_frames": (1, None),
+                "body_jump_rate": NONNEG,
+                "body_jump_deg": (0.0, 180.0),
+                "body_jump_frames": (1, None),
+                "root_drift_m": NONNEG,
+                "root_jump_rate": NONNEG,
+                "root_jump_m": NONNEG,
+                "root_jump_frames": (1, None),
+                "lost_rate": NONNEG,
+                "lost_frames": (1, None),
+                "lag_speed": POS,
+                "lag_frames": (0, None),
+                "camera_distance": (("gt", 0.5), None),
+                "camera_height": (0.0, 3.0),
+                "camera_azimuth_deg": (-360.0, 360.0),
+                "time_jitter_s": (0.0, 0.01),
+                "handheld_arc_deg": (0.0, 180.0),
+                "handheld_distance_m": NONNEG,
+                "handheld_sway_m": (0.0, 0.5),
+            },
+        )
 
     def scaled(self, strength: float) -> "SimParams":
         """All failure strengths and rates times ``strength`` (camera unchanged)."""
         if not (isinstance(strength, (int, float)) and strength >= 0):
             raise ArmocapError(f"--strength must be zero or more, not {strength}")
         d = asdict(self)
-        for k in ("bias_deg", "jitter_deg", "root_jitter_m", "depth_prob", "occlusion_prob", "heading_flip_rate",
-                  "body_jump_rate", "root_drift_m", "root_jump_rate", "lost_rate"):
+        for k in (
+            "bias_deg",
+            "jitter_deg",
+            "root_jitter_m",
+            "depth_prob",
+            "occlusion_prob",
+            "heading_flip_rate",
+            "body_jump_rate",
+            "root_drift_m",
+            "root_jump_rate",
+            "lost_rate",
+        ):
             d[k] = d[k] * strength
         d["depth_prob"] = min(d["depth_prob"], 1.0)
         d["occlusion_prob"] = min(d["occlusion_prob"], 1.0)
@@ -136,8 +186,15 @@ class Labels:
 
     def to_json(self) -> dict:
         """Runs of frames per kind and joint: {"kind": [[joint, first, last], ...]}."""
-        out = {"format": "armocap.labels", "version": 1, "seed": self.seed, "params": self.params,
-               "frames": int(next(iter(self.masks.values())).shape[0]), "joints": self.joints, "events": {}}
+        out = {
+            "format": "armocap.labels",
+            "version": 1,
+            "seed": self.seed,
+            "params": self.params,
+            "frames": int(next(iter(self.masks.values())).shape[0]),
+            "joints": self.joints,
+            "events": {},
+        }
         for kind, mask in self.masks.items():
             events = []
             for j in np.flatnonzero(mask.any(axis=0)):
@@ -194,7 +251,6 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
             rows = np.arange(a, min(n_frames, b + k))
             q[rows, j] = q[np.maximum(rows - k, 0), j]
             masks["lag"][rows, j] = True
-
 
     # --- geometry-driven failures, decided on the truth's pose ---------------------
     # depth ambiguity: a bone along the camera's ray comes out reflected in depth,

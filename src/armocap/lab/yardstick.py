@@ -73,11 +73,13 @@ def score(task: Task) -> dict:
 
     truth = _truth(task.clip)
     if task.flawless:
-        capture, _ = simulate(truth, SimParams(**FLAWLESS, camera_azimuth_deg=task.azimuth_deg,
-                                               handheld=task.handheld), seed=1)
+        capture, _ = simulate(
+            truth, SimParams(**FLAWLESS, camera_azimuth_deg=task.azimuth_deg, handheld=task.handheld), seed=1
+        )
         return {"harm_mm": evaluate(_method("armocap clean", None, capture, task), truth).values["mpjpe_mm"]}
-    capture, labels = simulate(truth, SimParams(camera_azimuth_deg=task.azimuth_deg, handheld=task.handheld),
-                               seed=task.seed)
+    capture, labels = simulate(
+        truth, SimParams(camera_azimuth_deg=task.azimuth_deg, handheld=task.handheld), seed=task.seed
+    )
     raw = take_to_motion(capture, ConvertOptions.as_captured())
     metrics = {}
     for name in METHODS + ((TRIPOD,) if task.tripod_too else ()):
@@ -88,5 +90,7 @@ def score(task: Task) -> dict:
     want = labels.glitch_frames()
     n = min(len(found), len(want))
     found, want = found[:n], want[:n]
-    return {"metrics": metrics, "hits": [int((found & want).sum()), int((found & ~want).sum()),
-                                         int((~found & want).sum())]}
+    return {
+        "metrics": metrics,
+        "hits": [int((found & want).sum()), int((found & ~want).sum()), int((~found & want).sum())],
+    }

@@ -51,5 +51,14 @@ def take_of_header(header: LiveHeader) -> Take:
     """A one-frame take (identity transforms, writable) carrying the header: what the
     take's functions (header line, conversion of one frame) are given."""
     n = len(header.names)
-    return Take(list(header.names), header.parents, header.neutral_local, header.fps, np.zeros(1), np.eye(4)[None],
-                np.broadcast_to(np.eye(4), (1, n, 4, 4)).copy(), header.space, source=dict(header.source))
+    return Take(
+        list(header.names),
+        header.parents,
+        header.neutral_local,
+        header.fps,
+        np.zeros(1),
+        np.eye(4)[None],
+        np.broadcast_to(np.eye(4), (1, n, 4, 4)).copy(),
+        header.space,
+        source=dict(header.source),
+    )

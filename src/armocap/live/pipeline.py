@@ -22,8 +22,15 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..clean.live import LiveCleaner, LiveParams
-from ..convert import (apply_root_origin, bvh_rotations, captured_bones, joint_subset, lowest_foot, output_skeleton,
-                       root_origin)
+from ..convert import (
+    apply_root_origin,
+    bvh_rotations,
+    captured_bones,
+    joint_subset,
+    lowest_foot,
+    output_skeleton,
+    root_origin,
+)
 from ..errors import ArmocapError
 from ..motion import Motion
 from ..resample import resample
@@ -60,8 +67,15 @@ def frame_of(take: Take, k: int) -> LiveFrame:
     """Frame k of a take as a live frame."""
     jt = None if take.joint_tracked is None else take.joint_tracked[k]
     camera = None if take.camera is None or not np.isfinite(take.camera[k]).all() else take.camera[k]
-    return LiveFrame(float(take.times[k]), take.anchors[k], take.transforms[k], bool(take.tracked[k]), jt,
-                     float(take.scale[k]), camera=camera)
+    return LiveFrame(
+        float(take.times[k]),
+        take.anchors[k],
+        take.transforms[k],
+        bool(take.tracked[k]),
+        jt,
+        float(take.scale[k]),
+        camera=camera,
+    )
 
 
 class LivePipeline:
@@ -73,8 +87,16 @@ class LivePipeline:
     "world" or "in-place"; floor: "auto" (the origin frame's lowest foot at y = 0) or
     "none"."""
 
-    def __init__(self, header: LiveHeader, preset: str = "live", params: LiveParams | None = None,
-                 rig: str | None = None, joints: str = "all", root: str = "start", floor: str = "auto"):
+    def __init__(
+        self,
+        header: LiveHeader,
+        preset: str = "live",
+        params: LiveParams | None = None,
+        rig: str | None = None,
+        joints: str = "all",
+        root: str = "start",
+        floor: str = "auto",
+    ):
         if preset not in PRESETS:
             raise ArmocapError(f"--preset must be one of {', '.join(PRESETS)} for live use, not {preset!r}")
         self.header, self.preset, self.params = header, preset, params or LiveParams()
@@ -122,8 +144,9 @@ class LivePipeline:
     def _convert(self, frame: LiveFrame) -> tuple[np.ndarray, np.ndarray]:
         """(K, 4) BVH-space local rotations and (3,) world root position of a frame."""
         take = self._load(frame)
-        q, root_t, _ = bvh_rotations(take, self.keep, self.kp_local, self.q_neutral,
-                                     np.zeros((1, len(self.keep)), np.int64), take.anchors)
+        q, root_t, _ = bvh_rotations(
+            take, self.keep, self.kp_local, self.q_neutral, np.zeros((1, len(self.keep)), np.int64), take.anchors
+        )
         a = take.anchors[0]
         return q[0], a[:3, 3] + a[:3, :3] @ root_t[0]
 
@@ -140,8 +163,11 @@ class LivePipeline:
             from ..rigs import RigMap
 
             self.rig_map = RigMap(self.rig_spec, self.skeleton)
-            self.rig_fk = FrameFK(self.skeleton.parents, self.skeleton.offsets,
-                                  [s for s in self.rig_map.sources if s >= 0] + [self.rig_map.root_source])
+            self.rig_fk = FrameFK(
+                self.skeleton.parents,
+                self.skeleton.offsets,
+                [s for s in self.rig_map.sources if s >= 0] + [self.rig_map.root_source],
+            )
 
     def step(self, frame: LiveFrame) -> LivePose | None:
         """Take one frame; returns the pose to show (``delay_frames`` back), or None
@@ -220,8 +246,15 @@ class LivePipeline:
         self.skeleton, self.last_q, self.last_root = None, None, None
 
 
-def run_live(take: Take, preset: str = "live", params: LiveParams | None = None, joints: str = "all",
-             root: str = "start", floor: str = "auto", fps: float | None = None) -> Motion:
+def run_live(
+    take: Take,
+    preset: str = "live",
+    params: LiveParams | None = None,
+    joints: str = "all",
+    root: str = "start",
+    floor: str = "auto",
+    fps: float | None = None,
+) -> Motion:
     """The live pipeline over a whole take, frame by frame as served, resampled onto
     the take's nominal rate (or ``fps``): what ``--preset live`` does to a file."""
     pipe = LivePipeline(header_of(take), preset, params, None, joints, root, floor)
@@ -236,9 +269,16 @@ def run_live(take: Take, preset: str = "live", params: LiveParams | None = None,
     motion = Motion(sk, take.fps, np.array([p.q for p in poses]), translations)
     motion = resample(motion, times, fps or take.fps)
     cleaner = pipe.cleaner
-    motion.info = {"warnings": list(take.warnings) + pipe.warnings, "source_frames": take.n_frames,
-                   "lost_frames": pipe.lost, "floor_shift_m": pipe.floor,
-                   "cleaning": {"preset": preset, "delay_frames": pipe.params.delay_frames,
-                                "gated": cleaner.gated if cleaner else 0,
-                                "depth_reflected": cleaner.reflected if cleaner else 0}}
+    motion.info = {
+        "warnings": list(take.warnings) + pipe.warnings,
+        "source_frames": take.n_frames,
+        "lost_frames": pipe.lost,
+        "floor_shift_m": pipe.floor,
+        "cleaning": {
+            "preset": preset,
+            "delay_frames": pipe.params.delay_frames,
+            "gated": cleaner.gated if cleaner else 0,
+            "depth_reflected": cleaner.reflected if cleaner else 0,
+        },
+    }
     return motion

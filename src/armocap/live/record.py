@@ -40,7 +40,9 @@ class TakeRecorder:
         self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         self.space = header.space
         self.frames = 0
-        source = dict(header.source, recorder="armocap serve", live_protocol=header.source.get("live_protocol") or header.protocol)
+        source = dict(
+            header.source, recorder="armocap serve", live_protocol=header.source.get("live_protocol") or header.protocol
+        )
         header_take = take_of_header(header)
         header_take.source = source
         self._write(take_header(header_take))
@@ -48,7 +50,7 @@ class TakeRecorder:
     def _write(self, obj: dict) -> None:
         data = (json.dumps(obj, separators=(",", ":")) + "\n").encode()
         while data:  # os.write may write less than asked
-            data = data[os.write(self.fd, data):]
+            data = data[os.write(self.fd, data) :]
 
     def append(self, frame: LiveFrame) -> None:
         extra = dict(frame.extras)
@@ -56,8 +58,18 @@ class TakeRecorder:
             extra["seq"] = frame.seq
         if frame.camera is not None:
             extra["camera"] = np.round(to_column_major(frame.camera), 8).tolist()
-        self._write(frame_object(frame.t, frame.anchor, frame.transforms, self.space, frame.tracked, frame.scale,
-                                 frame.joint_tracked, **extra))
+        self._write(
+            frame_object(
+                frame.t,
+                frame.anchor,
+                frame.transforms,
+                self.space,
+                frame.tracked,
+                frame.scale,
+                frame.joint_tracked,
+                **extra,
+            )
+        )
         self.frames += 1
 
     def close(self) -> None:

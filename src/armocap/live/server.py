@@ -227,8 +227,9 @@ class LiveServer:
     def _start(self, p: Performer, header: LiveHeader) -> None:
         """The skeleton is known: pipeline, VMC sender, recording."""
         p.header = header
-        p.pipeline = LivePipeline(header, self.o.preset, LiveParams(delay_frames=self.o.delay_frames), self.o.rig,
-                                  joints=self.joints)
+        p.pipeline = LivePipeline(
+            header, self.o.preset, LiveParams(delay_frames=self.o.delay_frames), self.o.rig, joints=self.joints
+        )
         p.tracking = "connected"
         if self.recording:
             self._start_recording(p)
@@ -342,17 +343,32 @@ class LiveServer:
 
     def status(self, with_pose: bool) -> dict:
         s = self.stats
-        out = {"t": "status", "fps": round(s.fps(), 1), "frames": s.frames, "malformed": s.malformed,
-               "dropped": s.dropped, "out_of_order": s.out_of_order, "denied": s.denied,
-               "latency_ms_p50": round(s.percentile(s.latency_ms, 50), 3),
-               "latency_ms_p99": round(s.percentile(s.latency_ms, 99), 3),
-               "process_ms_p99": round(s.percentile(s.process_ms, 99), 3),
-               "recording": self.recording, "can_record": self.o.record is not None,
-               "files": [str(p.recorder.path) for p in self.performers if p.recorder is not None],
-               "clients": [{"name": p.name, "protocol": p.protocol, "frames": p.frames, "tracking": p.tracking,
-                            "gated": p.pipeline.cleaner.gated if p.pipeline and p.pipeline.cleaner else 0}
-                           for p in self.performers],
-               "vmc": [f"{h}:{port}" for h, port in self.o.vmc]}
+        out = {
+            "t": "status",
+            "fps": round(s.fps(), 1),
+            "frames": s.frames,
+            "malformed": s.malformed,
+            "dropped": s.dropped,
+            "out_of_order": s.out_of_order,
+            "denied": s.denied,
+            "latency_ms_p50": round(s.percentile(s.latency_ms, 50), 3),
+            "latency_ms_p99": round(s.percentile(s.latency_ms, 99), 3),
+            "process_ms_p99": round(s.percentile(s.process_ms, 99), 3),
+            "recording": self.recording,
+            "can_record": self.o.record is not None,
+            "files": [str(p.recorder.path) for p in self.performers if p.recorder is not None],
+            "clients": [
+                {
+                    "name": p.name,
+                    "protocol": p.protocol,
+                    "frames": p.frames,
+                    "tracking": p.tracking,
+                    "gated": p.pipeline.cleaner.gated if p.pipeline and p.pipeline.cleaner else 0,
+                }
+                for p in self.performers
+            ],
+            "vmc": [f"{h}:{port}" for h, port in self.o.vmc],
+        }
         if with_pose:
             out["skeletons"] = [self._pose_of(p) for p in self.performers if p.pose is not None]
         return out
@@ -385,8 +401,15 @@ class LiveServer:
     # -- running ----------------------------------------------------------------------
 
     async def run(self, stop: asyncio.Future, ready=None) -> None:
-        async with serve(self.handler, self.o.bind, self.o.port, process_request=self.process_request,
-                         max_size=MAX_MESSAGE, max_queue=64, compression=None) as server:
+        async with serve(
+            self.handler,
+            self.o.bind,
+            self.o.port,
+            process_request=self.process_request,
+            max_size=MAX_MESSAGE,
+            max_queue=64,
+            compression=None,
+        ) as server:
             self.port = server.sockets[0].getsockname()[1]
             pusher = asyncio.ensure_future(self._push())
             if ready is not None:
@@ -403,13 +426,17 @@ class LiveServer:
 
     def summary(self) -> str:
         s = self.stats
-        return (f"served {s.frames} frames in {time.monotonic() - self.started:.0f} s; malformed {s.malformed}, "
-                f"dropped {s.dropped}, denied {s.denied}; latency p99 {s.percentile(s.latency_ms, 99):.2f} ms; "
-                f"recorded {len(self.recorded)} file(s)" + (f": {', '.join(self.recorded)}" if self.recorded else ""))
+        return (
+            f"served {s.frames} frames in {time.monotonic() - self.started:.0f} s; malformed {s.malformed}, "
+            f"dropped {s.dropped}, denied {s.denied}; latency p99 {s.percentile(s.latency_ms, 99):.2f} ms; "
+            f"recorded {len(self.recorded)} file(s)" + (f": {', '.join(self.recorded)}" if self.recorded else "")
+        )
 
 
 def _response(body: bytes, content_type: str) -> Response:
-    headers = Headers([("Content-Type", content_type), ("Content-Length", str(len(body))), ("Cache-Control", "no-store")])
+    headers = Headers(
+        [("Content-Type", content_type), ("Content-Length", str(len(body))), ("Cache-Control", "no-store")]
+    )
     return Response(HTTPStatus.OK.value, "OK", headers, body)
 
 
@@ -437,11 +464,14 @@ def banner(server: LiveServer) -> list[str]:
     hosts = server.hosts()
     lines = ["armocap serve: waiting for the phone"]
     lines += [f"  type into the phone:  {h}:{server.port}" for h in hosts] or [
-        f"  type into the phone:  <this computer's address>:{server.port} (no network interface found)"]
+        f"  type into the phone:  <this computer's address>:{server.port} (no network interface found)"
+    ]
     lines.append(f"  pairing code:         {o.code}")
     lines.append("  VMC to:               " + (", ".join(f"{h}:{p}" for h, p in o.vmc) or "nothing (no --vmc)"))
     lines.append(f"  recording to:         {o.record or 'off (--record DIR to record)'}")
-    lines.append(f"  monitor page:         http://{'127.0.0.1' if o.bind in ('0.0.0.0', '') else o.bind}:{server.port}/")
+    lines.append(
+        f"  monitor page:         http://{'127.0.0.1' if o.bind in ('0.0.0.0', '') else o.bind}:{server.port}/"
+    )
     if hosts:
         lines.append("  or scan with the armocap recorder app:")
         lines += ["    " + row for row in qr_terminal(pairing_uri(hosts, server.port, o.code))]

@@ -26,8 +26,15 @@ def messages(take: Take, protocol: str, code: str) -> tuple[list[bytes], list[by
     raise ArmocapError(f"--protocol must be one of {', '.join(PROTOCOLS)}, not {protocol!r}")
 
 
-async def stream_take(take: Take, address: str, code: str, protocol: str = "armocap", speed: float = 1.0,
-                      loops: int = 1, max_seconds: float | None = None) -> dict:
+async def stream_take(
+    take: Take,
+    address: str,
+    code: str,
+    protocol: str = "armocap",
+    speed: float = 1.0,
+    loops: int = 1,
+    max_seconds: float | None = None,
+) -> dict:
     """Send the take to ``address`` (HOST:PORT) at ``speed`` times real time, ``loops``
     times; returns {"frames": sent, "seconds": ..., "project": ...}."""
     if not speed > 0:

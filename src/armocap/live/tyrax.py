@@ -62,9 +62,13 @@ def encode_hello(code: str, name: str = "armocap stream", model: str = "", clien
 
 def encode_bodyrest(take: Take) -> bytes:
     """The take's skeleton and neutral pose as a ``bodyrest`` message."""
-    rest = np.concatenate([take.neutral_local[:, :3, 3].ravel(), quat_from_matrix(take.neutral_local[:, :3, :3]).ravel()])
-    return pack({"t": "bodyrest", "joints": list(take.names), "parents": [int(p) for p in take.parents]},
-                rest.astype("<f4").tobytes())
+    rest = np.concatenate(
+        [take.neutral_local[:, :3, 3].ravel(), quat_from_matrix(take.neutral_local[:, :3, :3]).ravel()]
+    )
+    return pack(
+        {"t": "bodyrest", "joints": list(take.names), "parents": [int(p) for p in take.parents]},
+        rest.astype("<f4").tobytes(),
+    )
 
 
 def encode_bodies(take: Take):
@@ -75,5 +79,12 @@ def encode_bodies(take: Take):
     anchor_q = quat_from_matrix(take.anchors[:, :3, :3])
     t0 = take.times[0]
     for k in range(take.n_frames):
-        yield pack({"t": "body", "ts": float(take.times[k] - t0), "h": take.anchors[k, :3, 3].tolist(),
-                    "r": anchor_q[k].tolist()}, quats[k].tobytes())
+        yield pack(
+            {
+                "t": "body",
+                "ts": float(take.times[k] - t0),
+                "h": take.anchors[k, :3, 3].tolist(),
+                "r": anchor_q[k].tolist(),
+            },
+            quats[k].tobytes(),
+        )

@@ -7,8 +7,9 @@ The framing is tyrax-mocap's (``wire``). Messages:
   neutralBodySkeleton3D.jointLocalTransforms) - the take header;
 - ``frame {t, seq, ts, tracked, scale, state, reason}``, fixed trailer of
   ``frame_size(J)`` bytes: the anchor (16 f32), the camera (16 f32, all zero when
-  unknown), the camera's intrinsics (9 f32, column-major, all zero when unknown), J joint model transforms (16 f32 each, column-major),
-  then J bytes of per-joint tracked flags (0 or 1) and zero padding to a multiple of 4;
+  unknown), the camera's intrinsics (9 f32, column-major, all zero when unknown), J joint
+  model transforms (16 f32 each, column-major), then J bytes of per-joint tracked flags
+  (0 or 1) and zero padding to a multiple of 4;
 - ``cmd {cmd: calibrate | zero}``, ``bye {reason}``.
 The server answers a hello with ``welcome {project, server, version}`` or ``deny {reason}``.
 """
@@ -47,8 +48,11 @@ def decode_hello(message: dict, trailer: bytes) -> LiveHeader:
     if not 0 < fps <= 1000:
         raise ProtocolError(f"hello: fps {fps} out of range")
     device = message.get("device") if isinstance(message.get("device"), dict) else {}
-    source = {"app": message.get("client", ""), "live_protocol": f"{PROTO}/{VERSION}",
-              **{k: v for k, v in device.items() if isinstance(v, (str, int, float, bool))}}
+    source = {
+        "app": message.get("client", ""),
+        "live_protocol": f"{PROTO}/{VERSION}",
+        **{k: v for k, v in device.items() if isinstance(v, (str, int, float, bool))},
+    }
     return LiveHeader(names, parents, from_column_major(neutral), fps, "model", source, "armocap")
 
 
@@ -74,17 +78,36 @@ def decode_frame(message: dict, trailer: bytes, header: LiveHeader) -> LiveFrame
     for key in ("state", "reason"):
         if isinstance(message.get(key), str):
             extras[key] = message[key][:64]
-    return LiveFrame(number(message, "ts"), from_column_major(values[:16]),
-                     from_column_major(values[41:].reshape(n, 16)), tracked, flags.astype(bool),
-                     number(message, "scale", 1.0), seq, camera if camera.any() else None, extras)
+    return LiveFrame(
+        number(message, "ts"),
+        from_column_major(values[:16]),
+        from_column_major(values[41:].reshape(n, 16)),
+        tracked,
+        flags.astype(bool),
+        number(message, "scale", 1.0),
+        seq,
+        camera if camera.any() else None,
+        extras,
+    )
 
 
 def encode_hello(take: Take, code: str, client: str = "armocap stream") -> bytes:
     """The take's header as a v1 ``hello``."""
     device = {k: v for k, v in take.source.items() if isinstance(v, (str, int, float, bool))}
-    return pack({"t": "hello", "proto": PROTO, "version": VERSION, "code": code, "client": client, "fps": take.fps,
-                 "joints": list(take.names), "parents": [int(p) for p in take.parents], "device": device},
-                to_column_major(take.neutral_local).astype("<f4").tobytes())
+    return pack(
+        {
+            "t": "hello",
+            "proto": PROTO,
+            "version": VERSION,
+            "code": code,
+            "client": client,
+            "fps": take.fps,
+            "joints": list(take.names),
+            "parents": [int(p) for p in take.parents],
+            "device": device,
+        },
+        to_column_major(take.neutral_local).astype("<f4").tobytes(),
+    )
 
 
 def encode_frames(take: Take, camera: np.ndarray | None = None):
@@ -99,7 +122,22 @@ def encode_frames(take: Take, camera: np.ndarray | None = None):
     jt = np.ones((take.n_frames, n), bool) if take.joint_tracked is None else take.joint_tracked
     pad = bytes(frame_size(n) - 4 * (41 + 16 * n) - n)
     for k in range(take.n_frames):
-        trailer = (anchors[k].tobytes() + cams[k].tobytes() + intrinsics.tobytes() + model[k].tobytes()
-                   + jt[k].astype(np.uint8).tobytes() + pad)
-        yield pack({"t": "frame", "seq": k, "ts": float(take.times[k]), "tracked": bool(take.tracked[k]),
-                    "scale": float(take.scale[k]), "state": "normal"}, trailer)
+        trailer = (
+            anchors[k].tobytes()
+            + cams[k].tobytes()
+            + intrinsics.tobytes()
+            + model[k].tobytes()
+            + jt[k].astype(np.uint8).tobytes()
+            + pad
+        )
+        yield pack(
+            {
+                "t": "frame",
+                "seq": k,
+                "ts": float(take.times[k]),
+                "tracked": bool(take.tracked[k]),
+                "scale": float(take.scale[k]),
+                "state": "normal",
+            },
+            trailer,
+        )

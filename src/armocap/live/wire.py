@@ -94,8 +94,11 @@ def skeleton(message: dict, where: str) -> tuple[list[str], np.ndarray]:
     names, parents = message.get("joints"), message.get("parents")
     if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
         raise ProtocolError(f"{where}: 'joints' must be a list of names")
-    if not isinstance(parents, list) or len(parents) != len(names) or not all(
-            isinstance(p, int) and not isinstance(p, bool) for p in parents):
+    if (
+        not isinstance(parents, list)
+        or len(parents) != len(names)
+        or not all(isinstance(p, int) and not isinstance(p, bool) for p in parents)
+    ):
         raise ProtocolError(f"{where}: 'parents' must be one integer per joint")
     if not 0 < len(names) <= MAX_JOINTS:
         raise ProtocolError(f"{where}: {len(names)} joints (1 to {MAX_JOINTS} allowed)")

@@ -53,7 +53,9 @@ def load_rig(spec: str | os.PathLike) -> Rig:
     preset, find their sources)."""
     spec = os.fspath(spec)
     if spec in PRESETS[1:]:
-        return _from_json(json.loads(resources.files(__package__).joinpath("presets", f"{spec}.json").read_text()), spec)
+        return _from_json(
+            json.loads(resources.files(__package__).joinpath("presets", f"{spec}.json").read_text()), spec
+        )
     if spec.lower().endswith(".json"):
         from ..io.files import read_bytes
 
@@ -108,8 +110,12 @@ def _from_json(doc, where: str) -> Rig:
         if p is None and k == 0:
             parents.append(-1)
         elif not isinstance(p, str) or p not in index or index[p] >= k:
-            raise ArmocapError(f"joint {names[k]}'s parent {p!r} must be a joint listed before it"
-                               + (" (only the first joint is the root)" if p is None else ""), where, f"joints[{k}]")
+            raise ArmocapError(
+                f"joint {names[k]}'s parent {p!r} must be a joint listed before it"
+                + (" (only the first joint is the root)" if p is None else ""),
+                where,
+                f"joints[{k}]",
+            )
         else:
             parents.append(index[p])
     try:
@@ -119,8 +125,17 @@ def _from_json(doc, where: str) -> Rig:
     sources = [j.get("source") for j in joints]
     name = doc.get("name", where)
     rest = doc.get("rest", "T-pose")
-    return _checked(Rig(name if isinstance(name, str) else where, names, np.array(parents), positions, sources,
-                        rest if isinstance(rest, str) else "T-pose"), where)
+    return _checked(
+        Rig(
+            name if isinstance(name, str) else where,
+            names,
+            np.array(parents),
+            positions,
+            sources,
+            rest if isinstance(rest, str) else "T-pose",
+        ),
+        where,
+    )
 
 
 def _sources_by_name(names: list[str], path: str) -> list[str | None]:
@@ -143,8 +158,17 @@ def _from_bvh(path: str) -> Rig:
 
     m = read_bvh(path)
     names = m.skeleton.names
-    return _checked(Rig(os.path.basename(path), names, m.skeleton.parents, m.skeleton.rest_positions(),
-                        _sources_by_name(names, path), "BVH rest"), path)
+    return _checked(
+        Rig(
+            os.path.basename(path),
+            names,
+            m.skeleton.parents,
+            m.skeleton.rest_positions(),
+            _sources_by_name(names, path),
+            "BVH rest",
+        ),
+        path,
+    )
 
 
 def _from_gltf(path: str) -> Rig:
@@ -205,8 +229,9 @@ def _from_gltf(path: str) -> Rig:
     parents = np.array([-1 if parent[k] is None else position[parent[k]] for k in order])
     positions = np.array([world[k][:3, 3] for k in order])
     positions -= positions[0]
-    return _checked(Rig(os.path.basename(path), names, parents, positions, _sources_by_name(names, path),
-                        "glTF rest"), path)
+    return _checked(
+        Rig(os.path.basename(path), names, parents, positions, _sources_by_name(names, path), "glTF rest"), path
+    )
 
 
 def _is_index(k, n: int) -> bool:
@@ -284,8 +309,10 @@ class RigMap:
         src = {n: k for k, n in enumerate(source.names)}
         missing = sorted({s for s in rig.sources if s and s not in src})
         if missing:
-            raise ArmocapError(f"the motion lacks joints the rig {rig.name} follows: {', '.join(missing[:4])}"
-                               " (convert with --joints body or all)")
+            raise ArmocapError(
+                f"the motion lacks joints the rig {rig.name} follows: {', '.join(missing[:4])}"
+                " (convert with --joints body or all)"
+            )
         s_rest = source.rest_positions()
         n = len(rig.names)
         children = [[c for c in range(n) if rig.parents[c] == j] for j in range(n)]
@@ -305,7 +332,8 @@ class RigMap:
         self.sources = [src[s] if s else -1 for s in rig.sources]
         self.root_source = src[rig.sources[0]] if rig.sources[0] else 0
         self.scale = _leg_length(rig.names, rig.parents, rig.positions, rig.sources) / _leg_length(
-            source.names, source.parents, s_rest, source.names)
+            source.names, source.parents, s_rest, source.names
+        )
 
     def apply(self, world_q: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Source world rotations (F, S, 4) and joint positions (F, S, 3) metres -> the
