@@ -106,6 +106,7 @@ class Motion:
     @property
     def rotations(self) -> np.ndarray:
         if self._rotations is None:
+            assert self._euler is not None  # a motion holds one of the two
             self._rotations = _quats_from_channels(self._euler)
             self._euler = None  # the quats may now be changed in place: they are the truth
         return self._rotations

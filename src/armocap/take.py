@@ -78,8 +78,9 @@ class Take:
     anchors: np.ndarray
     transforms: np.ndarray
     space: str = "model"
-    tracked: np.ndarray | None = None
-    scale: np.ndarray | None = None
+    # None when made: all tracked, scale 1 (__post_init__ fills them, so they are arrays after)
+    tracked: np.ndarray = None  # type: ignore[assignment]
+    scale: np.ndarray = None  # type: ignore[assignment]
     joint_tracked: np.ndarray | None = None
     source: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
@@ -217,8 +218,13 @@ def validate_take(take: Take, file: str | None = None) -> Take:
     for name, value, shape in (("camera", take.camera, (f, 4, 4)), ("intrinsics", take.intrinsics, (f, 3, 3))):
         if value is not None and np.shape(value) != shape:
             raise ArmocapError(f"{name} does not match the frames", file, "frames")
-    for name, value in (("state", take.tracking_state), ("reason", take.tracking_reason), ("vision", take.vision)):
-        if value is not None and len(value) != f:
+    lists: tuple[tuple[str, list | None], ...] = (
+        ("state", take.tracking_state),
+        ("reason", take.tracking_reason),
+        ("vision", take.vision),
+    )
+    for name, listed in lists:
+        if listed is not None and len(listed) != f:
             raise ArmocapError(f"{name} does not match the frames", file, "frames")
     if take.joint_tracked is not None and take.joint_tracked.shape != (f, j):
         raise ArmocapError("joint_tracked does not match the skeleton", file, "frames")

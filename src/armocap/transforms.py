@@ -9,6 +9,7 @@ elements 12, 13 and 14. Quaternions are scalar-last (x, y, z, w), as in scipy.
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
 def from_column_major(values: np.ndarray) -> np.ndarray:
@@ -192,7 +193,7 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     return m
 
 
-def quat_apply(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+def quat_apply(q: ArrayLike, v: ArrayLike) -> np.ndarray:
     """Rotate broadcastable (..., 3) vectors v by unit (..., 4) quats q."""
     q = np.asarray(q, dtype=np.float64)
     v = np.asarray(v, dtype=np.float64)

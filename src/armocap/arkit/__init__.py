@@ -126,8 +126,8 @@ def approximate_neutral_local(scale: float = 1.0) -> np.ndarray:
         if j == 0:
             continue
         key = name.replace("right_", "left_")
-        parent_name, off = table[key]
-        off = np.array(off) * scale
+        parent_name, table_off = table[key]
+        off = np.array(table_off) * scale
         if name.startswith("right_"):
             off[0] = -off[0]
         # (a real check: as an ``assert a == b if c else d`` it asserted a non-empty string)

@@ -11,7 +11,7 @@ has its remaining tasks rerun in a fresh pool.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Generator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any
@@ -37,7 +37,7 @@ def _call(fn: Callable, item: Any) -> tuple[Any, str | None]:
 
 def fan_out(
     fn: Callable, items: Sequence, jobs: int | None = None, scheduler: str | None = None, max_pool_restarts: int = 3
-) -> Iterator[tuple[int, Any, str | None]]:
+) -> Generator[tuple[int, Any, str | None], None, None]:
     """Run ``fn(item)`` for every item; yield ``(index, result, error)`` as each ends.
 
     Args:

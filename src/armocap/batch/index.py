@@ -52,7 +52,7 @@ def write_index(
     page = page.replace("__TITLE__", html.escape(title)).replace("__DATA__", payload)
     outdir = os.fspath(outdir)
     remote = is_url(outdir)
-    path = os.path.join(os.fspath(staging) if remote else outdir, "index.html")
+    path = os.path.join(os.fspath(staging) if remote and staging is not None else outdir, "index.html")
     with atomic_write(path) as f:
         f.write(page.encode("utf-8"))
     if remote:

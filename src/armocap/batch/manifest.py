@@ -16,6 +16,7 @@ import io
 import json
 import os
 import shutil
+from typing import IO
 from pathlib import Path
 
 from ..errors import ArmocapError
@@ -53,8 +54,8 @@ class Manifest:
         self.target = os.fspath(outdir)
         self.outdir = Path(state if state is not None else outdir)  # the folder the files are in
         self.records: dict[str, dict] = {}
-        self._journal = None
-        self._lock = None
+        self._journal: IO[str] | None = None
+        self._lock: IO[str] | None = None
 
     @property
     def json_path(self) -> Path:
@@ -103,6 +104,7 @@ class Manifest:
 
     def add(self, record: dict) -> None:
         self.records[record["input"]] = record
+        assert self._journal is not None, "Manifest.open() first"
         self._journal.write(json.dumps(record, default=str) + "\n")
         self._journal.flush()
 

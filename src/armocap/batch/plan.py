@@ -142,9 +142,10 @@ def plan(inputs: list[str], outdir: str | os.PathLike) -> list[Job]:
         if key not in seen:
             seen.add(key)
             unique.append((path, rel))
-    stems = {}
+    stems: dict[str, list] = {}
     for path, rel in unique:
         kind = _kind(rel)
+        assert kind is not None  # found only files of the readable kinds
         stems.setdefault(rel[: len(rel) - len(kind)], []).append((path, rel, kind))
     jobs = []
     for stem, group in stems.items():

@@ -4,6 +4,8 @@ its record for the manifest (plain values)."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import contextlib
 import dataclasses
 import hashlib
@@ -28,7 +30,7 @@ class Settings:
 
     kinds: tuple[str, ...]
     convert: ConvertOptions
-    clean: object | None  # clean.pipeline.CleanOptions (imported lazily: a worker may not clean)
+    clean: Any  # clean.pipeline.CleanOptions or None (imported lazily: a worker may not clean)
     rig: str | None
     rotation_order: str | None
     units: str
@@ -93,7 +95,7 @@ def process(task: tuple[Job, Settings]) -> dict:
         for rel in output_paths(job, s):
             # a URL's outputs are made locally (under their own names: glTF names its scene
             # after the file), then published; a folder's are written in place, atomically
-            target = Path(staging) / rel.rsplit("/", 1)[-1] if remote else Path(storage.join(s.outdir, rel))
+            target = Path(str(staging)) / rel.rsplit("/", 1)[-1] if remote else Path(storage.join(s.outdir, rel))
             target.parent.mkdir(parents=True, exist_ok=True)
             if rel.endswith(".report.html"):
                 timeline = _report(

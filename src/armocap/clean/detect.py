@@ -320,7 +320,7 @@ def _swaps(motion: Motion) -> np.ndarray:
     if not all(a in names and b in names for a, b in pairs):
         return out
     world_q, pos = motion.world()
-    left_axis = quat_apply(world_q[:, 0], [1.0, 0.0, 0.0])
+    left_axis = quat_apply(world_q[:, 0], np.array([1.0, 0.0, 0.0]))
     for a, b in pairs:
         ia, ib = names.index(a), names.index(b)
         side = np.sum((pos[:, ia] - pos[:, ib]) * left_axis, axis=-1)

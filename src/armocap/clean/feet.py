@@ -101,8 +101,9 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
     p = p or FeetParams()
     p.check()
     names = motion.skeleton.names
-    legs = {s: leg_joints(names, s) for s in ("left", "right")}
-    if not all(legs.values()):
+    found = {s: leg_joints(names, s) for s in ("left", "right")}
+    legs = {s: j for s, j in found.items() if j is not None}
+    if len(legs) < 2:
         return motion, {"feet": "no ARKit leg names: left unchanged"}
     q = motion.rotations.copy()
     tr = motion.translations.copy()
@@ -111,12 +112,13 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
     toes_idx = [legs["left"][3], legs["right"][3]]
     floor = fit_floor(pos[:, toes_idx]) if floor is None else floor
     rest = motion.skeleton.rest_positions()
-    report = {"floor_m": floor, "contact_frames": {}}
+    contact_frames: dict[str, int] = {}
+    report = {"floor_m": floor, "contact_frames": contact_frames}
     targets, weights, foot_turns = {}, {}, {}
     for side, (_hip, _knee, ankle, toe) in legs.items():
         rest_ankle = rest[ankle, 1] - rest[toe, 1] if rest[ankle, 1] > rest[toe, 1] else 0.08
         contact = foot_contacts(pos[:, ankle], pos[:, toe], motion.fps, floor, rest_ankle, p)
-        report["contact_frames"][side] = int(contact.sum())
+        contact_frames[side] = int(contact.sum())
         target = pos[:, ankle].copy()
         turn = world_q[:, ankle].copy()
         for a, b in true_runs(contact):
@@ -131,11 +133,11 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
     # the root comes down where a locked foot is out of reach
     deficit = np.zeros(motion.n_frames)
     for side, (hip, knee, ankle, _toe) in legs.items():
-        a = np.linalg.norm(rest[knee] - rest[hip])
-        b = np.linalg.norm(rest[ankle] - rest[knee])
+        thigh = np.linalg.norm(rest[knee] - rest[hip])
+        shin = np.linalg.norm(rest[ankle] - rest[knee])
         want = pos[:, ankle] + weights[side][:, None] * (targets[side] - pos[:, ankle])
         reach = np.linalg.norm(want - pos[:, hip], axis=-1)
-        deficit = np.maximum(deficit, (reach - 0.995 * (a + b)) * (weights[side] > 0))
+        deficit = np.maximum(deficit, (reach - 0.995 * (thigh + shin)) * (weights[side] > 0))
     if deficit.max() > 0:
         from scipy.ndimage import gaussian_filter1d
 

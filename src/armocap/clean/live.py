@@ -134,6 +134,13 @@ class LiveCleaner:
         self.reflected = 0  # joint-frames reflected back in depth
         self.glitch = np.zeros(n, bool)
         self.frames = 0
+        # the gate's and the filters' state, set from the first frame (``step``)
+        self.last_raw = self.held = np.zeros((n, 4))
+        self.last_root = self.held_root = np.zeros(3)
+        self.glitch_frames = np.zeros(n, int)
+        self.root_glitch, self.root_glitch_frames = False, 0
+        self.bone: dict[int, list[float]] = {}
+        self.stages: list[list[np.ndarray]] = []
 
     # -- the stages -------------------------------------------------------------------
 
@@ -150,7 +157,7 @@ class LiveCleaner:
             return q
         world, pos = self._pose(q, root)
         near = camera is not None and float(np.linalg.norm(root - camera)) >= MIN_CAMERA_DISTANCE_M
-        cam = camera.tolist() if near else None
+        cam = camera.tolist() if camera is not None and near else None
         pts = pos.tolist()
         for j, tip in self.limbs:
             d = _unit3([pts[tip][i] - pts[j][i] for i in range(3)])
@@ -165,9 +172,8 @@ class LiveCleaner:
                     if math.acos(max(-1.0, min(1.0, cos_back))) + self.prior < math.acos(max(-1.0, min(1.0, cos_d))):
                         gp = quat_from_matrix(world[self.skeleton.parents[j]])
                         q = q.copy()
-                        q[j] = quat_multiply(
-                            quat_multiply(quat_inverse(gp), quat_multiply(quat_between(d, back), gp)), q[j]
-                        )
+                        turn = quat_between(np.array(d), np.array(back))  # in the world
+                        q[j] = quat_multiply(quat_multiply(quat_inverse(gp), quat_multiply(turn, gp)), q[j])
                         world, pos = self._pose(q, root)  # the subtree moved: the limbs below see it
                         pts = pos.tolist()
                         d = back

@@ -113,7 +113,9 @@ class OneEuro:
     ):
         self.dt = 1.0 / fps
         self.min_cutoff, self.beta, self.d_cutoff, self.beta_p = min_cutoff, beta, d_cutoff, beta_position
-        self.q = self.p = self.dq = self.dp = None
+        # the filtered frame and its speeds; empty until the first frame
+        self.started = False
+        self.q = self.p = self.dq = self.dp = np.zeros(0)
 
     def _alpha(self, cutoff):
         tau = 1.0 / (2 * np.pi * cutoff)
@@ -122,7 +124,8 @@ class OneEuro:
     def step(self, q: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         q = np.asarray(q, dtype=np.float64)
         p = np.asarray(p, dtype=np.float64)
-        if self.q is None:
+        if not self.started:
+            self.started = True
             self.q, self.p = q.copy(), p.copy()
             self.dq = np.zeros(q.shape[:-1])
             self.dp = np.zeros(p.shape[:-1])

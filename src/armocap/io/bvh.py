@@ -15,6 +15,7 @@ Files carry no unit: the reader scales to metres (``units``), the writer from th
 
 from __future__ import annotations
 
+import functools
 import io
 import os
 import re
@@ -135,7 +136,7 @@ def _parse_hierarchy(text: bytes, path: str) -> tuple[list[_Joint], int]:
                 )
             chans = [need("a channel name", pos).decode(errors="replace") for _ in range(count)]
             joint = joints[stack[-1]]
-            _check_channels(chans, joint.name, path, lambda at=pos: line_of(at))
+            _check_channels(chans, joint.name, path, functools.partial(line_of, pos))
             joint.channels = chans
         elif word == b"MOTION":
             if stack:
@@ -397,7 +398,7 @@ def bvh_text_header(motion: Motion, order: str, scale: float) -> tuple[str, list
     sk = motion.skeleton
     order_idx = _dfs_order(sk.parents)
     rot = " ".join(f"{a}rotation" for a in order)
-    depth = {}
+    depth: dict[int, int] = {}
     lines = ["HIERARCHY"]
     open_stack: list[int] = []
     children = {j: sk.children(j) for j in range(sk.n_joints)}

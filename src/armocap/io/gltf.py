@@ -58,7 +58,10 @@ class _Buffer:
 def bone_tube_mesh(rest: np.ndarray, parents: np.ndarray, radius: float = 0.02, sides: int = 6):
     """A tube from each parent to child joint at rest: positions (V, 3), normals,
     joints (V, 4) (the parent drives its bone), triangle indices."""
-    pos, nor, jnt, idx = [], [], [], []
+    pos: list = []
+    nor: list = []
+    jnt: list = []
+    idx: list = []
     for j in range(1, len(parents)):
         p = int(parents[j])
         a, b = rest[p], rest[j]
@@ -92,9 +95,9 @@ def gltf_document(motion: Motion, name: str = "armocap") -> tuple[dict, bytes]:
     n_joints = sk.n_joints
     rest = sk.rest_positions()
     buf = _Buffer()
-    nodes = []
+    nodes: list[dict] = []
     for j in range(n_joints):
-        node = {"name": sk.names[j]}
+        node: dict = {"name": sk.names[j]}
         t = motion.translations[0, j] if motion.position_channels[j] else sk.offsets[j]
         if np.any(t != 0):
             node["translation"] = [float(v) for v in t]

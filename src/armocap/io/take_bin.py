@@ -48,7 +48,7 @@ REASONS = ("", "initializing", "excessiveMotion", "insufficientFeatures", "reloc
 
 
 def _frame_dtype(n_joints: int, with_bits: bool, with_camera: bool = False) -> np.dtype:
-    fields = [
+    fields: list[tuple] = [
         ("t", "<f4"),
         ("scale", "<f4"),
         ("flags", "<u4"),
@@ -142,9 +142,10 @@ def write_take_bin(take: Take, path: str | os.PathLike) -> None:
     rec["joints"] = to_column_major(take.transforms)
     if with_bits:
         j = np.arange(take.n_joints)
+        assert take.joint_tracked is not None  # with_bits
         bits = take.joint_tracked.astype(np.uint32) << (j % 32).astype(np.uint32)
         words = np.zeros((take.n_frames, (take.n_joints + 31) // 32), np.uint32)
-        np.add.at(words, (slice(None), j // 32), bits)
+        np.add.at(words, (slice(None), j // 32), bits)  # type: ignore[arg-type]  # numpy's stubs lack slices
         rec["bits"] = words
     if with_camera:  # unknown: all zero
         if take.camera is not None:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import os
-from typing import Any
+from typing import Any, NoReturn
 
 import numpy as np
 
@@ -163,7 +163,7 @@ def _build(header: dict, frames: list, path: str, warnings: list[str], where) ->
     validate_tree(names, header["parents"], path)
     if not frames:
         raise ArmocapError("the take has no frames", path, "frames")
-    space = None
+    space: str | None = None
     for k, fr in enumerate(frames):
         if not isinstance(fr, dict):
             raise ArmocapError("a frame must be an object", path, where(k))
@@ -177,18 +177,14 @@ def _build(header: dict, frames: list, path: str, warnings: list[str], where) ->
         for key in ("t", "anchor"):
             if key not in fr:
                 raise ArmocapError(f"missing field '{key}'", path, f"{where(k)}, field '{key}'")
+    assert space is not None  # every frame has one of the two (checked above)
     try:
         times = np.array([fr["t"] for fr in frames], dtype=np.float64)
         anchors = np.array([fr["anchor"] for fr in frames], dtype=np.float64)
         joints = np.array([fr[space] for fr in frames], dtype=np.float64)
     except (ValueError, TypeError, OverflowError):  # OverflowError: an integer beyond float range
-        times = anchors = joints = None
-    if (
-        joints is None
-        or times.shape != (len(frames),)
-        or anchors.shape != (len(frames), 16)
-        or joints.shape != (len(frames), n, 16)
-    ):
+        _locate_frame_error(frames, space, names, path, where)
+    if times.shape != (len(frames),) or anchors.shape != (len(frames), 16) or joints.shape != (len(frames), n, 16):
         _locate_frame_error(frames, space, names, path, where)
     tracked = np.array([fr.get("tracked", True) for fr in frames], dtype=object)
     bad = [k for k, v in enumerate(tracked) if not isinstance(v, bool)]
@@ -275,7 +271,7 @@ def _optional_strings(frames: list, key: str, path: str, where) -> list[str] | N
     return out
 
 
-def _locate_frame_error(frames: list, space: str, names: list, path: str, where) -> None:
+def _locate_frame_error(frames: list, space: str, names: list, path: str, where) -> NoReturn:
     n = len(names)
     for k, fr in enumerate(frames):
         if not _is_number(fr["t"]) or fr["t"] is None:

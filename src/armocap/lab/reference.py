@@ -164,7 +164,7 @@ def retarget_reference(
         if len(ark) > 1:
             first_start, last = segs[0][0], segs[-1]
             d_ref = (r_pos[:, last[1]] if last[1] is not None else r_pos[:, last[0]]) - r_pos[:, first_start]
-            tip_pos = sum(quat_apply(world[:, j], n_pos[t] - n_pos[j]) for j, t in zip(ark, tips))
+            tip_pos = np.sum([quat_apply(world[:, j], n_pos[t] - n_pos[j]) for j, t in zip(ark, tips)], axis=0)
             chain_err["-".join([chain["arkit"][0], chain["arkit"][-1]])] = _mean_angle_deg(tip_pos, d_ref)
 
     bone_dirs = {j: unit(n_pos[_tip(names, ark_children, j)] - n_pos[j]) for j in range(len(names))}
@@ -210,7 +210,7 @@ def _fix_twists(world, has_world, parents, names, bone_dirs, name_map, r_pos, r_
     chest = a_idx.get("spine_7_joint")
     spine = [a_idx[n] for n in names if n.startswith("spine_") and has_world[a_idx[n]]]
     arms = [chains.get(f"{s}_arm_joint") for s in ("left", "right")]
-    if chest is not None and has_world[chest] and all(arms):
+    if chest is not None and has_world[chest] and arms[0] and arms[1]:
         axis = quat_apply(world[:, chest], bone_dirs[chest])  # (F, 3)
         lateral_rest = n_pos[a_idx["left_arm_joint"]] - n_pos[a_idx["right_arm_joint"]]
         have = quat_apply(world[:, chest], lateral_rest)

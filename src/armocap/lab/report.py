@@ -64,7 +64,7 @@ def build_report_data(
     detection = detect(detect_on, lost=lost, camera=camera)
     never = base.info.get("untracked", [])
 
-    data = {
+    data: dict = {
         "title": title,
         "fps": fps / step,
         "source_fps": fps,
@@ -169,8 +169,8 @@ def write_pngs(data: dict, folder: str | os.PathLike) -> list[str]:
 
     joints = data["angle_joints"]
     cols = 4
-    rows = int(np.ceil(len(joints) / cols))
-    fig, axes = plt.subplots(rows, cols, figsize=(12, 2.0 * rows), sharex=True, squeeze=False)
+    n_rows = int(np.ceil(len(joints) / cols))
+    fig, axes = plt.subplots(n_rows, cols, figsize=(12, 2.0 * n_rows), sharex=True, squeeze=False)
     for ax, joint in zip(axes.ravel(), joints):
         for key, series in data["angles"].items():
             ax.plot(t, series[joint], color=data["colours"][key], lw=0.8, label=key)

@@ -25,6 +25,8 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
+from typing import Any
+
 import numpy as np
 
 from .. import arkit
@@ -50,7 +52,7 @@ FROZEN = [n for n in arkit.joint_names() if n not in arkit.SOLVED_JOINTS and n !
 
 
 # every failure off: a capture that is the truth, in ARKit's world (the phone at the origin)
-FLAWLESS = dict(
+FLAWLESS: dict[str, Any] = dict(
     bias_deg=0,
     jitter_deg=0,
     root_jitter_m=0,
@@ -186,7 +188,7 @@ class Labels:
 
     def to_json(self) -> dict:
         """Runs of frames per kind and joint: {"kind": [[joint, first, last], ...]}."""
-        out = {
+        out: dict = {
             "format": "armocap.labels",
             "version": 1,
             "seed": self.seed,
@@ -294,7 +296,7 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
     torso = pos[:, j_of["neck_1_joint"]] - pos[:, j_of["hips_joint"]]
     tilt = np.arccos(np.clip(torso[:, 1] / np.linalg.norm(torso, axis=-1), -1, 1))
     bend = tilt - np.percentile(tilt, 10)  # relative to the performer's upright posture
-    facing = quat_apply(world_q[:, 0], [0.0, 0.0, 1.0]) * [1, 0, 1]
+    facing = quat_apply(world_q[:, 0], [0.0, 0.0, 1.0]) * np.array([1.0, 0.0, 1.0])
     facing /= np.linalg.norm(facing, axis=-1, keepdims=True) + 1e-12
     drift = p.root_drift_m * (drop + np.clip(bend - 0.35, 0, None))
     root -= facing * drift[:, None]
@@ -367,7 +369,7 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
 def _camera(p: SimParams, root: np.ndarray, root_q: np.ndarray) -> np.ndarray:
     """(3,) camera position: ``distance`` from the performer's mean position, in the
     direction of their first facing turned by the azimuth, at ``height``."""
-    fwd = quat_apply(root_q[0], [0.0, 0.0, 1.0]) * [1, 0, 1]
+    fwd = quat_apply(root_q[0], [0.0, 0.0, 1.0]) * np.array([1.0, 0.0, 1.0])
     fwd /= np.linalg.norm(fwd)
     az = np.radians(p.camera_azimuth_deg)
     c, s = np.cos(az), np.sin(az)

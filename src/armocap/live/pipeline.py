@@ -18,6 +18,7 @@ frame, or the last ``zero``), the floor at that frame's lowest foot, and the rig
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -38,6 +39,9 @@ from ..skeleton import FrameFK, Skeleton
 from ..take import Take, remove_basis_scale
 from ..transforms import quat_apply, quat_from_matrix
 from .messages import LiveFrame, LiveHeader, take_of_header
+
+if TYPE_CHECKING:
+    from ..rigs import RigMap
 
 PRESETS = ("live", "none")
 
@@ -108,12 +112,14 @@ class LivePipeline:
         self.warnings = warnings
         self._set_neutral(header.neutral_local)
         self.skeleton: Skeleton | None = None
-        self.rig_map = None
+        self.rig_map: RigMap | None = None
+        self.rig_fk: FrameFK | None = None
         self.cleaner: LiveCleaner | None = None
-        self.origin = None
+        self.origin: tuple[np.ndarray, np.ndarray] | None = None
         self.floor = 0.0
         self._want_zero = self._want_calibrate = False
-        self.last_q = self.last_root = None
+        self.last_q: np.ndarray | None = None
+        self.last_root: np.ndarray | None = None
         self.pending: list[tuple[float, np.ndarray, np.ndarray]] = []  # (t, raw q, raw root) awaiting the delay
         self.frames = self.lost = 0
 
@@ -176,7 +182,7 @@ class LivePipeline:
         tracked = bool(frame.tracked) and np.isfinite(frame.anchor).all() and np.isfinite(frame.transforms).all()
         if not tracked:
             self.lost += 1
-            if self.last_q is None:
+            if self.last_q is None or self.last_root is None:
                 return None
             q, root = self.last_q, self.last_root
         else:
@@ -193,14 +199,13 @@ class LivePipeline:
         self.last_q, self.last_root = q, root
         # without the phone's pose per frame: ARKit's world origin is where it started
         camera = np.zeros(3) if frame.camera is None else frame.camera[:3, 3]
+        self.pending.append((frame.t, q, root))
         if self.cleaner is None:
-            out = (q, root)
-            self.pending.append((frame.t, q, root))
+            out: tuple[np.ndarray, np.ndarray] | None = (q, root)
         else:
-            self.pending.append((frame.t, q, root))
             out = self.cleaner.step(q, root, not tracked, camera)
-            if out is None:
-                return None
+        if out is None:
+            return None
         t, raw_q, raw_root = self.pending.pop(0)
         return self._pose(t, out[0], out[1], raw_q, raw_root)
 
@@ -217,7 +222,7 @@ class LivePipeline:
         q, root = self._placed(q, root)
         raw_q, raw_root = self._placed(raw_q, raw_root)
         pose = LivePose(t, q, root, raw_q, raw_root)
-        if self.rig_map is not None:
+        if self.rig_map is not None and self.rig_fk is not None:
             rot, pos = self.rig_fk(q, root)
             world_q = np.zeros((len(q), 4))
             world_q[self.rig_fk.joints] = quat_from_matrix(rot[self.rig_fk.joints])
@@ -227,7 +232,7 @@ class LivePipeline:
 
     def _placed(self, q: np.ndarray, root: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         q = q.copy()
-        if self.root_mode != "world":
+        if self.root_mode != "world" and self.origin is not None:
             q[0], root = apply_root_origin(q[0], root, self.origin, self.root_mode)
         root = root + [0.0, self.floor, 0.0]
         return q, root
@@ -264,6 +269,7 @@ def run_live(
         raise ArmocapError("the take has no tracked frame")
     times = np.array([p.t for p in poses])
     sk = pipe.skeleton
+    assert sk is not None  # set by the first tracked frame
     translations = np.broadcast_to(sk.offsets, (len(poses), sk.n_joints, 3)).copy()
     translations[:, 0] = [p.root for p in poses]
     motion = Motion(sk, take.fps, np.array([p.q for p in poses]), translations)

@@ -37,7 +37,7 @@ class TakeRecorder:
             k += 1
             path = folder / f"{stem}-{k}.take.jsonl"
         self.path = path
-        self.fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
+        self.fd: int | None = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
         self.space = header.space
         self.frames = 0
         source = dict(
@@ -48,6 +48,8 @@ class TakeRecorder:
         self._write(take_header(header_take))
 
     def _write(self, obj: dict) -> None:
+        if self.fd is None:
+            raise ValueError(f"{self.path} is closed")
         data = (json.dumps(obj, separators=(",", ":")) + "\n").encode()
         while data:  # os.write may write less than asked
             data = data[os.write(self.fd, data) :]

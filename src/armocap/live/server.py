@@ -38,7 +38,7 @@ from ..skeleton import forward_kinematics
 from . import tyrax, v1
 from .messages import LiveHeader
 from .pairing import pairing_uri, qr_svg, qr_terminal
-from .pipeline import LivePipeline
+from .pipeline import LivePipeline, LivePose
 from .record import TakeRecorder
 from .vmc import VmcSender
 from .wire import MAX_MESSAGE, ProtocolError, pack, unpack
@@ -100,9 +100,10 @@ class Performer:
         self.header: LiveHeader | None = None
         self.pipeline: LivePipeline | None = None
         self.recorder: TakeRecorder | None = None
-        self.last_seq = self.last_t = None
+        self.last_seq: int | None = None
+        self.last_t: float | None = None
         self.frames = 0
-        self.pose = None
+        self.pose: LivePose | None = None
         self.tracking = "waiting for the skeleton"
 
 
@@ -295,12 +296,14 @@ class LiveServer:
         if frame.seq is not None and p.last_seq is not None and frame.seq > p.last_seq + 1:
             s.dropped += frame.seq - p.last_seq - 1
         p.last_t, p.last_seq = frame.t, frame.seq if frame.seq is not None else p.last_seq
+        if p.pipeline is None:  # frames before the skeleton (tyrax's bodyrest) are dropped by _receive
+            return
         t0 = time.perf_counter()
         pose = p.pipeline.step(frame)
         if pose is not None:
             p.pose = pose
             s.process_ms.append((time.perf_counter() - t0) * 1e3)
-            if pose.rig_q is not None and self.o.vmc:
+            if pose.rig_q is not None and pose.rig_root is not None and self.o.vmc and p.pipeline.rig_map:
                 if self.vmc is None:
                     self.vmc = VmcSender(p.pipeline.rig_map.skeleton, self.o.vmc, self.o.vmc_bundle)
                 self.vmc.send(pose.rig_q, pose.rig_root, pose.t)
@@ -375,11 +378,12 @@ class LiveServer:
 
     def _pose_of(self, p: Performer) -> dict:
         """Body joints of the raw and cleaned poses, millimetres, for drawing."""
-        sk = p.pipeline.skeleton
+        assert p.pipeline is not None and p.pipeline.skeleton is not None and p.pose is not None  # a pose was made
+        sk, pose = p.pipeline.skeleton, p.pose
         body = [k for k, n in enumerate(sk.names) if n in arkit.BODY_JOINTS]
         parents = [body.index(sk.parents[k]) if sk.parents[k] in body else -1 for k in body]
         out = {"parents": parents, "name": p.name}
-        for key, q, root in (("raw", p.pose.raw_q, p.pose.raw_root), ("clean", p.pose.q, p.pose.root)):
+        for key, q, root in (("raw", pose.raw_q, pose.raw_root), ("clean", pose.q, pose.root)):
             trans = sk.offsets.copy()
             trans[0] = root
             _, pos = forward_kinematics(sk.parents, q[None], trans[None])
@@ -487,7 +491,7 @@ def serve_forever(options: ServeOptions, echo=print) -> LiveServer:
         loop = asyncio.get_running_loop()
         stop = loop.create_future()
         for sig in (signal.SIGINT, signal.SIGTERM):
-            loop.add_signal_handler(sig, lambda: stop.done() or stop.set_result(None))
+            loop.add_signal_handler(sig, lambda: None if stop.done() else stop.set_result(None))
         await server.run(stop, ready=lambda s: [echo(line) for line in banner(s)])
 
     try:

@@ -47,7 +47,7 @@ async def stream_take(
     try:
         async with connect(url, max_size=2**20, compression=None, open_timeout=10) as ws:
             await ws.send(first[0])
-            answer, _ = unpack(await asyncio.wait_for(ws.recv(), 10))
+            answer, _ = unpack(await asyncio.wait_for(ws.recv(decode=False), 10))
             if answer.get("t") != "welcome":
                 raise ArmocapError(f"the server refused: {answer.get('reason', answer.get('t'))}", address)
             for m in first[1:]:

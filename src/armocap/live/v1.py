@@ -47,7 +47,7 @@ def decode_hello(message: dict, trailer: bytes) -> LiveHeader:
     fps = number(message, "fps", 60.0)
     if not 0 < fps <= 1000:
         raise ProtocolError(f"hello: fps {fps} out of range")
-    device = message.get("device") if isinstance(message.get("device"), dict) else {}
+    device = message["device"] if isinstance(message.get("device"), dict) else {}
     source = {
         "app": message.get("client", ""),
         "live_protocol": f"{PROTO}/{VERSION}",

@@ -95,7 +95,9 @@ class VmcSender:
         built = [m.build() for m in messages]
         if not self.bundle:
             return [m.dgram for m in built]
-        out, current, size = [], [], 16  # "#bundle\0" and the timetag
+        out: list[bytes] = []
+        current: list = []
+        size = 16  # "#bundle\0" and the timetag
         for m in built:
             if current and size + 4 + m.size > MAX_BUNDLE:
                 out.append(self._bundle(current))

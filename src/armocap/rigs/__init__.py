@@ -18,6 +18,8 @@ import os
 from dataclasses import dataclass
 from importlib import resources
 
+from typing import cast
+
 import numpy as np
 
 from ..errors import ArmocapError
@@ -207,7 +209,8 @@ def _from_gltf(path: str) -> Rig:
     world = _node_worlds(nodes, parent_of, path)
     # each joint's parent: its nearest ancestor that is a joint; parents before children
     in_skin = set(joints)
-    depth, parent = {}, {}
+    depth: dict[int, int] = {}
+    parent: dict[int, int | None] = {}
     for k in joints:
         a = parent_of.get(k)
         while a is not None and a not in in_skin:
@@ -244,7 +247,9 @@ def _node_worlds(nodes: list, parent_of: dict, path: str) -> list[np.ndarray]:
     ArmocapError."""
     world: list[np.ndarray | None] = [None] * len(nodes)
     for k in range(len(nodes)):
-        chain, on_chain, a = [], set(), k
+        chain: list[int] = []
+        on_chain: set[int] = set()
+        a: int | None = k
         while a is not None and world[a] is None:
             if a in on_chain:
                 raise ArmocapError("the node hierarchy has a cycle", path, f"nodes[{a}]")
@@ -254,7 +259,7 @@ def _node_worlds(nodes: list, parent_of: dict, path: str) -> list[np.ndarray]:
         m = np.eye(4) if a is None else world[a]
         for c in reversed(chain):
             m = world[c] = m @ _node_local(nodes[c], c, path)
-    return world
+    return cast("list[np.ndarray]", world)  # every node is placed by the loop
 
 
 def _node_local(node: dict, k: int, path: str) -> np.ndarray:
@@ -322,9 +327,10 @@ class RigMap:
             if s is None:
                 continue
             kid = next((c for c in children[t] if rig.sources[c]), None)
-            if kid is not None:
+            kid_source = None if kid is None else rig.sources[kid]
+            if kid is not None and kid_source is not None:
                 u = rig.positions[kid] - rig.positions[t]  # the rig's rest bone
-                v = s_rest[src[rig.sources[kid]]] - s_rest[src[s]]  # the same bone in ARKit's T-pose
+                v = s_rest[src[kid_source]] - s_rest[src[s]]  # the same bone in ARKit's T-pose
                 aligns[t] = quat_between(u, v)
             elif rig.parents[t] >= 0:  # a leaf keeps its parent's alignment
                 aligns[t] = aligns[rig.parents[t]]
