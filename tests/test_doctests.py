@@ -6,7 +6,7 @@ import importlib
 
 import pytest
 
-MODULES = ["armocap.convert", "armocap.errors", "armocap.euler", "armocap.live.pairing", "armocap.motion", "armocap.transforms"]
+MODULES = ["armocap.arkit", "armocap.convert", "armocap.errors", "armocap.euler", "armocap.live.pairing", "armocap.motion", "armocap.transforms"]
 
 
 @pytest.mark.parametrize("name", MODULES)

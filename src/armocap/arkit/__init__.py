@@ -62,6 +62,57 @@ HEAD_TOP = 0.12  # metres above head_joint: the End Site of the head in `body`
 
 FOOT_JOINTS = [f"{s}_{j}_joint" for s in ("left", "right") for j in ("foot", "toes", "toesEnd")]
 
+# Joint groups: one home for what cleaning, the simulator, the metrics and the report
+# single out. The limbs ARKit solves, each side's arm, forearm, upLeg and leg (parents
+# first): what depth reflection and occlusion break, and the joint angles Reimer et al.
+# 2022 compared with Vicon.
+SIDES = ("left", "right")
+LIMB_JOINTS = tuple(f"{s}_{j}_joint" for s in SIDES for j in ("arm", "forearm", "upLeg", "leg"))
+# each limb joint -> the joint at the end of the bone it turns
+LIMB_TIPS = {
+    f"{s}_{a}_joint": f"{s}_{t}_joint"
+    for s in SIDES
+    for a, t in (("arm", "forearm"), ("forearm", "hand"), ("upLeg", "leg"), ("leg", "foot"))
+}
+# elbows and knees: hinges that bend one way
+HINGE_JOINTS = tuple(f"{s}_{j}_joint" for s in SIDES for j in ("forearm", "leg"))
+# the arms' joints, whose poses the depth prior knows
+ARM_JOINTS = tuple(f"{s}_{j}_joint" for s in SIDES for j in ("arm", "forearm"))
+# body parts by joint-name prefix (the report's timeline rows)
+BODY_PARTS = (
+    ("body", ("root", "hips", "spine", "neck", "head")),
+    ("left arm", ("left_shoulder", "left_arm", "left_forearm", "left_hand")),
+    ("right arm", ("right_shoulder", "right_arm", "right_forearm", "right_hand")),
+    ("left leg", ("left_upLeg", "left_leg", "left_foot", "left_toes")),
+    ("right leg", ("right_upLeg", "right_leg", "right_foot", "right_toes")),
+)
+FILTER_GROUPS = ("root", "spine", "neck", "leg", "arm", "other")
+
+
+def filter_group(name: str) -> str:
+    """The smoothing group of a joint (one of ``FILTER_GROUPS``): joints whose noise is
+    alike share a cut-off.
+
+    >>> filter_group("left_forearm_joint"), filter_group("neck_2_joint"), filter_group("hips_joint")
+    ('arm', 'neck', 'root')
+    """
+    if name == "root" or name == "hips_joint":
+        return "root"
+    for key, group in (
+        ("spine", "spine"),
+        ("neck", "neck"),
+        ("head", "neck"),
+        ("Leg", "leg"),
+        ("foot", "leg"),
+        ("toes", "leg"),
+        ("shoulder", "arm"),
+        ("arm", "arm"),
+        ("hand", "arm"),
+    ):
+        if key in name:
+            return group
+    return "other"
+
 
 def _left_offsets() -> dict[str, tuple[str, tuple[float, float, float]]]:
     """Joint -> (parent, offset) for the midline and the left side, metres, model space

@@ -16,19 +16,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import arkit
 from ..intervals import true_runs
 from ..motion import Motion
 from ..skeleton import forward_kinematics
 from ..transforms import quat_apply, quat_between, quat_inverse, quat_multiply, unit
 
-HINGE_LIMBS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("forearm", "leg"))
 HINGE_MARGIN = np.radians(15.0)  # backwards bending up to this is noise, not a wrong pose
-PRIOR_LIMBS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("arm", "forearm"))
 ATYPICAL_SD = np.radians(20.0)
 ATYPICAL_FLOOR = 1e-2  # a density floor: the prior's cost stays bounded
 ATYPICAL_WEIGHT = 0.1  # radians a frame per unit of negative log density
 MIN_CAMERA_DISTANCE_M = 1.0  # ARKit needs the whole body in view: the phone stands metres away
-DEPTH_LIMBS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("arm", "forearm", "upLeg", "leg"))
 
 
 def resolve_depth(
@@ -41,7 +39,7 @@ def resolve_depth(
     reflection costs)."""
     names, parents = motion.skeleton.names, motion.skeleton.parents
     mask = np.zeros((motion.n_frames, len(names)), bool)
-    limbs = [names.index(n) for n in DEPTH_LIMBS if n in names]
+    limbs = [names.index(n) for n in arkit.LIMB_JOINTS if n in names]
     if not limbs or motion.n_frames < 3:
         return motion, mask
     depth = np.zeros(len(names), int)
@@ -65,10 +63,10 @@ def resolve_depth(
         hyps = np.stack([current, back], axis=1)  # (F, 2, 3)
         unary = np.zeros((len(current), 2))
         unary[:, 1] = prior
-        if names[j] in HINGE_LIMBS and parents[j] > 0:
+        if names[j] in arkit.HINGE_JOINTS and parents[j] > 0:
             upper = unit(now_pos[:, j] - now_pos[:, parents[j]])
             unary += _hyperextension(upper, now_q[:, parents[j]], hyps, ~near)
-        if names[j] in PRIOR_LIMBS:
+        if names[j] in arkit.ARM_JOINTS:
             unary[near] += _atypical(now_q[:, parents[j]], hyps, ~near, near)
         flipped = _best_states(current, back, near, unary)
         if not flipped.any():

@@ -22,6 +22,7 @@ import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 from scipy.ndimage import median_filter
 
+from .. import arkit
 from ..errors import check_ranges
 from ..machine import cores
 from ..motion import Motion
@@ -92,9 +93,6 @@ class Detection:
 
     def glitch_frames(self) -> np.ndarray:
         return self.glitch.any(axis=1)
-
-
-HINGES = ("left_leg_joint", "right_leg_joint", "left_forearm_joint", "right_forearm_joint")
 
 
 def detect(
@@ -291,7 +289,7 @@ def _hinge_violations(motion: Motion, q: np.ndarray, off_axis: float) -> np.ndar
     hinge is fitted to the take (the main axis of the joint's rotation vectors), so
     the test holds for any rest convention."""
     out = np.zeros(q.shape[:2], bool)
-    for name in HINGES:
+    for name in arkit.HINGE_JOINTS:
         if name not in motion.skeleton.names:
             continue
         j = motion.skeleton.names.index(name)

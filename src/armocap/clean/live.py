@@ -29,6 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import arkit
 from ..errors import ArmocapError
 from ..motion import Motion
 from ..skeleton import FrameFK, Skeleton
@@ -41,7 +42,7 @@ from ..transforms import (
     quat_multiply,
     quat_to_rotvec,
 )
-from .depth import DEPTH_LIMBS, MIN_CAMERA_DISTANCE_M
+from .depth import MIN_CAMERA_DISTANCE_M
 
 
 @dataclass
@@ -123,7 +124,7 @@ class LiveCleaner:
             depth[k] = depth[parents[k]] + 1
         self.limbs = [
             (j, int(np.flatnonzero(parents == j)[0]))
-            for j in sorted((names.index(m) for m in DEPTH_LIMBS if m in names), key=lambda k: depth[k])
+            for j in sorted((names.index(m) for m in arkit.LIMB_JOINTS if m in names), key=lambda k: depth[k])
             if (parents == j).any()
         ]
         self.prior = np.radians(self.p.depth_prior_deg)

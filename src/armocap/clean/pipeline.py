@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import arkit
 from ..convert import ConvertOptions, place_root, take_to_motion
 from ..errors import ArmocapError
 from ..motion import Motion
@@ -32,25 +33,6 @@ CUTOFFS = {"root": 3.0, "spine": 3.0, "neck": 3.0, "leg": 3.0, "arm": 3.0, "othe
 # the frame-to-frame rotation noise (degrees, residual_noise_deg) CUTOFFS were chosen
 # for: that of the lab's ARKit-like captures
 NOISE_DEG = {"root": 0.6, "spine": 0.6, "neck": 1.6, "leg": 1.8, "arm": 3.7, "other": 3.7}
-
-
-def cutoff_group(name: str) -> str:
-    if name == "root" or name == "hips_joint":
-        return "root"
-    for key, group in (
-        ("spine", "spine"),
-        ("neck", "neck"),
-        ("head", "neck"),
-        ("Leg", "leg"),
-        ("foot", "leg"),
-        ("toes", "leg"),
-        ("shoulder", "arm"),
-        ("arm", "arm"),
-        ("hand", "arm"),
-    ):
-        if key in name:
-            return group
-    return "other"
 
 
 @dataclass
@@ -127,7 +109,7 @@ def clean(
         report["filled"] = int((bad & ~held).sum())
         report["held_frames"] = int((held.any(axis=1) | held_root).sum())
     if o.smooth:
-        groups = [cutoff_group(n) for n in motion.skeleton.names]
+        groups = [arkit.filter_group(n) for n in motion.skeleton.names]
         cut = np.array([o.cutoffs.get(g, o.cutoffs["other"]) for g in groups])
         base, residual = tangent_residual(q, motion.fps)
         if o.adapt_cutoffs:
@@ -189,8 +171,6 @@ def clean_take(take: Take, options: CleanOptions | None = None, convert: Convert
         feet = out.info.get("cleaning", {}).get("feet", {})
         floor = feet.get("floor_m")
         if floor is None:  # no feet stage: the lowest point of the feet, as convert does
-            from .. import arkit
-
             names = out.skeleton.names
             idx_f = [names.index(n) for n in arkit.FOOT_JOINTS if n in names] or list(range(len(names)))
             floor = float(out.positions()[:, idx_f, 1].min())

@@ -45,8 +45,6 @@ FOOT_NAMES = (
     "Toes_L",
     "Toes_R",
 )
-# hips, knees, shoulders, elbows: the joint angles Reimer et al. 2022 compared with Vicon
-LIMB_JOINTS = tuple(f"{s}_{j}_joint" for s in ("left", "right") for j in ("upLeg", "leg", "arm", "forearm"))
 CONTACT_HEIGHT_M = 0.05  # above the foot's lowest point over the take
 CONTACT_SPEED_MS = 0.8  # faster than this is not standing, whatever the height
 
@@ -106,7 +104,7 @@ def evaluate(candidate: Take | Motion, reference: Take | Motion, align: bool = T
     if not solved:
         solved = list(range(1, len(common)))
     ang = np.degrees(quat_angle(r_loc[:, solved], c_loc[:, solved]))  # (n, S), exact near 0
-    limbs = [i for i, k in enumerate(solved) if common[k] in LIMB_JOINTS]
+    limbs = [i for i, k in enumerate(solved) if common[k] in arkit.LIMB_JOINTS]  # Reimer et al. 2022's joint angles
     root_err = np.linalg.norm(c_p[:, 0] - r_p[:, 0], axis=-1)
     acc_r = np.diff(rel_r, 2, axis=0) / dt**2
     acc_c = np.diff(rel_c, 2, axis=0) / dt**2

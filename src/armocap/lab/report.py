@@ -96,19 +96,10 @@ def build_report_data(
     return data
 
 
-GROUPS = (
-    ("body", ("root", "hips", "spine", "neck", "head")),
-    ("left arm", ("left_shoulder", "left_arm", "left_forearm", "left_hand")),
-    ("right arm", ("right_shoulder", "right_arm", "right_forearm", "right_hand")),
-    ("left leg", ("left_upLeg", "left_leg", "left_foot", "left_toes")),
-    ("right leg", ("right_upLeg", "right_leg", "right_foot", "right_toes")),
-)
-
-
 def _group_runs(glitch: np.ndarray, names: list[str]) -> dict:
     """Glitch runs (first, last frame) per body part, for the timeline's rows."""
     out = {}
-    for label, prefixes in GROUPS:
+    for label, prefixes in arkit.BODY_PARTS:
         cols = [k for k, n in enumerate(names) if n.startswith(prefixes)]
         if cols:
             out[label] = [[a, b - 1] for a, b in true_runs(glitch[:, cols].any(axis=1))]

@@ -41,13 +41,6 @@ from ..transforms import quat_apply, quat_between, quat_from_rotvec, quat_invers
 GLITCH_KINDS = ("depth", "occlusion", "heading_flip", "body_jump", "root_jump", "lost")
 ALL_KINDS = GLITCH_KINDS + ("lag", "root_drift", "frozen")
 
-LIMBS = [f"{s}_{j}_joint" for s in ("left", "right") for j in ("arm", "forearm", "upLeg", "leg")]
-# the joint whose rotation carries an occluded limb's wrong pose, and the tip that hides
-OCCLUDERS = {
-    f"{s}_{a}_joint": f"{s}_{t}_joint"
-    for s in ("left", "right")
-    for a, t in (("arm", "forearm"), ("forearm", "hand"), ("upLeg", "leg"), ("leg", "foot"))
-}
 FROZEN = [n for n in arkit.joint_names() if n not in arkit.SOLVED_JOINTS and n != "hips_joint"]
 
 
@@ -259,7 +252,7 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
     # d' = d - 2 (d . v) v; parents first, each aimed at the reflection of its true
     # direction (a whole arm along the ray has both bones reflected)
     true_pos = pos
-    for name in LIMBS:
+    for name in arkit.LIMB_JOINTS:
         j = j_of[name]
         tip = j_of[_child(names, parents, name)]
         d = true_pos[:, tip] - true_pos[:, j]
@@ -279,7 +272,8 @@ def simulate(truth: Take, params: SimParams | None = None, seed: int = 0) -> tup
             masks["depth"][a:b, j] = True
     world_q, pos = forward_kinematics(parents, q, motion.translations)
     hidden = _occluded(pos, cam, j_of)
-    for name, tip_name in OCCLUDERS.items():
+    # the joint whose rotation carries an occluded limb's wrong pose, and the tip that hides
+    for name, tip_name in arkit.LIMB_TIPS.items():
         j = j_of[name]
         for a, b in true_runs(hidden[:, j_of[tip_name]]):
             if b - a >= 3 and rng.random() < p.occlusion_prob:
