@@ -324,7 +324,7 @@ def _bone_median(t_local: np.ndarray, valid: np.ndarray, samples: int = 4096) ->
 def lowest_foot(take: Take, valid_frame: np.ndarray) -> float:
     """The lowest world height of the foot and toe joints (of every joint when the
     skeleton has no ARKit foot names) over the tracked frames, metres."""
-    feet = [take.names.index(n) for n in arkit.FOOT_JOINTS if n in take.names] or list(range(take.n_joints))
+    feet = arkit.floor_joints(take.names)
     lowest = np.inf
     for f0 in range(0, take.n_frames, _CHUNK):
         rows = np.flatnonzero(valid_frame[f0 : f0 + _CHUNK]) + f0

@@ -62,6 +62,16 @@ HEAD_TOP = 0.12  # metres above head_joint: the End Site of the head in `body`
 
 FOOT_JOINTS = [f"{s}_{j}_joint" for s in ("left", "right") for j in ("foot", "toes", "toesEnd")]
 
+
+def floor_joints(names: list[str]) -> list[int]:
+    """Indices of the joints whose lowest point is the floor: the feet and toes, or
+    every joint when the skeleton has no ARKit foot names (floor="auto" everywhere).
+
+    >>> floor_joints(["root", "left_foot_joint", "head_joint"]), floor_joints(["a", "b"])
+    ([1], [0, 1])
+    """
+    return [names.index(n) for n in FOOT_JOINTS if n in names] or list(range(len(names)))
+
 # Joint groups: one home for what cleaning, the simulator, the metrics and the report
 # single out. The limbs ARKit solves, each side's arm, forearm, upLeg and leg (parents
 # first): what depth reflection and occlusion break, and the joint angles Reimer et al.

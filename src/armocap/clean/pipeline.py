@@ -171,9 +171,7 @@ def clean_take(take: Take, options: CleanOptions | None = None, convert: Convert
         feet = out.info.get("cleaning", {}).get("feet", {})
         floor = feet.get("floor_m")
         if floor is None:  # no feet stage: the lowest point of the feet, as convert does
-            names = out.skeleton.names
-            idx_f = [names.index(n) for n in arkit.FOOT_JOINTS if n in names] or list(range(len(names)))
-            floor = float(out.positions()[:, idx_f, 1].min())
+            floor = float(out.positions()[:, arkit.floor_joints(out.skeleton.names), 1].min())
         tr[:, 0, 1] -= floor
         out.info["floor_shift_m"] = -floor
     first = int(np.argmax(~lost)) if (~lost).any() else 0
