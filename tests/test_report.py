@@ -7,7 +7,8 @@ import subprocess
 
 import pytest
 
-from armocap import api, sample_take
+from armocap import sample_take
+from armocap.lab import files as lab_files
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 
@@ -35,7 +36,7 @@ def _drawn(dom):
 def report(tmp_path_factory):
     folder = tmp_path_factory.mktemp("report")
     take = sample_take(seconds=3.0)
-    summary = api.report_file(take, folder / "report.html", reference=sample_take(seconds=3.0, seed=8),
+    summary = lab_files.report_file(take, folder / "report.html", reference=sample_take(seconds=3.0, seed=8),
                               png=folder / "png")
     return folder, summary
 

@@ -31,6 +31,7 @@ class _Lazy:
 
 
 api = _Lazy(".api")
+lab_files = _Lazy(".lab.files")
 
 
 def format_summary(summary):
@@ -348,7 +349,7 @@ def sample(output):
 @click.option("--json", "as_json", is_flag=True, help="Print the summary as one JSON object.")
 def retarget_reference(reference, output, fps, input_units, as_json):
     """Map a reference BVH (CMU, Bandai Namco) onto ARKit's skeleton as ground truth."""
-    s = api.retarget_reference_file(reference, output, fps=fps, input_units=_units(input_units))
+    s = lab_files.retarget_reference_file(reference, output, fps=fps, input_units=_units(input_units))
     if as_json:
         click.echo(json.dumps(s, default=str))
         return
@@ -404,7 +405,7 @@ def simulate(
     ):
         if value is not None:
             setattr(params, attr, value)
-    s = api.simulate_file(reference, output, truth_output, labels_output, seed, params, _units(input_units))
+    s = lab_files.simulate_file(reference, output, truth_output, labels_output, seed, params, _units(input_units))
     if as_json:
         click.echo(json.dumps(s, default=str))
         return
@@ -421,7 +422,7 @@ def simulate(
 @click.option("--input-units", default=None, help="Unit of input BVH files [default: guessed].")
 def evaluate(candidate, reference, as_json, input_units):
     """Compare a motion with a reference: MPJPE, PA-MPJPE, MPJAE, jitter, foot skate ..."""
-    m = api.evaluate_files(candidate, reference, _units(input_units))
+    m = lab_files.evaluate_files(candidate, reference, _units(input_units))
     if as_json:
         click.echo(json.dumps(m))
         return
@@ -452,7 +453,7 @@ def evaluate(candidate, reference, as_json, input_units):
 @click.option("--input-units", default=None, help="Unit of input BVH files [default: guessed].")
 def report(input, output, reference, cleaned, png, input_units):
     """A report a user reads at a glance: playback, timeline of problems, angles, metrics."""
-    s = api.report_file(input, output, reference, cleaned, png, _units(input_units))
+    s = lab_files.report_file(input, output, reference, cleaned, png, _units(input_units))
     click.echo(
         f"{s['frames']} frames shown; {s['lost_gaps']} lost-tracking gap(s), {s['glitch_stretches']} glitch stretch(es)"
     )

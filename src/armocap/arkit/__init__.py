@@ -72,6 +72,7 @@ def floor_joints(names: list[str]) -> list[int]:
     """
     return [names.index(n) for n in FOOT_JOINTS if n in names] or list(range(len(names)))
 
+
 # Joint groups: one home for what cleaning, the simulator, the metrics and the report
 # single out. The limbs ARKit solves, each side's arm, forearm, upLeg and leg (parents
 # first): what depth reflection and occlusion break, and the joint angles Reimer et al.

@@ -1,8 +1,11 @@
-"""Which reader or writer a file name calls for."""
+"""Which reader or writer a file name calls for: one registry per direction and kind of
+data (takes, motions), keyed by the file's ending."""
 
 from __future__ import annotations
 
 import os
+from importlib import import_module
+from typing import Callable
 
 from ..errors import ArmocapError
 from ..motion import Motion
@@ -23,17 +26,21 @@ TAKE_WRITERS = {
     ".take.jsonl": write_take_jsonl,
     ".take.bin": write_take_bin,
 }
-MOTION_KINDS = (".bvh",)
-WRITE_ONLY_KINDS = (
-    ".csv",
-    ".parquet",
-    ".gltf",
-    ".glb",
-    ".usda",
-    ".usdc",
-    ".usdz",
-    ".fbx",
-)  # written from a motion, not read
+MOTION_READERS = {".bvh": read_bvh}
+# (module, function): the exporters load their libraries (pyarrow, usd-core, bpy) when used
+MOTION_WRITERS = {
+    ".bvh": ("armocap.io.bvh", "write_bvh"),
+    ".csv": ("armocap.io.tables", "write_csv"),
+    ".parquet": ("armocap.io.tables", "write_parquet"),
+    ".gltf": ("armocap.io.gltf", "write_gltf"),
+    ".glb": ("armocap.io.gltf", "write_gltf"),
+    ".usda": ("armocap.io.usd", "write_usd"),
+    ".usdc": ("armocap.io.usd", "write_usd"),
+    ".usdz": ("armocap.io.usd", "write_usd"),
+    ".fbx": ("armocap.io.fbx", "write_fbx"),
+}
+MOTION_KINDS = tuple(MOTION_READERS)
+WRITE_ONLY_KINDS = tuple(k for k in MOTION_WRITERS if k not in MOTION_READERS)  # written from a motion, not read
 
 
 def kind_of(path: str | os.PathLike) -> str:
@@ -58,9 +65,14 @@ def load(path: str | os.PathLike, units: str | float | None = None) -> Take | Mo
         raise ArmocapError(f"{kind} files are written, not read", os.fspath(path))
     if not os.path.exists(path):
         raise ArmocapError("no such file", os.fspath(path))
-    if kind in MOTION_KINDS:
-        return read_bvh(path, units=units)
+    if kind in MOTION_READERS:
+        return MOTION_READERS[kind](path, units=units)
     return TAKE_READERS[kind](path)
+
+
+def loaded(data: str | os.PathLike | Take | Motion, units: str | float | None = None) -> Take | Motion:
+    """``data`` itself when it is already a Take or Motion, else ``load(data, units)``."""
+    return data if isinstance(data, (Take, Motion)) else load(data, units=units)
 
 
 def save_take(take: Take, path: str | os.PathLike) -> None:
@@ -69,3 +81,23 @@ def save_take(take: Take, path: str | os.PathLike) -> None:
     if kind not in TAKE_WRITERS:
         raise ArmocapError(f"cannot write takes as {kind}; use {', '.join(TAKE_WRITERS)}", os.fspath(path))
     TAKE_WRITERS[kind](take, path)
+
+
+def save_motion(
+    motion: Motion,
+    path: str | os.PathLike,
+    rotation_order: str | None = None,
+    units: str = "m",
+    progress: Callable[[int], None] | None = None,
+) -> None:
+    """Write a motion in the kind its file name asks for (``rotation_order``, ``units``
+    and ``progress`` (frames written) are the BVH writer's; the others take none)."""
+    kind = kind_of(path)
+    if kind not in MOTION_WRITERS:
+        raise ArmocapError(f"cannot write a motion as {kind}; use {', '.join(MOTION_WRITERS)}", os.fspath(path))
+    module, name = MOTION_WRITERS[kind]
+    writer = getattr(import_module(module), name)
+    if kind == ".bvh":
+        writer(motion, path, rotation_order=rotation_order, units=units, progress=progress)
+    else:
+        writer(motion, path)
