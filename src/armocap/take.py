@@ -15,7 +15,7 @@ from .choices import MAX_FPS
 from .errors import ArmocapError
 from .intervals import true_runs
 from .skeleton import depth_levels, validate_tree
-from .transforms import DISTORTION_WARN, SCALE_TOLERANCE, rigid_inverse, split_scale
+from .transforms import DISTORTION_WARN, quat_angle, rigid_inverse, SCALE_TOLERANCE, split_scale
 
 
 # a joint whose local rotation never strays this far from its first value is "untracked"
@@ -334,8 +334,7 @@ def lost_on_grid(take: Take, fps: float, n_frames: int) -> np.ndarray:
 def never_moving(q_local: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """(F, K, 4) quats, (F, K) mask -> (K,) True where the rotation never moves."""
     ref = q_local[np.argmax(valid, axis=0), np.arange(q_local.shape[1])]
-    dot = np.abs(np.sum(q_local * ref[None], axis=-1))
-    angle = 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))
+    angle = quat_angle(q_local, ref[None])
     return ~(np.where(valid, angle, 0.0) > UNTRACKED_TOLERANCE_RAD).any(axis=0)
 
 

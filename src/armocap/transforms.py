@@ -51,6 +51,7 @@ def rigid_inverse(m: np.ndarray) -> np.ndarray:
 # Euler angles, where conventions bite, stay with scipy (euler.py).
 
 
+IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])  # the identity rotation as a quat (x, y, z, w)
 SCALE_TOLERANCE = 1e-4  # bases this close to orthonormal are left as they are (float32 noise ~1e-7)
 DISTORTION_WARN = 0.01  # shear or non-uniform scale beyond 1 %: worth a warning
 
@@ -218,10 +219,25 @@ def quat_continuous(q: np.ndarray, axis: int = 0) -> np.ndarray:
     return np.moveaxis(q, 0, axis)
 
 
-def quat_angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Geodesic angle in radians between broadcastable unit (..., 4) quats."""
-    d = quat_multiply(quat_inverse(a), b)
-    return 2.0 * np.arctan2(np.linalg.norm(d[..., :3], axis=-1), np.abs(d[..., 3]))
+def quat_angle(a: ArrayLike, b: ArrayLike) -> np.ndarray:
+    """Geodesic angle in radians, [0, pi], between broadcastable unit (..., 4) quats
+    (either sign of each): 4 atan2(|a - b|, |a + b|) with b's sign matched to a's,
+    accurate for tiny angles too, where 2 arccos(|a . b|) loses half its digits.
+
+    >>> round(float(np.degrees(quat_angle([0, 0, 0, 1.0], [0, 0, np.sin(0.5), np.cos(0.5)]))), 6)
+    57.29578
+    """
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    b = np.where(np.sum(a * b, axis=-1, keepdims=True) < 0, -b, b)
+    return 4.0 * np.arctan2(np.linalg.norm(a - b, axis=-1), np.linalg.norm(a + b, axis=-1))
+
+
+def turn_in_world(q_local: np.ndarray, delta: np.ndarray, parent_world: np.ndarray) -> np.ndarray:
+    """A joint's local rotation (..., 4) after turning the joint by ``delta`` (..., 4)
+    expressed in the world, given its parent's world rotation (..., 4): the local
+    rotation that makes the joint's world rotation ``delta * world``."""
+    return quat_multiply(quat_multiply(quat_inverse(parent_world), quat_multiply(delta, parent_world)), q_local)
 
 
 def quat_step_angles(q: np.ndarray) -> np.ndarray:

@@ -20,7 +20,7 @@ from .. import arkit
 from ..intervals import true_runs
 from ..motion import Motion
 from ..skeleton import forward_kinematics
-from ..transforms import quat_apply, quat_between, quat_inverse, quat_multiply, unit
+from ..transforms import quat_apply, quat_between, quat_inverse, turn_in_world, unit
 
 HINGE_MARGIN = np.radians(15.0)  # backwards bending up to this is noise, not a wrong pose
 ATYPICAL_SD = np.radians(20.0)
@@ -74,7 +74,7 @@ def resolve_depth(
         rows = np.flatnonzero(flipped)
         delta = quat_between(current[rows], back[rows])
         gp = now_q[rows, parents[j]]
-        q[rows, j] = quat_multiply(quat_multiply(quat_inverse(gp), quat_multiply(delta, gp)), q[rows, j])
+        q[rows, j] = turn_in_world(q[rows, j], delta, gp)
         mask[rows, j] = True
         # the subtree moved on those rows: refresh its pose there for the limbs below
         now_q[rows], now_pos[rows] = forward_kinematics(parents, q[rows], motion.translations[rows])

@@ -27,6 +27,8 @@ from ..errors import check_ranges
 from ..machine import cores
 from ..motion import Motion
 from ..transforms import (
+    IDENTITY,
+    quat_angle,
     quat_apply,
     quat_continuous,
     quat_inverse,
@@ -182,7 +184,7 @@ def _deviation_from_median(q: np.ndarray, half: int, chunk: int) -> np.ndarray:
     outliers it is meant to find)."""
     med = _windowed_median(q, half, chunk)
     med /= np.linalg.norm(med, axis=-1, keepdims=True)
-    return 2 * np.arccos(np.clip(np.abs(np.sum(q * med, axis=-1)), 0, 1))
+    return quat_angle(q, med)
 
 
 def _hampel(dev: np.ndarray, half: int, k: float, floor: float) -> np.ndarray:
@@ -223,9 +225,9 @@ def _jump_segments(q: np.ndarray, fps: float, p: DetectParams, segments: list) -
                     break
                 # back near where it was (allowing for the motion meanwhile), or a step
                 # that undoes the jump away
-                back = 2 * np.arccos(min(1.0, abs(float(np.dot(before, q[e, j])))))
+                back = float(quat_angle(before, q[e, j]))
                 undo = quat_multiply(out_step, quat_multiply(quat_inverse(q[e - 1, j]), q[e, j]))
-                undo_angle = 2 * np.arccos(min(1.0, abs(float(undo[3]))))
+                undo_angle = float(quat_angle(undo, IDENTITY))
                 similar = 0.6 * size < steps[e, j] < 1.6 * size
                 if (similar and undo_angle < 0.8 * size) or back < p.return_ratio * size:
                     end = e
@@ -248,7 +250,7 @@ def _jump_segments(q: np.ndarray, fps: float, p: DetectParams, segments: list) -
             path = quat_slerp(
                 np.broadcast_to(before, (len(inside), 4)), np.broadcast_to(q[end, j], (len(inside), 4)), alpha
             )
-            off = 2 * np.arccos(np.clip(np.abs(np.sum(path * q[inside, j], axis=-1)), 0, 1))
+            off = quat_angle(path, q[inside, j])
             out[inside, j] = wrong & (off > p.path_ratio * size)
             if len(inner) % 2 == 0 and len(inner):
                 segments += [(j, int(a), int(b)) for a, b in zip(edges[0::2], edges[1::2])]

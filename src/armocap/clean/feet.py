@@ -23,6 +23,7 @@ from ..transforms import (
     quat_multiply,
     quat_slerp,
     quat_to_rotvec,
+    turn_in_world,
 )
 from .smooth import smooth_positions_zero_phase
 
@@ -201,9 +202,7 @@ def _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, target, foot_
     # hip: turn the thigh onto the new knee
     d1 = quat_between(k - h, k_new - h)
     g_hip_parent = world_q[rows, parents[hip]]
-    q[rows, hip] = quat_multiply(
-        quat_multiply(quat_inverse(g_hip_parent), quat_multiply(d1, g_hip_parent)), q[rows, hip]
-    )
+    q[rows, hip] = turn_in_world(q[rows, hip], d1, g_hip_parent)
     g_hip = quat_multiply(g_hip_parent, q[rows, hip])
     # knee: turn the (moved) shin onto the new ankle
     shin_now = quat_apply(d1, a - k)

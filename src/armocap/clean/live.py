@@ -41,6 +41,7 @@ from ..transforms import (
     quat_inverse,
     quat_multiply,
     quat_to_rotvec,
+    turn_in_world,
 )
 from .depth import MIN_CAMERA_DISTANCE_M
 
@@ -174,7 +175,7 @@ class LiveCleaner:
                         gp = quat_from_matrix(world[self.skeleton.parents[j]])
                         q = q.copy()
                         turn = quat_between(np.array(d), np.array(back))  # in the world
-                        q[j] = quat_multiply(quat_multiply(quat_inverse(gp), quat_multiply(turn, gp)), q[j])
+                        q[j] = turn_in_world(q[j], turn, gp)
                         world, pos = self._pose(q, root)  # the subtree moved: the limbs below see it
                         pts = pos.tolist()
                         d = back

@@ -36,7 +36,15 @@ from ..convert import ConvertOptions, take_to_motion
 from ..skeleton import forward_kinematics
 from ..synth import take_from_rotations
 from ..take import Take
-from ..transforms import quat_apply, quat_between, quat_from_rotvec, quat_inverse, quat_multiply, quat_step_angles, unit
+from ..transforms import (
+    quat_apply,
+    quat_between,
+    quat_from_rotvec,
+    quat_multiply,
+    quat_step_angles,
+    turn_in_world,
+    unit,
+)
 
 GLITCH_KINDS = ("depth", "occlusion", "heading_flip", "body_jump", "root_jump", "lost")
 ALL_KINDS = GLITCH_KINDS + ("lag", "root_drift", "frozen")
@@ -451,7 +459,7 @@ def _rotate_world(q, world_q, parents, j, rows, delta) -> None:
     """Turn joint j (and so its subtree) by world rotation ``delta`` (n, 4) on ``rows``:
     Q_j' = G_p^-1 delta G_p Q_j."""
     gp = world_q[rows, parents[j]]
-    q[rows, j] = quat_multiply(quat_multiply(quat_inverse(gp), quat_multiply(delta, gp)), q[rows, j])
+    q[rows, j] = turn_in_world(q[rows, j], delta, gp)
 
 
 def _events(rng, n_frames: int, fps: float, rate_per_min: float, frames: tuple[int, int]):
