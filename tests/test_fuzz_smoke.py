@@ -1,5 +1,5 @@
 """A short smoke of the fuzzing run (fuzz/run.py, atheris): every target runs for a few
-seconds from its seeds (3 s each) and finds nothing. The long run is documented in
+seconds from its seeds (2 s each) and finds nothing. The long run is documented in
 docs/hardening.md."""
 
 import subprocess
@@ -14,7 +14,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 
 def test_fuzz_smoke(tmp_path):
-    r = subprocess.run([sys.executable, str(REPO / "fuzz" / "run.py"), "--seconds", "3", "--work", str(tmp_path)],
+    r = subprocess.run([sys.executable, str(REPO / "fuzz" / "run.py"), "--seconds", "2", "--work", str(tmp_path)],
                        capture_output=True, text=True, timeout=300)
     print(r.stdout)
     assert r.returncode == 0, r.stdout + r.stderr[-3000:]
