@@ -132,10 +132,9 @@ def detect(
     root_dev = np.linalg.norm(root - _windowed_median(root[:, None], half, p.chunk)[:, 0], axis=-1)
     reasons["root"] = np.zeros((n_frames, n_joints), bool)
     reasons["root"][:, 0] = _hampel(root_dev[:, None], half, p.k, p.root_floor_m)[:, 0]
-    segments: list = []
-    root_segments: list = []
-    reasons["jump"] = _jump_segments(q, motion.fps, p, segments)
-    reasons["root"][:, 0] |= _position_jump_segments(root, motion.fps, p, root_segments)
+    reasons["jump"], segments = _jump_segments(q, motion.fps, p)
+    root_jumps, root_segments = _position_jump_segments(root, motion.fps, p)
+    reasons["root"][:, 0] |= root_jumps
     if depth_mask is not None:
         reasons["depth"] = depth_mask
     reasons["limits"] = _hinge_violations(motion, q, np.radians(p.hinge_off_axis_deg))
@@ -193,9 +192,10 @@ def _hampel(dev: np.ndarray, half: int, k: float, floor: float) -> np.ndarray:
     return dev > np.maximum(k * 1.4826 * mad + np.median(dev, axis=0, keepdims=True), floor)
 
 
-def _jump_segments(q: np.ndarray, fps: float, p: DetectParams, segments: list) -> np.ndarray:
+def _jump_segments(q: np.ndarray, fps: float, p: DetectParams) -> tuple[np.ndarray, list[tuple[int, int, int]]]:
     """(F, J) frames between a jump away and a jump back (a misdetection that lasted a
-    while: a mirrored limb, a wrong pose behind the torso, a flipped heading).
+    while: a mirrored limb, a wrong pose behind the torso, a flipped heading), and the
+    segments found: (joint, first frame, end frame exclusive).
 
     A jump is a step between frames larger than ``jump_deg`` and than ``jump_noise_k``
     robust deviations of the joint's steps. It is a glitch when, within
@@ -210,6 +210,7 @@ def _jump_segments(q: np.ndarray, fps: float, p: DetectParams, segments: list) -
     around = _windowed_median(steps[..., None], half, p.chunk)[..., 0]
     isolated = (steps > thresh[None]) & (steps > 3.0 * around)
     out = np.zeros((n_frames, n_joints), bool)
+    segments: list[tuple[int, int, int]] = []
     max_len = int(p.max_glitch_s * fps)
     for j in range(n_joints):  # a loop over joints and their few jumps, not over frames
         jumps = np.flatnonzero(isolated[:, j])
@@ -218,20 +219,7 @@ def _jump_segments(q: np.ndarray, fps: float, p: DetectParams, segments: list) -
             s = jumps[i]
             size = steps[s, j]
             before = q[s - 1, j]
-            out_step = quat_multiply(quat_inverse(before), q[s, j])
-            end = None
-            for e in jumps[i + 1 :]:
-                if e - s > max_len:
-                    break
-                # back near where it was (allowing for the motion meanwhile), or a step
-                # that undoes the jump away
-                back = float(quat_angle(before, q[e, j]))
-                undo = quat_multiply(out_step, quat_multiply(quat_inverse(q[e - 1, j]), q[e, j]))
-                undo_angle = float(quat_angle(undo, IDENTITY))
-                similar = 0.6 * size < steps[e, j] < 1.6 * size
-                if (similar and undo_angle < 0.8 * size) or back < p.return_ratio * size:
-                    end = e
-                    break
+            end = _jump_back(q[:, j], steps[:, j], jumps[i + 1 :], s, max_len, p.return_ratio)
             if end is None:
                 i += 1
                 continue
@@ -257,17 +245,39 @@ def _jump_segments(q: np.ndarray, fps: float, p: DetectParams, segments: list) -
             else:
                 segments.append((j, int(s), int(end)))
             i = int(np.searchsorted(jumps, end))
-    return out
+    return out, segments
 
 
-def _position_jump_segments(x: np.ndarray, fps: float, p: DetectParams, segments: list) -> np.ndarray:
-    """(F,) root frames between a jump of its position and a jump back (as above)."""
+def _jump_back(q: np.ndarray, steps: np.ndarray, later: np.ndarray, s: int, max_len: int, return_ratio: float):
+    """The first of the ``later`` jumps (frame indices) of one joint's (F, 4) rotations
+    that ends the jump away at frame ``s``, within ``max_len`` frames, or None. A jump
+    ends it by landing back near the pose before ``s`` (closer than ``return_ratio`` of
+    the jump's size, allowing for the motion meanwhile) or by undoing the jump away (a
+    step of about its size that turns it back)."""
+    size = steps[s]
+    before = q[s - 1]
+    out_step = quat_multiply(quat_inverse(before), q[s])
+    for e in later:
+        if e - s > max_len:
+            return None
+        back = float(quat_angle(before, q[e]))
+        undo = quat_multiply(out_step, quat_multiply(quat_inverse(q[e - 1]), q[e]))
+        similar = 0.6 * size < steps[e] < 1.6 * size
+        if (similar and float(quat_angle(undo, IDENTITY)) < 0.8 * size) or back < return_ratio * size:
+            return int(e)
+    return None
+
+
+def _position_jump_segments(x: np.ndarray, fps: float, p: DetectParams) -> tuple[np.ndarray, list[tuple[int, int]]]:
+    """(F,) root frames between a jump of its position and a jump back (as above), and
+    the segments found: (first frame, end frame exclusive)."""
     steps = np.zeros(len(x))
     steps[1:] = np.linalg.norm(np.diff(x, axis=0), axis=-1)
     mad = np.median(np.abs(steps - np.median(steps))) * 1.4826
     thresh = max(p.jump_m, np.median(steps) + p.jump_noise_k * mad)
     jumps = np.flatnonzero(steps > thresh)
     out = np.zeros(len(x), bool)
+    segments: list[tuple[int, int]] = []
     max_len = int(p.max_glitch_s * fps)
     i = 0
     while i < len(jumps):
@@ -283,7 +293,7 @@ def _position_jump_segments(x: np.ndarray, fps: float, p: DetectParams, segments
         out[s:end] = True
         segments.append((int(s), int(end)))
         i = int(np.searchsorted(jumps, end))
-    return out
+    return out, segments
 
 
 def _hinge_violations(motion: Motion, q: np.ndarray, off_axis: float) -> np.ndarray:
