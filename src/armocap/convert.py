@@ -99,7 +99,48 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
     warnings = list(take.warnings)
     names = take.names
     keep = joint_subset(take, options.joints, warnings)
+    valid_frame, valid = _validity(take)
+    frames = _convert_frames(take, keep, valid_frame, valid[:, keep])
+    rotations, root_pos = frames.rotations, frames.root_pos
 
+    untracked = ~frames.moved
+    untracked[0] = False
+    frozen = []
+    if options.freeze_untracked:
+        rotations[:, untracked] = [0.0, 0.0, 0.0, 1.0]
+        frozen = [names[keep[k]] for k in np.flatnonzero(untracked)]
+
+    # Root motion relative to the first tracked frame.
+    rotations[:, 0], root_pos = place_root(rotations[:, 0], root_pos, options.root, int(np.argmax(valid_frame)))
+
+    floor_shift = 0.0
+    if options.floor == "auto":
+        floor_shift = -lowest_foot(take, valid_frame)
+        root_pos[:, 1] += floor_shift
+
+    skeleton = output_skeleton(take, keep, frames.offsets)
+    translations = np.broadcast_to(skeleton.offsets, (take.n_frames, len(keep), 3)).copy()
+    translations[:, 0] = root_pos
+    motion = resample(Motion(skeleton, take.fps, rotations, translations), take.times, options.fps or take.fps)
+    motion.info = {
+        "gaps": lost_gaps(take.tracked, take.times),
+        "lost_frames": int((~take.tracked).sum()),
+        "untracked": [names[keep[k]] for k in np.flatnonzero(untracked)],
+        "frozen": frozen,
+        "floor_shift_m": floor_shift,
+        "bone_length_spread_m": frames.spread,
+        "joint_set": options.joints if len(keep) < take.n_joints or options.joints == "all" else "all",
+        "source_frames": take.n_frames,
+        "warnings": warnings,
+        "basis_scale": take.basis_scale,
+    }
+    return motion
+
+
+def _validity(take: Take) -> tuple[np.ndarray, np.ndarray]:
+    """(F,) the frames with the body tracked, and (F, J) per joint: tracked frame and
+    joint (a joint never flagged tracked keeps the frame's flag); ArmocapError when no
+    frame is tracked."""
     valid_frame = take.tracked.copy()
     if not valid_frame.any():
         raise ArmocapError("the take has no tracked frame")
@@ -107,19 +148,30 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
     if take.joint_tracked is not None:
         per_joint = valid & take.joint_tracked
         has_any = per_joint.any(axis=0)
-        valid[:, has_any] = per_joint[:, has_any]  # a joint never flagged tracked keeps the frame flag
+        valid[:, has_any] = per_joint[:, has_any]
+    return valid_frame, valid
 
-    # Hold the last good value over lost frames and untracked joints.
-    valid_kept = valid[:, keep]
+
+@dataclass
+class _Frames:
+    """What the pass over the take's frames found, on the take's own frames."""
+
+    rotations: np.ndarray  # (F, K, 4) BVH local rotations
+    root_pos: np.ndarray  # (F, 3) the root in ARKit's world, metres
+    moved: np.ndarray  # (K,) whether each joint's rotation ever moves
+    offsets: np.ndarray  # (K, 3) the captured bones, world-aligned (metres)
+    spread: float  # the largest change of a bone's length over the take, metres
+
+
+def _convert_frames(take: Take, keep: np.ndarray, valid_frame: np.ndarray, valid_kept: np.ndarray) -> _Frames:
+    """Every frame's rotations and root position, holding the last good value over
+    lost frames and untracked joints, and the bones: in frame chunks, which keep the
+    temporaries in cache (whole-take temporaries of a long take cost more in page faults
+    than in arithmetic), on every core (numpy releases the GIL in its kernels)."""
     hold = _hold_index(valid_kept)
     anchor_idx = _hold_index(valid_frame[:, None])[:, 0]
-
-    neutral_model = take.neutral_model()
-    q_neutral = quat_from_matrix(neutral_model[keep, :3, :3])  # (K, 4)
+    q_neutral = quat_from_matrix(take.neutral_model()[keep, :3, :3])  # (K, 4)
     kp_local = _kept_parent_index(take, keep)
-
-    # Frame chunks keep the temporaries in cache (whole-take temporaries of a long
-    # take cost more in page faults than in arithmetic).
     n_frames, n_keep = take.n_frames, len(keep)
     rotations = np.empty((n_frames, n_keep, 4))
     root_pos = np.empty((n_frames, 3))
@@ -143,60 +195,19 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
     # frames are extremes over the tracked ones.
     step = max(1, n_frames // 4096)  # ARKit's bones are rigid to micrometres: a sample suffices
     sample = np.arange(0, n_frames, step)
-    # numpy releases the GIL in its kernels: chunks run on both cores
+
+    def bones_chunk(k: int) -> np.ndarray:
+        return captured_bones(take, keep, hold[sample[k : k + _CHUNK]])
+
     with ThreadPoolExecutor(max_workers=cores()) as pool:
         parts = list(pool.map(convert_chunk, range(0, n_frames, _CHUNK)))
-        bones = (
-            list(
-                pool.map(
-                    lambda k: captured_bones(take, keep, hold[sample[k : k + _CHUNK]]), range(0, len(sample), _CHUNK)
-                )
-            )
-            if n_keep > 1
-            else []
-        )
-    moved = np.logical_or.reduce([p[0] for p in parts])
+        bones = list(pool.map(bones_chunk, range(0, len(sample), _CHUNK))) if n_keep > 1 else []
     offsets = np.zeros((n_keep, 3))
     spread = 0.0
     if n_keep > 1:
         offsets[1:] = quat_apply(q_neutral[kp_local], _bone_median(np.concatenate(bones), valid_kept[sample, 1:]))
         spread = float(np.max(np.max([p[2] for p in parts], 0) - np.min([p[1] for p in parts], 0)))
-
-    untracked = ~moved
-    untracked[0] = False
-    frozen = []
-    if options.freeze_untracked:
-        rotations[:, untracked] = [0.0, 0.0, 0.0, 1.0]
-        frozen = [names[keep[k]] for k in np.flatnonzero(untracked)]
-
-    # Root motion relative to the first tracked frame.
-    rotations[:, 0], root_pos = place_root(rotations[:, 0], root_pos, options.root, int(np.argmax(valid_frame)))
-
-    floor_shift = 0.0
-    if options.floor == "auto":
-        floor_shift = -lowest_foot(take, valid_frame)
-        root_pos[:, 1] += floor_shift
-
-    gaps = lost_gaps(take.tracked, take.times)
-    skeleton = output_skeleton(take, keep, offsets)
-    translations = np.broadcast_to(skeleton.offsets, (take.n_frames, len(keep), 3)).copy()
-    translations[:, 0] = root_pos
-    motion = Motion(skeleton, take.fps, rotations, translations)
-    fps = options.fps or take.fps
-    motion = resample(motion, take.times, fps)
-    motion.info = {
-        "gaps": gaps,
-        "lost_frames": int((~take.tracked).sum()),
-        "untracked": [names[keep[k]] for k in np.flatnonzero(untracked)],
-        "frozen": frozen,
-        "floor_shift_m": floor_shift,
-        "bone_length_spread_m": spread,
-        "joint_set": options.joints if len(keep) < take.n_joints or options.joints == "all" else "all",
-        "source_frames": take.n_frames,
-        "warnings": warnings,
-        "basis_scale": take.basis_scale,
-    }
-    return motion
+    return _Frames(rotations, root_pos, np.logical_or.reduce([p[0] for p in parts]), offsets, spread)
 
 
 def place_root(root_q: np.ndarray, root_pos: np.ndarray, mode: str, first: int = 0) -> tuple[np.ndarray, np.ndarray]:
