@@ -6,7 +6,21 @@ import importlib
 
 import pytest
 
-MODULES = ["armocap.arkit", "armocap.convert", "armocap.errors", "armocap.euler", "armocap.live.pairing", "armocap.motion", "armocap.transforms"]
+MODULES = [
+    "armocap.arkit",
+    "armocap.clean.pipeline",
+    "armocap.convert",
+    "armocap.errors",
+    "armocap.euler",
+    "armocap.io.bvh",
+    "armocap.io.formats",
+    "armocap.lab.evaluate",
+    "armocap.live.pairing",
+    "armocap.machine",
+    "armocap.motion",
+    "armocap.rigs",
+    "armocap.transforms",
+]
 
 
 @pytest.mark.parametrize("name", MODULES)

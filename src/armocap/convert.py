@@ -92,6 +92,13 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
         (largest change of a bone's length over the take: how far FK can stray from
         the capture), ``joint_set``, ``source_frames``, ``warnings``, ``basis_scale`` (the
             scale found in the take's matrices and removed, or None).
+
+    >>> from armocap import sample_take
+    >>> motion = take_to_motion(sample_take(seconds=1.0), ConvertOptions(joints="body"))
+    >>> motion.rotations.shape, motion.translations.shape, motion.fps
+    ((60, 30, 4), (60, 30, 3), 60.0)
+    >>> motion.skeleton.names[:3], motion.info["lost_frames"]
+    (['root', 'hips_joint', 'left_upLeg_joint'], 0)
     """
     options = options or ConvertOptions()
     options.check()

@@ -68,7 +68,14 @@ def clean(
     """Clean a motion (BVH-space rotations, metres). ``lost``: (F,) frames without
     tracking; ``camera``: (3,) or per frame (F, 3) the camera's position in the motion's world, when known
     (ARKit's world origin is the phone), which lets limbs mirrored in depth be
-    mirrored back. The result's ``info["cleaning"]`` says what each stage did."""
+    mirrored back. The result's ``info["cleaning"]`` says what each stage did.
+
+    >>> from armocap import ConvertOptions, sample_take, take_to_motion
+    >>> raw = take_to_motion(sample_take(seconds=2.0), ConvertOptions.as_captured("body"))
+    >>> cleaned = clean(raw)
+    >>> cleaned.rotations.shape == raw.rotations.shape, cleaned.info["cleaning"]["preset"]
+    (True, 'offline')
+    """
     o = options or CleanOptions()
     o.check()
     if o.preset == "none":
@@ -144,7 +151,13 @@ def clean_take(take: Take, options: CleanOptions | None = None, convert: Convert
     Cleaning runs in ARKit's world (the root as captured), where the depth test needs
     the phone: its pose per frame when the take carries it (a hand-held phone), else
     the session's origin (a tripod); the root mode and floor of ``convert`` are applied
-    afterwards, with ``floor="auto"`` using the floor fitted to the planted feet."""
+    afterwards, with ``floor="auto"`` using the floor fitted to the planted feet.
+
+    >>> from armocap import sample_take
+    >>> motion = clean_take(sample_take(seconds=2.0), CleanOptions(preset="live"))
+    >>> motion.n_frames, motion.info["cleaning"]["preset"]
+    (120, 'live')
+    """
     convert = convert or ConvertOptions.as_captured()
     o = options or CleanOptions()
     o.check()

@@ -491,6 +491,18 @@ def write_bvh(
             order, else ZXY.
         units: "m" (Blender's unit), "cm", "mm", "in" or "cmu".
         progress: called with the number of frames written so far, now and then.
+
+    >>> import os, tempfile
+    >>> from armocap import sample_take, take_to_motion
+    >>> motion = take_to_motion(sample_take(seconds=1.0))
+    >>> path = os.path.join(tempfile.mkdtemp(), "sample.bvh")
+    >>> write_bvh(motion, path, rotation_order="ZXY", units="cm")
+    >>> text = open(path).read()
+    >>> text.splitlines()[:2], "Frames: 60" in text
+    (['HIERARCHY', 'ROOT root'], True)
+    >>> again = read_bvh(path, units="cm")
+    >>> bool(abs(again.positions() - motion.positions()).max() < 1e-5)  # six decimals of cm and degrees
+    True
     """
     order = (rotation_order or motion.rotation_order or "ZXY").upper()
     if order not in ROTATION_ORDERS:

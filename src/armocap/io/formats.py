@@ -59,7 +59,16 @@ def kind_of(path: str | os.PathLike) -> str:
 
 def load(path: str | os.PathLike, units: str | float | None = None) -> Take | Motion:
     """Read a take (``.take.json``, ``.take.jsonl``, ``.take.bin``, ``.tmocap``) or a
-    motion (``.bvh``; ``units`` as for read_bvh). Missing files raise ArmocapError."""
+    motion (``.bvh``; ``units`` as for read_bvh). Missing files raise ArmocapError.
+
+    >>> import os, tempfile
+    >>> from armocap import sample_take
+    >>> path = os.path.join(tempfile.mkdtemp(), "sample.take.bin")
+    >>> save_take(sample_take(seconds=1.0), path)
+    >>> take = load(path)
+    >>> take.n_frames, take.n_joints, take.names[1]
+    (60, 91, 'hips_joint')
+    """
     kind = kind_of(path)
     if kind in WRITE_ONLY_KINDS:
         raise ArmocapError(f"{kind} files are written, not read", os.fspath(path))

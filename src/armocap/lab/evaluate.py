@@ -74,6 +74,14 @@ def evaluate(candidate: Take | Motion, reference: Take | Motion, align: bool = T
     ``joints="body"`` (default) the ARKit body set (arkit.BODY_JOINTS) when both
     have it - fingers and face, which ARKit never solves, would drown the rest -
     with "all" every common joint.
+
+    >>> from armocap import sample_take, take_to_motion
+    >>> truth = take_to_motion(sample_take(seconds=1.0))
+    >>> moved = truth.translations.copy()
+    >>> moved[:, 0, 1] += 0.01  # the whole body 1 cm up
+    >>> m = evaluate(truth.replace(translations=moved), truth, align=False).values
+    >>> round(m["root_error_mm"], 3), round(m["mpjpe_mm"], 3), m["frames"]  # MPJPE is root-relative
+    (10.0, 0.0, 60)
     """
     ref = as_motion(reference)
     cand = as_motion(candidate)

@@ -291,7 +291,13 @@ def _node_local(node: dict, k: int, path: str) -> np.ndarray:
 def retarget(motion: Motion, rig: Rig | str) -> Motion:
     """``motion`` (on ARKit's skeleton, world-aligned rest frames) on the rig's skeleton.
 
-    Returns a Motion whose zero rotations are the rig's rest pose."""
+    Returns a Motion whose zero rotations are the rig's rest pose.
+
+    >>> from armocap import sample_take, take_to_motion
+    >>> on_rig = retarget(take_to_motion(sample_take(seconds=1.0)), "unity-humanoid")
+    >>> on_rig.skeleton.names[:3], on_rig.n_frames
+    (['Hips', 'Spine', 'Chest'], 60)
+    """
     rig_map = RigMap(rig, motion.skeleton)
     world_q, positions = motion.world()
     local, root = rig_map.apply(world_q, positions)
