@@ -113,9 +113,41 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
     toes_idx = [legs["left"][3], legs["right"][3]]
     floor = fit_floor(pos[:, toes_idx]) if floor is None else floor
     rest = motion.skeleton.rest_positions()
-    contact_frames: dict[str, int] = {}
+    targets, weights, foot_turns, contact_frames = _plan_contacts(motion, legs, world_q, pos, rest, floor, p)
     report = {"floor_m": floor, "contact_frames": contact_frames}
-    targets, weights, foot_turns = {}, {}, {}
+    deficit = _reach_deficit(legs, rest, pos, targets, weights)
+    if deficit.max() > 0:  # the root comes down where a locked foot is out of reach
+        from scipy.ndimage import gaussian_filter1d
+
+        tr[:, 0, 1] -= gaussian_filter1d(np.maximum(deficit, 0), 3.0)
+        world_q, pos = _fk(motion, q, tr)
+    before = q.copy()
+    for side, (hip, knee, ankle, _toe) in legs.items():
+        w = weights[side]
+        rows = np.flatnonzero(w > 0)
+        if not len(rows):
+            continue
+        want = pos[rows, ankle] + w[rows, None] * (targets[side][rows] - pos[rows, ankle])
+        _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, want, foot_turns[side][rows])
+    _smooth_corrections(q, before, sorted({k for leg in legs.values() for k in leg[:3]}), motion.fps, p.correction_hz)
+    if p.exact:  # and a last exact pass puts the planted ankle on its target
+        world_q, pos = _fk(motion, q, tr)
+        for side, (hip, knee, ankle, _toe) in legs.items():
+            rows = np.flatnonzero(weights[side] >= 1.0)
+            if len(rows):
+                _two_bone_ik(
+                    q, world_q, pos, parents, rows, hip, knee, ankle, targets[side][rows], foot_turns[side][rows]
+                )
+    report["root_lowered_max_m"] = float(deficit.max())
+    return motion.replace(q, tr), report
+
+
+def _plan_contacts(motion: Motion, legs: dict, world_q, pos, rest, floor: float, p: FeetParams):
+    """Per side: the ankle's target (F, 3) - its median place over each contact, at
+    the floor plus the ankle's height - the blend weight (F,) in and out of contacts,
+    the foot's world rotation (F, 4) (planted: the one it has where it is lowest), and
+    the number of contact frames."""
+    targets, weights, foot_turns, contact_frames = {}, {}, {}, {}
     for side, (_hip, _knee, ankle, toe) in legs.items():
         rest_ankle = rest[ankle, 1] - rest[toe, 1] if rest[ankle, 1] > rest[toe, 1] else 0.08
         contact = foot_contacts(pos[:, ankle], pos[:, toe], motion.fps, floor, rest_ankle, p)
@@ -126,50 +158,33 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
             t = np.median(pos[a:b, ankle], axis=0)
             t[1] = max(floor + rest_ankle, min(t[1], floor + rest_ankle + p.contact_height_m))
             target[a:b] = t
-            # the whole foot is planted: it keeps the orientation it has where it is lowest
             turn[a:b] = world_q[a + int(np.argmin(pos[a:b, ankle, 1])), ankle]
         w = _blend(contact, p.blend_frames)
         targets[side], weights[side] = target, w
         foot_turns[side] = quat_slerp(world_q[:, ankle], turn, w)
-    # the root comes down where a locked foot is out of reach
-    deficit = np.zeros(motion.n_frames)
+    return targets, weights, foot_turns, contact_frames
+
+
+def _reach_deficit(legs: dict, rest, pos, targets: dict, weights: dict) -> np.ndarray:
+    """(F,) metres the hips must come down for every weighted ankle target to be within
+    the leg's reach (0 where it is)."""
+    deficit = np.zeros(len(pos))
     for side, (hip, knee, ankle, _toe) in legs.items():
         thigh = np.linalg.norm(rest[knee] - rest[hip])
         shin = np.linalg.norm(rest[ankle] - rest[knee])
         want = pos[:, ankle] + weights[side][:, None] * (targets[side] - pos[:, ankle])
         reach = np.linalg.norm(want - pos[:, hip], axis=-1)
         deficit = np.maximum(deficit, (reach - 0.995 * (thigh + shin)) * (weights[side] > 0))
-    if deficit.max() > 0:
-        from scipy.ndimage import gaussian_filter1d
+    return deficit
 
-        drop = gaussian_filter1d(np.maximum(deficit, 0), 3.0)
-        tr[:, 0, 1] -= drop
-        world_q, pos = _fk(motion, q, tr)
-    before = q.copy()
-    for side, (hip, knee, ankle, _toe) in legs.items():
-        w = weights[side]
-        rows = np.flatnonzero(w > 0)
-        if not len(rows):
-            continue
-        want = pos[rows, ankle] + w[rows, None] * (targets[side][rows] - pos[rows, ankle])
-        _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, want, foot_turns[side][rows])
-    # the IK follows every tremor of the hips; its corrections are smoothed (zero-phase)
-    # so planted legs do not jitter: the feet then hold to within millimetres
-    joints = sorted({k for leg in legs.values() for k in leg[:3]})
+
+def _smooth_corrections(q: np.ndarray, before: np.ndarray, joints: list[int], fps: float, hz: float) -> None:
+    """In place: the IK's corrections of ``joints`` (from ``before`` to ``q``) smoothed
+    zero-phase at ``hz``. The IK follows every tremor of the hips; smoothed, planted
+    legs do not jitter, and the feet still hold to within millimetres."""
     corr = quat_to_rotvec(quat_multiply(quat_inverse(before[:, joints]), q[:, joints]))
-    corr = smooth_positions_zero_phase(corr, motion.fps, p.correction_hz)
+    corr = smooth_positions_zero_phase(corr, fps, hz)
     q[:, joints] = quat_multiply(before[:, joints], quat_from_rotvec(corr))
-    if p.exact:  # and a last exact pass puts the planted ankle on its target
-        world_q, pos = _fk(motion, q, tr)
-        for side, (hip, knee, ankle, _toe) in legs.items():
-            rows = np.flatnonzero(weights[side] >= 1.0)
-            if len(rows):
-                _two_bone_ik(
-                    q, world_q, pos, parents, rows, hip, knee, ankle, targets[side][rows], foot_turns[side][rows]
-                )
-    report["root_lowered_max_m"] = float(deficit.max())
-    out = motion.replace(q, tr)
-    return out, report
 
 
 def _fk(motion, q, tr):
