@@ -3,6 +3,8 @@ that imports nothing heavy: ``armocap --help`` builds its options from these wit
 loading numpy (issue 12's start-up target)."""
 
 ROOT_MODES = ("start", "world", "in-place")
+CLEAN_PRESETS = ("offline", "live", "none")  # armocap clean: whole-take, causal, unchanged
+LIVE_PRESETS = ("live", "none")  # armocap serve: no look-ahead beyond --delay-frames
 FLOOR_MODES = ("auto", "none")
 JOINT_SETS = ("body", "all")
 # BVH channel orders: intrinsic, as the channel letters read (euler.py)

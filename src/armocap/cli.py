@@ -9,7 +9,7 @@ import click
 
 from typing import TYPE_CHECKING
 
-from .choices import FLOOR_MODES, JOINT_SETS, ROOT_MODES, ROTATION_ORDERS
+from .choices import CLEAN_PRESETS, FLOOR_MODES, JOINT_SETS, LIVE_PRESETS, ROOT_MODES, ROTATION_ORDERS
 from .errors import ArmocapError
 
 if TYPE_CHECKING:
@@ -140,7 +140,7 @@ CONVERSION_OPTIONS = _options(
 CLEANING_OPTIONS = _options(
     click.option(
         "--preset",
-        type=click.Choice(["offline", "live", "none"]),
+        type=click.Choice(CLEAN_PRESETS),
         default="offline",
         show_default=True,
         help="offline: whole-take, zero-phase; live: frame by frame (causal); none: unchanged.",
@@ -485,7 +485,7 @@ def report(input, output, reference, cleaned, png, input_units):
 @click.option(
     "--record", "record", default=None, help="Record every connection's raw frames into this folder (.take.jsonl)."
 )
-@click.option("--preset", type=click.Choice(["live", "none"]), default="live", show_default=True, help="Live cleaning.")
+@click.option("--preset", type=click.Choice(LIVE_PRESETS), default="live", show_default=True, help="Live cleaning.")
 @click.option(
     "--delay-frames",
     type=int,

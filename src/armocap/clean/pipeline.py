@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..choices import CLEAN_PRESETS
 from .. import arkit
 from ..convert import ConvertOptions, place_root, take_to_motion
 from ..errors import ArmocapError
@@ -25,7 +26,7 @@ from .fill import fill_positions, fill_rotations
 from .live import LiveParams, clean_live
 from .smooth import residual_noise_deg, smooth_positions_zero_phase, smooth_tangent, tangent_residual
 
-PRESETS = ("offline", "live", "none")
+PRESETS = CLEAN_PRESETS
 
 # zero-phase cut-offs (Hz) by joint group for a capture as noisy as ARKit's (each is
 # scaled by the joint's measured noise; a cleaner capture is smoothed far less)

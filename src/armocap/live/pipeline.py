@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..choices import LIVE_PRESETS
 from ..clean.live import LiveCleaner, LiveParams
 from ..convert import (
     apply_root_origin,
@@ -43,7 +44,7 @@ from .messages import LiveFrame, LiveHeader, take_of_header
 if TYPE_CHECKING:
     from ..rigs import RigMap
 
-PRESETS = ("live", "none")
+PRESETS = LIVE_PRESETS
 
 
 @dataclass
