@@ -7,6 +7,7 @@ are ``swift test`` in ios/, which .ci/run also runs."""
 
 from __future__ import annotations
 
+import json
 import shutil
 import signal
 import struct
@@ -99,6 +100,10 @@ def test_swift_writer_output_reads_back_equal(tool, recorded, tmp_path):
     assert r.returncode == 0, r.stderr
     got = load(out)
     assert not got.warnings, got.warnings
+    # the header carries the neutral model transforms too (armocap checks them by FK on load)
+    header = json.loads(out.read_text().split("\n", 1)[0])
+    model = np.asarray(header["skeleton"]["neutral_model"]).reshape(-1, 4, 4).transpose(0, 2, 1)
+    np.testing.assert_allclose(model, want.neutral_model(), rtol=0, atol=1e-5)
     # the same float32 numbers, and t counted from the first ARFrame
     assert_same_take(got, want, exact=True)
     assert got.times[0] == 0.0

@@ -9,17 +9,43 @@ public struct TakeHeader: Equatable, Sendable {
     public var parents: [Int]
     /// `neutralBodySkeleton3D.jointLocalTransforms`, one per joint.
     public var neutralLocal: [Matrix4]
+    /// `neutralBodySkeleton3D.jointModelTransforms`, one per joint (optional): written
+    /// only when it agrees with `neutralLocal` by forward kinematics, as armocap requires.
+    public var neutralModel: [Matrix4]?
     /// Nominal frame rate (frames per second).
     public var fps: Double
     /// Free-form facts kept in the take's `source`: app, device model, OS, settings.
     public var source: [String: String]
 
-    public init(joints: [String], parents: [Int], neutralLocal: [Matrix4], fps: Double, source: [String: String] = [:]) {
+    public init(joints: [String], parents: [Int], neutralLocal: [Matrix4], fps: Double, source: [String: String] = [:],
+                neutralModel: [Matrix4]? = nil) {
         self.joints = joints
         self.parents = parents
         self.neutralLocal = neutralLocal
         self.fps = fps
         self.source = source
+        self.neutralModel = neutralModel
+    }
+
+    /// The model transforms forward kinematics makes of `neutralLocal` (the root's
+    /// local transform is its model transform).
+    public func modelFromLocal() -> [Matrix4] {
+        var out: [Matrix4] = []
+        out.reserveCapacity(jointCount)
+        for (j, local) in neutralLocal.enumerated() {
+            out.append(parents[j] < 0 ? local : out[parents[j]] * local)
+        }
+        return out
+    }
+
+    /// Whether `neutralModel` is given and agrees with `neutralLocal` by forward
+    /// kinematics to `tolerance` (metres and matrix entries; armocap allows 1e-4).
+    public func neutralModelAgrees(tolerance: Float = 1e-5) -> Bool {
+        guard let model = neutralModel, model.count == jointCount, problems().isEmpty else { return false }
+        for (a, b) in zip(model, modelFromLocal()) {
+            for k in 0..<16 where !(abs(a.values[k] - b.values[k]) <= tolerance) { return false }
+        }
+        return true
     }
 
     public var jointCount: Int { joints.count }

@@ -67,6 +67,10 @@ public final class TakeWriter {
         j.strings(h.joints)
         j.raw(",\"parents\":[" + h.parents.map(String.init).joined(separator: ",") + "],\"neutral_local\":")
         j.matrices(h.neutralLocal)
+        if h.neutralModelAgrees(), let model = h.neutralModel {
+            j.raw(",\"neutral_model\":")
+            j.matrices(model)
+        }
         j.raw("}}\n")
         return j.text
     }

@@ -43,7 +43,8 @@ final class BodyCapture: NSObject, ARSessionDelegate {
         }
         return TakeHeader(joints: definition.jointNames, parents: definition.parentIndices,
                           neutralLocal: neutral.jointLocalTransforms.map(Matrix4.init),
-                          fps: Double(videoFormat()?.framesPerSecond ?? 60), source: source)
+                          fps: Double(videoFormat()?.framesPerSecond ?? 60), source: source,
+                          neutralModel: neutral.jointModelTransforms.map(Matrix4.init))
     }
 
     /// The 60 Hz format with the most pixels, if the device has one.

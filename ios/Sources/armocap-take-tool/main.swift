@@ -51,7 +51,8 @@ func readTakeBin(_ path: String) -> (TakeHeader, [TakeFrame]) {
     var source: [String: String] = [:]
     for (k, v) in sourceObject { source[k] = "\(v)" }
     let neutral = (0..<n).map { _ in Matrix4(floats(16)) }
-    let header = TakeHeader(joints: names, parents: parents, neutralLocal: neutral, fps: fps, source: source)
+    var header = TakeHeader(joints: names, parents: parents, neutralLocal: neutral, fps: fps, source: source)
+    header.neutralModel = header.modelFromLocal()  // as the app writes ARKit's own, checked by armocap
     let hasBits = flags & 2 != 0, hasCamera = flags & 4 != 0
     let words = (n + 31) / 32
     let record = 4 * (3 + 16 + 16 * n) + (hasBits ? 4 * words : 0) + (hasCamera ? 4 * 25 + 4 : 0)

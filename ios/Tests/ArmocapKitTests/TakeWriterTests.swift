@@ -135,3 +135,18 @@ final class TakeFileSummaryTests: XCTestCase {
         XCTAssertEqual(s.duration, 119.0 / 60, accuracy: 1e-9)
     }
 }
+
+final class NeutralModelTests: XCTestCase {
+    func testNeutralModelWrittenOnlyWhenItAgreesByFK() throws {
+        var h = makeHeader()
+        h.neutralModel = h.modelFromLocal()
+        XCTAssertEqual(h.neutralModel![3].translation.y, 0.3, accuracy: 1e-6)  // three bones of 0.1 m
+        XCTAssertTrue(h.neutralModelAgrees())
+        var skeleton = object(TakeWriter.headerLine(h))["skeleton"] as! [String: Any]
+        XCTAssertEqual((skeleton["neutral_model"] as? [[Double]])?.count, 5)
+        h.neutralModel![2].values[13] += 0.01  // a centimetre off: armocap would refuse the take
+        XCTAssertFalse(h.neutralModelAgrees())
+        skeleton = object(TakeWriter.headerLine(h))["skeleton"] as! [String: Any]
+        XCTAssertNil(skeleton["neutral_model"])
+    }
+}
