@@ -1,0 +1,141 @@
+"""armocap for Blender: File > Import > ARKit take (armocap).
+
+Imports a take (.take.json, .take.jsonl, .take.bin, .tmocap) or a BVH as armocap
+converts and cleans it (the options of ``armocap convert`` and ``clean`` in the file
+browser's side panel), as an armature with one action; shows the take's summary in the
+armature's Object properties, with a button that writes and opens the quality report.
+Errors are Blender reports of one line; the scene is left as it was.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+
+import bpy
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, StringProperty
+from bpy_extras.io_utils import ImportHelper
+
+from . import importer
+
+_CLEAN = [
+    ("offline", "Offline", "Whole-take cleaning: glitches rejected, gaps filled, zero-phase smoothing, feet planted"),
+    ("live", "Live", "Frame by frame, causal: as armocap serve cleans"),
+    ("none", "None", "As converted, not cleaned"),
+]
+_ROOT = [
+    ("start", "Start", "Horizontal position and heading relative to the first tracked frame"),
+    ("world", "World", "The anchor as ARKit captured it (the phone at the origin)"),
+    ("in-place", "In place", "As start, without horizontal travel"),
+]
+_FLOOR = [("auto", "Auto", "The lowest foot at height 0"), ("none", "None", "ARKit's heights")]
+_JOINTS = [("body", "Body", "The joints ARKit solves and what reaches them"), ("all", "All", "All 91 joints")]
+
+
+class ARMOCAP_OT_import_take(bpy.types.Operator, ImportHelper):
+    """Import an ARKit take or a BVH through armocap (converted and cleaned)"""
+
+    bl_idname = "import_anim.armocap_take"
+    bl_label = "Import ARKit take"
+    bl_options = {"REGISTER", "UNDO", "PRESET"}
+
+    filter_glob: StringProperty(default="*.take.json;*.take.jsonl;*.take.bin;*.tmocap;*.bvh", options={"HIDDEN"})
+    clean: EnumProperty(name="Clean", items=_CLEAN, default="offline")
+    root: EnumProperty(name="Root", items=_ROOT, default="start")
+    floor: EnumProperty(name="Floor", items=_FLOOR, default="auto")
+    joints: EnumProperty(name="Joints", items=_JOINTS, default="body")
+    fps: FloatProperty(name="Frame rate", default=0.0, min=0.0, max=1000.0, description="0: the take's own rate")
+    freeze_untracked: BoolProperty(
+        name="Freeze untracked", default=False, description="Joints that never move as zero rotation"
+    )
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        for name in ("clean", "root", "floor", "joints", "fps", "freeze_untracked"):
+            layout.prop(self, name)
+
+    def settings(self) -> importer.ImportSettings:
+        return importer.ImportSettings(self.clean, self.root, self.floor, self.joints, self.fps, self.freeze_untracked)
+
+    def execute(self, context):
+        wm = context.window_manager
+        wm.progress_begin(0, 100)
+        try:
+            motion, summary = importer.make_motion(
+                self.filepath, self.settings(), lambda f: wm.progress_update(int(100 * f))
+            )
+            name = os.path.basename(self.filepath).split(".")[0] or "take"
+            arm = importer.add_armature(context, motion, name, lambda f: wm.progress_update(int(100 * f)))
+            importer.remember(arm, self.filepath, self.settings(), summary)
+        except Exception as e:  # one line, never a traceback: armocap's errors name the file and place
+            from armocap.errors import ArmocapError
+
+            self.report({"ERROR"}, str(e) if isinstance(e, ArmocapError) else f"{type(e).__name__}: {e}")
+            return {"CANCELLED"}
+        finally:
+            wm.progress_end()
+        for w in summary.get("warnings", [])[:3]:
+            self.report({"WARNING"}, w)
+        self.report({"INFO"}, f"{arm.name}: {motion.n_frames} frames at {motion.fps:g} fps")
+        return {"FINISHED"}
+
+
+class ARMOCAP_OT_write_report(bpy.types.Operator):
+    """Write the HTML quality report of this take and open it"""
+
+    bl_idname = "armocap.write_report"
+    bl_label = "Write quality report"
+
+    @classmethod
+    def poll(cls, context):
+        return context.object is not None and "armocap_source" in context.object
+
+    def execute(self, context):
+        folder = bpy.path.abspath("//") if bpy.data.filepath else tempfile.gettempdir()
+        try:
+            path = importer.write_report(context.object, folder)
+        except Exception as e:
+            self.report({"ERROR"}, f"{type(e).__name__}: {e}" if not str(e).startswith("/") else str(e))
+            return {"CANCELLED"}
+        bpy.ops.wm.url_open(url="file://" + path)
+        self.report({"INFO"}, f"report: {path}")
+        return {"FINISHED"}
+
+
+class ARMOCAP_PT_take(bpy.types.Panel):
+    """The take's summary in the armature's Object properties."""
+
+    bl_label = "ARKit take (armocap)"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "object"
+
+    @classmethod
+    def poll(cls, context):
+        return context.object is not None and "armocap_summary" in context.object
+
+    def draw(self, context):
+        col = self.layout.column(align=True)
+        for line in importer.summary_lines(context.object):
+            col.label(text=line)
+        self.layout.operator(ARMOCAP_OT_write_report.bl_idname, icon="TEXT")
+
+
+def _menu(self, context):
+    self.layout.operator(ARMOCAP_OT_import_take.bl_idname, text="ARKit take (armocap)")
+
+
+_CLASSES = (ARMOCAP_OT_import_take, ARMOCAP_OT_write_report, ARMOCAP_PT_take)
+
+
+def register():
+    for cls in _CLASSES:
+        bpy.utils.register_class(cls)
+    bpy.types.TOPBAR_MT_file_import.append(_menu)
+
+
+def unregister():
+    bpy.types.TOPBAR_MT_file_import.remove(_menu)
+    for cls in reversed(_CLASSES):
+        bpy.utils.unregister_class(cls)

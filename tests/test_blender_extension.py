@@ -1,0 +1,152 @@
+"""The Blender extension (blender/armocap_extension, built by
+tools/build_blender_extension.py) in Blender itself (bpy 5.0 from PyPI, headless): the
+built zip installs through Blender's own extension installer and registers; File >
+Import > ARKit take lands every bone's head on the take's joint in every frame; the
+cleaning options give what ``armocap clean`` gives; a damaged take is one error line and
+leaves the scene unchanged; the summary panel's report is written."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from armocap import ConvertOptions, sample_take, save_take
+from armocap.api import make_motion
+from armocap.clean.pipeline import CleanOptions
+from armocap.io.formats import load
+
+bpy = pytest.importorskip("bpy", reason="bpy (Blender as a Python module) is not installed: pip install 'armocap[blender]'")
+pytestmark = pytest.mark.blender
+
+REPO = Path(__file__).resolve().parents[1]
+WHEELHOUSE = REPO / ".ci" / "wheels"  # .ci/run downloads the bundled libraries' wheels here
+
+
+@pytest.fixture(scope="module")
+def addon():
+    sys.path.insert(0, str(REPO / "blender"))
+    import armocap_extension
+
+    armocap_extension.register()
+    yield armocap_extension
+    armocap_extension.unregister()
+    sys.path.remove(str(REPO / "blender"))
+
+
+@pytest.fixture(scope="module")
+def take_file(tmp_path_factory):
+    take = sample_take(seconds=2.0)
+    take.times = np.arange(take.n_frames) / take.fps  # on the grid: frame k is take frame k
+    # near Blender's origin (float32), as --root start puts it
+    take.anchors[:, :3, 3] += [0.0, 0.95, 0.0] - take.anchors[0, :3, 3]
+    path = tmp_path_factory.mktemp("ext") / "walk.take.json"
+    save_take(take, path)
+    return path, take
+
+
+def heads(arm, frames):
+    """(len(frames), bones, 3) bone heads in ARKit's axes (Y up), and the bone names."""
+    names = [b.name for b in arm.pose.bones]
+    out = np.zeros((len(frames), len(names), 3))
+    for i, f in enumerate(frames):
+        bpy.context.scene.frame_set(int(f) + 1)  # the take's frame 0 is the scene's frame 1
+        mw = np.array(arm.matrix_world)
+        for k, b in enumerate(arm.pose.bones):
+            h = mw @ np.array([*b.head, 1.0])
+            out[i, k] = [h[0], h[2], -h[1]]  # Blender Z up -> ARKit Y up
+    return out, names
+
+
+def import_take(path, **options):
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    result = bpy.ops.import_anim.armocap_take(filepath=str(path), **options)
+    assert result == {"FINISHED"}
+    return bpy.context.scene.objects[Path(path).name.split(".")[0]]
+
+
+def test_import_lands_every_bone_on_the_take(addon, take_file):
+    path, take = take_file
+    arm = import_take(path, clean="none", root="world", floor="none", joints="all")
+    world = (take.anchors[:, None] @ take.model_transforms())[..., :3, 3]
+    pos, names = heads(arm, range(take.n_frames))  # every frame
+    assert len(names) == 91
+    idx = [take.names.index(n) for n in names]
+    assert np.abs(pos - world[:, idx]).max() < 1e-4  # 0.1 mm
+    scene = bpy.context.scene
+    assert scene.render.fps / scene.render.fps_base == pytest.approx(60.0)
+    assert (scene.frame_start, scene.frame_end) == (1, take.n_frames)
+    assert len(bpy.data.actions) == 1 and arm.animation_data.action is not None
+    # bones point along the body: from a joint to its child
+    assert arm.data.bones["left_forearm_joint"].tail_local == arm.data.bones["left_hand_joint"].head_local
+
+
+def test_cleaning_options_give_what_armocap_clean_gives(addon, take_file):
+    path, take = take_file
+    options = dict(root="start", floor="auto", joints="body", fps=30.0)
+    arm = import_take(path, clean="offline", **options)
+    want = make_motion(load(path), ConvertOptions(**options), CleanOptions(preset="offline"))
+    assert want.n_frames == bpy.context.scene.frame_end
+    frames = np.linspace(0, want.n_frames - 1, 9).astype(int)
+    pos, names = heads(arm, frames)
+    ref = want.positions()[frames][:, [want.skeleton.names.index(n) for n in names]]
+    assert np.abs(pos - ref).max() < 1e-4
+    raw = make_motion(load(path), ConvertOptions(**options), None)
+    assert np.abs(raw.positions()[frames][:, [raw.skeleton.names.index(n) for n in names]] - ref).max() > 1e-3
+    assert bpy.context.scene.render.fps / bpy.context.scene.render.fps_base == pytest.approx(30.0)
+
+
+def test_damaged_take_is_one_error_line_and_changes_nothing(addon, take_file, tmp_path):
+    path, _ = take_file
+    import_take(path, clean="none")
+    objects, actions = set(bpy.data.objects), set(bpy.data.actions)
+    frame_end = bpy.context.scene.frame_end
+    bad = tmp_path / "bad.take.json"
+    text = path.read_text()
+    bad.write_text(text[: len(text) // 2])  # cut in the middle
+    with pytest.raises(RuntimeError) as e:  # a script sees the operator's error report as this
+        bpy.ops.import_anim.armocap_take(filepath=str(bad))
+    message = str(e.value)
+    assert message.startswith("Error: ") and str(bad) in message and "\n" not in message.strip()
+    assert "Traceback" not in message
+    assert set(bpy.data.objects) == objects and set(bpy.data.actions) == actions
+    assert bpy.context.scene.frame_end == frame_end
+
+
+def test_summary_panel_and_report(addon, take_file, tmp_path):
+    path, _ = take_file
+    arm = import_take(path, clean="offline")
+    lines = addon.importer.summary_lines(arm)
+    assert lines[0].startswith("120 frames at 60 fps") and any("glitches cleaned" in s for s in lines)
+    assert "lost tracking: 0 gap(s), 0 frame(s)" in lines  # the sample loses the body at 6 s, after these 2
+    assert any(s.startswith("never-moving joints: ") and not s.endswith(": 0") for s in lines)
+    report = addon.importer.write_report(arm, str(tmp_path))
+    assert Path(report).exists() and "armocap report" in Path(report).read_text()
+
+
+def test_built_zip_installs_through_blenders_extension_installer(tmp_path):
+    wheels = list(WHEELHOUSE.glob("scipy-*.whl"))
+    if not wheels:
+        pytest.skip(f"no scipy wheel in {WHEELHOUSE} to bundle (.ci/run downloads it): the zip is not built")
+    build = [sys.executable, str(REPO / "tools" / "build_blender_extension.py"), "--platforms", "linux-x64",
+             "--out", str(tmp_path / "dist"), "--wheelhouse", str(WHEELHOUSE), "--offline"]
+    r = subprocess.run(build, capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    (zip_path,) = (tmp_path / "dist").glob("armocap-*-linux-x64.zip")
+    script = f"""
+import bpy, os, sys
+r = bpy.ops.extensions.package_install_files(filepath={str(zip_path)!r}, repo="user_default", enable_on_install=True)
+assert r == {{"FINISHED"}}, r
+assert "bl_ext.user_default.armocap" in bpy.context.preferences.addons.keys()
+assert hasattr(bpy.ops.import_anim, "armocap_take")
+site = os.path.join(os.environ["BLENDER_USER_RESOURCES"], "extensions", ".local", "lib", "python3.11", "site-packages")
+assert os.path.isdir(os.path.join(site, "armocap")) and os.path.isdir(os.path.join(site, "scipy")), os.listdir(site)
+print("INSTALLED")
+"""
+    env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "blender"))
+    r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 0 and "INSTALLED" in r.stdout, r.stdout[-2000:] + r.stderr[-2000:]
