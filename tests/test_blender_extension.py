@@ -150,3 +150,130 @@ print("INSTALLED")
     env = dict(os.environ, BLENDER_USER_RESOURCES=str(tmp_path / "blender"))
     r = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=300, env=env)
     assert r.returncode == 0 and "INSTALLED" in r.stdout, r.stdout[-2000:] + r.stderr[-2000:]
+
+
+def _mixamo_character(scale=1.15, a_pose_deg=40.0):
+    """An armature with Mixamo's bone names (the preset's), other proportions than the
+    take's and an A-pose rest: the arms turned 40 degrees down at the shoulders."""
+    from armocap.rigs import load_rig
+    from scipy.spatial.transform import Rotation
+
+    rig = load_rig("mixamo")
+    pos = rig.positions * scale + [0.0, 1.0, 0.0]
+    for side, sign in (("Left", -1.0), ("Right", 1.0)):  # +X is the character's left
+        k = rig.names.index(f"mixamorig:{side}Arm")
+        turn = Rotation.from_euler("z", sign * a_pose_deg, degrees=True)
+        below = [j for j in range(len(rig.names)) if _descends(rig.parents, j, k)]
+        pos[below] = pos[k] + turn.apply(pos[below] - pos[k])
+    to_blender = np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
+    data = bpy.data.armatures.new("hero")
+    obj = bpy.data.objects.new("hero", data)
+    bpy.context.scene.collection.objects.link(obj)
+    bpy.context.view_layer.objects.active = obj
+    bpy.ops.object.mode_set(mode="EDIT")
+    edit = {}
+    for j, name in enumerate(rig.names):
+        b = data.edit_bones.new(name)
+        kids = [c for c in range(len(rig.names)) if rig.parents[c] == j]
+        tail = pos[kids[0]] if kids else pos[j] + (pos[j] - pos[rig.parents[j]]) * 0.3
+        b.head, b.tail = to_blender @ pos[j], to_blender @ tail
+        if rig.parents[j] >= 0:
+            b.parent = edit[rig.names[rig.parents[j]]]
+        edit[name] = b
+    bpy.ops.object.mode_set(mode="OBJECT")
+    return obj, rig
+
+
+def _descends(parents, j, k):
+    while j >= 0:
+        if j == k:
+            return True
+        j = parents[j]
+    return False
+
+
+def _directions(obj, frames, pairs):
+    """(len(frames), len(pairs), 3) unit directions head(a) -> head(b), armocap axes."""
+    out = np.zeros((len(frames), len(pairs), 3))
+    for i, f in enumerate(frames):
+        bpy.context.scene.frame_set(int(f) + 1)
+        mw = np.array(obj.matrix_world)
+        for k, (a, b) in enumerate(pairs):
+            ha = mw @ np.array([*obj.pose.bones[a].head, 1.0])
+            hb = mw @ np.array([*obj.pose.bones[b].head, 1.0])
+            d = np.array([hb[0] - ha[0], hb[2] - ha[2], -(hb[1] - ha[1])])
+            out[i, k] = d / np.linalg.norm(d)
+    return out
+
+
+def test_retarget_onto_a_mixamo_character_in_an_a_pose(addon, take_file):
+    path, take = take_file
+    take_obj = import_take(path, clean="offline", root="start", floor="auto", joints="body")
+    hero, rig = _mixamo_character()
+    bpy.ops.object.select_all(action="DESELECT")
+    take_obj.select_set(True)
+    hero.select_set(True)
+    bpy.context.view_layer.objects.active = hero
+    assert bpy.ops.armocap.guess_map() == {"FINISHED"}
+    mapping = {i.bone: i.source for i in hero.armocap_map}
+    assert mapping["mixamorig:LeftForeArm"] == "left_forearm_joint" and mapping["mixamorig:Hips"] == "hips_joint"
+    assert bpy.ops.armocap.retarget() == {"FINISHED"}
+    motion = make_motion(load(path), ConvertOptions("start", "auto", "body"), CleanOptions(preset="offline"))
+    frames = np.linspace(0, motion.n_frames - 1, 10).astype(int)
+    # every mapped bone with a mapped child: its direction against the take's same bone
+    src = {n: k for k, n in enumerate(motion.skeleton.names)}
+    pairs, take_pairs = [], []
+    for j, name in enumerate(rig.names):
+        kids = [c for c in range(len(rig.names)) if rig.parents[c] == j and mapping.get(rig.names[c])]
+        if mapping.get(name) and kids:
+            pairs.append((name, rig.names[kids[0]]))
+            take_pairs.append((src[mapping[name]], src[mapping[rig.names[kids[0]]]]))
+    assert len(pairs) >= 14
+    got = _directions(hero, frames, pairs)
+    p = motion.positions()[frames]
+    want = np.stack([p[:, b] - p[:, a] for a, b in take_pairs], axis=1)
+    want /= np.linalg.norm(want, axis=-1, keepdims=True)
+    angle = np.degrees(np.arccos(np.clip(np.sum(got * want, axis=-1), -1, 1)))
+    assert angle.max() < 1.0, f"{pairs[int(np.argmax(angle.max(axis=0)))]}: {angle.max():.3f} deg"
+    # the feet on the floor where the take's are (the root's travel scaled by leg length)
+    toe = _heads(hero, frames, "mixamorig:LeftToeBase")
+    take_toe = p[:, src["left_toes_joint"]]
+    planted = take_toe[:, 1] < 0.03
+    assert planted.any()
+    assert np.abs(toe[planted, 1] - take_toe[planted, 1] * 1.15).max() < 0.02
+    # a corrected map entry takes effect: the forearm no longer follows the capture
+    next(i for i in hero.armocap_map if i.bone == "mixamorig:LeftForeArm").source = ""
+    assert bpy.ops.armocap.retarget() == {"FINISHED"}
+    k = pairs.index(("mixamorig:LeftForeArm", "mixamorig:LeftHand"))
+    again = _directions(hero, frames, [pairs[k]])[:, 0]
+    off = np.degrees(np.arccos(np.clip(np.sum(again * want[:, k], axis=-1), -1, 1)))
+    assert off.max() > 5.0  # the elbow bends in the take; unmapped, the forearm keeps its rest bend
+    # (the upper arm, whose mapped child it was, is aligned by its parent's now: armocap.rigs)
+    others = [i for i, (a, b) in enumerate(pairs) if "mixamorig:LeftForeArm" not in (a, b)]
+    got = _directions(hero, frames, [pairs[i] for i in others])
+    still = np.degrees(np.arccos(np.clip(np.sum(got * want[:, others], axis=-1), -1, 1)))
+    assert still.max() < 1.0  # and the rest still follow
+
+
+def _heads(obj, frames, bone):
+    out = np.zeros((len(frames), 3))
+    for i, f in enumerate(frames):
+        bpy.context.scene.frame_set(int(f) + 1)
+        h = np.array(obj.matrix_world) @ np.array([*obj.pose.bones[bone].head, 1.0])
+        out[i] = [h[0], h[2], -h[1]]
+    return out
+
+
+def test_map_exports_as_a_rig_file_armocap_reads(addon, tmp_path):
+    bpy.ops.wm.read_factory_settings(use_empty=True)
+    hero, rig = _mixamo_character()
+    assert bpy.ops.armocap.guess_map() == {"FINISHED"}
+    out = tmp_path / "hero.rig.json"
+    assert bpy.ops.armocap.export_rig(filepath=str(out)) == {"FINISHED"}
+    from armocap.rigs import load_rig
+
+    back = load_rig(str(out))
+    assert dict(zip(back.names, back.sources)) == dict(zip(rig.names, rig.sources))
+    assert all(back.names.index(back.names[p]) < k for k, p in enumerate(back.parents) if p >= 0)  # parents first
+    np.testing.assert_allclose(back.positions[back.names.index("mixamorig:LeftArm")],
+                               rig.positions[rig.names.index("mixamorig:LeftArm")] * 1.15 + [0, 1.0, 0], atol=1e-5)

@@ -4,19 +4,23 @@ Imports a take (.take.json, .take.jsonl, .take.bin, .tmocap) or a BVH as armocap
 converts and cleans it (the options of ``armocap convert`` and ``clean`` in the file
 browser's side panel), as an armature with one action; shows the take's summary in the
 armature's Object properties, with a button that writes and opens the quality report.
+Retargets the take onto your own character (the active armature) through a bone map
+found by name and correctable in a list, saved with the .blend and exportable as an
+armocap rig file.
 Errors are Blender reports of one line; the scene is left as it was.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
 
 import bpy
-from bpy.props import BoolProperty, EnumProperty, FloatProperty, StringProperty
-from bpy_extras.io_utils import ImportHelper
+from bpy.props import BoolProperty, CollectionProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
+from bpy_extras.io_utils import ExportHelper, ImportHelper
 
-from . import importer
+from . import importer, retarget
 
 _CLEAN = [
     ("offline", "Offline", "Whole-take cleaning: glitches rejected, gaps filled, zero-phase smoothing, feet planted"),
@@ -122,20 +126,145 @@ class ARMOCAP_PT_take(bpy.types.Panel):
         self.layout.operator(ARMOCAP_OT_write_report.bl_idname, icon="TEXT")
 
 
+class ArmocapBoneMapItem(bpy.types.PropertyGroup):
+    """One bone of the user's character and the ARKit joint it follows ('' for none)."""
+
+    bone: StringProperty(name="Bone")
+    source: StringProperty(name="ARKit joint", description="The ARKit joint this bone follows; empty: none")
+
+
+class ARMOCAP_UL_bone_map(bpy.types.UIList):
+    def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index):
+        row = layout.row(align=True)
+        row.label(text=item.bone, icon="BONE_DATA")
+        row.prop(item, "source", text="")
+
+
+def _take_armature(context):
+    """The selected armature that holds an armocap take (not the active one)."""
+    return next((o for o in context.selected_objects if o is not context.object and "armocap_source" in o), None)
+
+
+class ARMOCAP_OT_guess_map(bpy.types.Operator):
+    """Map the active armature's bones to ARKit's joints by their names"""
+
+    bl_idname = "armocap.guess_map"
+    bl_label = "Map bones by name"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return context.object is not None and context.object.type == "ARMATURE"
+
+    def execute(self, context):
+        n = retarget.fill_map(context.object)
+        self.report({"INFO"}, f"{n} of {len(context.object.armocap_map)} bones mapped")
+        return {"FINISHED"}
+
+
+class ARMOCAP_OT_export_rig(bpy.types.Operator, ExportHelper):
+    """Write the active armature and its bone map as an armocap rig file (armocap --rig FILE)"""
+
+    bl_idname = "armocap.export_rig"
+    bl_label = "Export rig file"
+    filename_ext = ".json"
+    filter_glob: StringProperty(default="*.json", options={"HIDDEN"})
+
+    @classmethod
+    def poll(cls, context):
+        return context.object is not None and len(getattr(context.object, "armocap_map", [])) > 0
+
+    def execute(self, context):
+        try:
+            retarget.export_rig(context.object, self.filepath)
+        except Exception as e:
+            self.report({"ERROR"}, f"{type(e).__name__}: {e}")
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"rig: {self.filepath}")
+        return {"FINISHED"}
+
+
+class ARMOCAP_OT_retarget(bpy.types.Operator):
+    """Bake the selected take onto the active armature (your character) through its bone map"""
+
+    bl_idname = "armocap.retarget"
+    bl_label = "Retarget the take onto this character"
+    bl_options = {"REGISTER", "UNDO"}
+
+    @classmethod
+    def poll(cls, context):
+        return context.object is not None and context.object.type == "ARMATURE" and _take_armature(context)
+
+    def execute(self, context):
+        target, take = context.object, _take_armature(context)
+        try:
+            if not len(target.armocap_map):
+                retarget.fill_map(target)
+            s = importer.ImportSettings(**json.loads(take["armocap_settings"]))
+            motion, _ = importer.make_motion(take["armocap_source"], s)
+            action = retarget.bake(motion, target, f"{take.name} on {target.name}")
+        except Exception as e:  # one line: armocap's errors name the file and place
+            from armocap.errors import ArmocapError
+
+            self.report({"ERROR"}, str(e) if isinstance(e, ArmocapError) else f"{type(e).__name__}: {e}")
+            return {"CANCELLED"}
+        self.report({"INFO"}, f"{action.name}: {motion.n_frames} frames")
+        return {"FINISHED"}
+
+
+class ARMOCAP_PT_retarget(bpy.types.Panel):
+    """The character's bone map and the retarget button, in its Object properties."""
+
+    bl_label = "ARKit retarget (armocap)"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "object"
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.object
+        return obj is not None and obj.type == "ARMATURE" and "armocap_source" not in obj
+
+    def draw(self, context):
+        obj = context.object
+        layout = self.layout
+        layout.label(text="Select the imported take, then this character (active).")
+        row = layout.row(align=True)
+        row.operator(ARMOCAP_OT_guess_map.bl_idname, icon="FILE_REFRESH")
+        row.operator(ARMOCAP_OT_export_rig.bl_idname, icon="EXPORT")
+        layout.template_list("ARMOCAP_UL_bone_map", "", obj, "armocap_map", obj, "armocap_map_index", rows=8)
+        layout.operator(ARMOCAP_OT_retarget.bl_idname, icon="ARMATURE_DATA")
+
+
 def _menu(self, context):
     self.layout.operator(ARMOCAP_OT_import_take.bl_idname, text="ARKit take (armocap)")
 
 
-_CLASSES = (ARMOCAP_OT_import_take, ARMOCAP_OT_write_report, ARMOCAP_PT_take)
+_CLASSES = (
+    ArmocapBoneMapItem,
+    ARMOCAP_UL_bone_map,
+    ARMOCAP_OT_import_take,
+    ARMOCAP_OT_write_report,
+    ARMOCAP_OT_guess_map,
+    ARMOCAP_OT_export_rig,
+    ARMOCAP_OT_retarget,
+    ARMOCAP_PT_take,
+    ARMOCAP_PT_retarget,
+)
 
 
 def register():
     for cls in _CLASSES:
         bpy.utils.register_class(cls)
+    # the bone map lives on the character's object: saved with the .blend
+    bpy.types.Object.armocap_map = CollectionProperty(type=ArmocapBoneMapItem)
+    bpy.types.Object.armocap_map_index = IntProperty()
     bpy.types.TOPBAR_MT_file_import.append(_menu)
 
 
 def unregister():
     bpy.types.TOPBAR_MT_file_import.remove(_menu)
+    del bpy.types.Object.armocap_map_index
+    del bpy.types.Object.armocap_map
     for cls in reversed(_CLASSES):
         bpy.utils.unregister_class(cls)

@@ -140,16 +140,37 @@ def _from_json(doc, where: str) -> Rig:
     )
 
 
-def _sources_by_name(names: list[str], path: str) -> list[str | None]:
-    """The ARKit joint each named joint follows: ARKit's own names, or a preset's."""
+def _name_key(name: str) -> str:
+    """A bone name without its namespace (``mixamorig:``, ``Armature|``), case, ``_``,
+    ``.`` and spaces: Mixamo's ``mixamorig1:LeftArm`` and ``LeftArm`` are one key."""
+    base = name.rsplit(":", 1)[-1].rsplit("|", 1)[-1]
+    return "".join(c for c in base.lower() if c.isalnum())
+
+
+def guess_sources(names: list[str]) -> list[str | None]:
+    """The ARKit joint each named bone follows, by name: ARKit's own names, or a
+    preset's (Mixamo, Unity's humanoid and VRM, Unreal's mannequin, SMPL), matched
+    without namespace, case or separators; None where nothing matches.
+
+    >>> guess_sources(["mixamorig1:LeftForeArm", "upperarm_l", "left_hand_joint", "Tail"])
+    ['left_forearm_joint', 'left_arm_joint', 'left_hand_joint', None]
+    """
     from .. import arkit
 
-    known = {}
+    known: dict[str, str | None] = {}
     for preset in PRESETS[1:]:
         r = load_rig(preset)
-        known.update({n: s for n, s in zip(r.names, r.sources)})
+        for n, s in zip(r.names, r.sources):
+            if s is not None:
+                known.setdefault(_name_key(n), s)
     arkit_names = set(arkit.joint_names())
-    sources = [n if n in arkit_names else known.get(n) for n in names]
+    return [n if n in arkit_names else known.get(_name_key(n)) for n in names]
+
+
+def _sources_by_name(names: list[str], path: str) -> list[str | None]:
+    """The ARKit joint each named joint follows (``guess_sources``), or ArmocapError
+    when too few match to drive a body."""
+    sources = guess_sources(names)
     if sum(s is not None for s in sources) < 6:
         raise ArmocapError("the rig's joint names match neither ARKit's nor a preset's", path)
     return sources
