@@ -36,6 +36,15 @@ _FLOOR = [("auto", "Auto", "The lowest foot at height 0"), ("none", "None", "ARK
 _JOINTS = [("body", "Body", "The joints ARKit solves and what reaches them"), ("all", "All", "All 91 joints")]
 
 
+def _one_line(e: Exception) -> str:
+    """An error as one report line, never a traceback: armocap's errors name the file
+    and the place; anything else its type and message."""
+    from armocap.errors import ArmocapError
+
+    text = str(e) if isinstance(e, ArmocapError) else f"{type(e).__name__}: {e}"
+    return " ".join(text.split())
+
+
 class ARMOCAP_OT_import_take(bpy.types.Operator, ImportHelper):
     """Import an ARKit take or a BVH through armocap (converted and cleaned)"""
 
@@ -72,10 +81,8 @@ class ARMOCAP_OT_import_take(bpy.types.Operator, ImportHelper):
             name = os.path.basename(self.filepath).split(".")[0] or "take"
             arm = importer.add_armature(context, motion, name, lambda f: wm.progress_update(int(100 * f)))
             importer.remember(arm, self.filepath, self.settings(), summary)
-        except Exception as e:  # one line, never a traceback: armocap's errors name the file and place
-            from armocap.errors import ArmocapError
-
-            self.report({"ERROR"}, str(e) if isinstance(e, ArmocapError) else f"{type(e).__name__}: {e}")
+        except Exception as e:
+            self.report({"ERROR"}, _one_line(e))
             return {"CANCELLED"}
         finally:
             wm.progress_end()
@@ -100,7 +107,7 @@ class ARMOCAP_OT_write_report(bpy.types.Operator):
         try:
             path = importer.write_report(context.object, folder)
         except Exception as e:
-            self.report({"ERROR"}, f"{type(e).__name__}: {e}" if not str(e).startswith("/") else str(e))
+            self.report({"ERROR"}, _one_line(e))
             return {"CANCELLED"}
         bpy.ops.wm.url_open(url="file://" + path)
         self.report({"INFO"}, f"report: {path}")
@@ -178,7 +185,7 @@ class ARMOCAP_OT_export_rig(bpy.types.Operator, ExportHelper):
         try:
             retarget.export_rig(context.object, self.filepath)
         except Exception as e:
-            self.report({"ERROR"}, f"{type(e).__name__}: {e}")
+            self.report({"ERROR"}, _one_line(e))
             return {"CANCELLED"}
         self.report({"INFO"}, f"rig: {self.filepath}")
         return {"FINISHED"}
@@ -203,10 +210,8 @@ class ARMOCAP_OT_retarget(bpy.types.Operator):
             s = importer.ImportSettings(**json.loads(take["armocap_settings"]))
             motion, _ = importer.make_motion(take["armocap_source"], s)
             action = retarget.bake(motion, target, f"{take.name} on {target.name}")
-        except Exception as e:  # one line: armocap's errors name the file and place
-            from armocap.errors import ArmocapError
-
-            self.report({"ERROR"}, str(e) if isinstance(e, ArmocapError) else f"{type(e).__name__}: {e}")
+        except Exception as e:
+            self.report({"ERROR"}, _one_line(e))
             return {"CANCELLED"}
         self.report({"INFO"}, f"{action.name}: {motion.n_frames} frames")
         return {"FINISHED"}
