@@ -81,7 +81,7 @@ final class RecorderModel: ObservableObject {
         refreshTakes()
     }
 
-    deinit { observers.forEach(NotificationCenter.default.removeObserver) }
+    deinit { observers.forEach { NotificationCenter.default.removeObserver($0) } }
 
     var supported: Bool { BodyCapture.isSupported && header != nil }
 
