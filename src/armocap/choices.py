@@ -5,6 +5,7 @@ loading numpy (issue 12's start-up target)."""
 ROOT_MODES = ("start", "world", "in-place")
 CLEAN_PRESETS = ("offline", "live", "none")  # armocap clean: whole-take, causal, unchanged
 LIVE_PRESETS = ("live", "none")  # armocap serve: no look-ahead beyond --delay-frames
+RIG_PRESETS = ("arkit", "mixamo", "unity-humanoid", "ue5-mannequin", "smpl")  # rigs/presets/*.json, and ARKit's own
 FLOOR_MODES = ("auto", "none")
 JOINT_SETS = ("body", "all")
 # BVH channel orders: intrinsic, as the channel letters read (euler.py)

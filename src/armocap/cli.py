@@ -9,7 +9,7 @@ import click
 
 from typing import TYPE_CHECKING
 
-from .choices import CLEAN_PRESETS, FLOOR_MODES, JOINT_SETS, LIVE_PRESETS, ROOT_MODES, ROTATION_ORDERS
+from .choices import CLEAN_PRESETS, FLOOR_MODES, JOINT_SETS, LIVE_PRESETS, RIG_PRESETS, ROOT_MODES, ROTATION_ORDERS
 from .errors import ArmocapError
 
 if TYPE_CHECKING:
@@ -133,7 +133,7 @@ CONVERSION_OPTIONS = _options(
         "--rig",
         default="arkit",
         show_default=True,
-        help="Target rig: arkit, mixamo, unity-humanoid, ue5-mannequin, smpl, or a rig file (.json, .bvh, .glb).",
+        help=f"Target rig: {', '.join(RIG_PRESETS)}, or a rig file (.json, .bvh, .glb).",
     ),
 )
 

@@ -22,12 +22,13 @@ from typing import cast
 
 import numpy as np
 
+from ..choices import RIG_PRESETS
 from ..errors import ArmocapError
 from ..motion import Motion
 from ..skeleton import Skeleton
 from ..transforms import quat_between, quat_inverse, quat_multiply
 
-PRESETS = ("arkit", "mixamo", "unity-humanoid", "ue5-mannequin", "smpl")
+PRESETS = RIG_PRESETS
 
 
 @dataclass
