@@ -207,3 +207,26 @@ def test_forward_kinematics_chunks_equal_one_piece(monkeypatch):
     for k in (0, 2047, 2048, 4999):
         _, p = fk(motion.rotations[k], motion.translations[k, 0])
         np.testing.assert_allclose(p, whole_p[k], atol=1e-9)
+
+
+def test_threaded_row_kernels_equal_one_piece_over_many_tasks(monkeypatch):
+    """machine.map_rows' threads (the Euler kernels run on them) over many row tasks
+    equal one piece to the bit, damaged (non-finite, unnormalised) rows included."""
+    import armocap.machine as machine
+    from armocap.euler import euler_to_quats, principal_euler
+
+    rng = np.random.default_rng(9)
+    angles = rng.uniform(-400, 400, (5000, 3))
+    quats = rng.normal(size=(5000, 4))
+    angles[123] = np.nan
+    quats[4000] = [np.inf, 0.0, 0.0, 1.0]
+    whole_q, whole_e = euler_to_quats(angles, "ZXY"), principal_euler(quats, "YZX")
+    monkeypatch.setattr(machine, "ROWS_PER_TASK", 97)  # 52 tasks, the last one short
+    monkeypatch.setattr(machine, "cores", lambda: 2)  # threads even on a one-core machine
+    parts_q, parts_e = euler_to_quats(angles, "ZXY"), principal_euler(quats, "YZX")
+    np.testing.assert_array_equal(parts_q, whole_q)
+    np.testing.assert_array_equal(parts_e, whole_e)
+    assert np.isnan(parts_q[123]).all() and np.isfinite(parts_q[124]).all()
+    calls = []
+    machine.map_rows(lambda part: calls.append(len(part)) or part, np.zeros(5000), np.empty(5000))
+    assert len(calls) == 52 and sum(calls) == 5000  # the threads really ran, every row once

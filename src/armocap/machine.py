@@ -22,19 +22,19 @@ def cores() -> int:
 ROWS_PER_TASK = 1 << 15  # rows a thread takes at once: fits the caches, amortises the pool
 
 
-def map_rows(kernel, inputs: np.ndarray, out: np.ndarray, min_rows: int = 4 * ROWS_PER_TASK) -> np.ndarray:
+def map_rows(kernel, inputs: np.ndarray, out: np.ndarray, min_rows: int | None = None) -> np.ndarray:
     """``out[a:b] = kernel(inputs[a:b])`` over chunks of rows, on every core.
 
     For numpy kernels, which release the GIL in their loops, threads split the work;
-    inputs shorter than ``min_rows`` run in this thread. ``inputs`` and ``out`` share
-    their first axis; returns ``out``.
+    inputs shorter than ``min_rows`` (default: four tasks' worth) run in this thread.
+    ``inputs`` and ``out`` share their first axis; returns ``out``.
 
     >>> import numpy as np
     >>> map_rows(np.sqrt, np.arange(6.0), np.empty(6), min_rows=1).tolist()[:3]
     [0.0, 1.0, 1.4142135623730951]
     """
     n = len(inputs)
-    if n < min_rows or cores() == 1:
+    if n < (4 * ROWS_PER_TASK if min_rows is None else min_rows) or cores() == 1:
         out[...] = kernel(inputs)
         return out
     from concurrent.futures import ThreadPoolExecutor
