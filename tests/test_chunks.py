@@ -198,11 +198,17 @@ def test_forward_kinematics_chunks_equal_one_piece(monkeypatch):
 
     take, _ = random_take(8, n_joints=12, n_frames=5000)
     motion = take_to_motion(take)
+    motion.rotations[3000, 5] = np.nan  # a damaged frame stays in its frame
+    monkeypatch.setattr(skeleton, "cores", lambda: 2)
+    monkeypatch.setattr(skeleton, "_FK_CHUNK", 97)  # 52 chunks, the last one short
     whole_q, whole_p = motion.world()
     monkeypatch.setattr(skeleton, "_FK_CHUNK", 10**9)
     one_q, one_p = motion.world()
     np.testing.assert_array_equal(whole_q, one_q)
     np.testing.assert_array_equal(whole_p, one_p)
+    assert np.isnan(whole_p[3000]).any() and np.isfinite(np.delete(whole_p, 3000, axis=0)).all()
+    motion.rotations[3000, 5] = motion.rotations[2999, 5]
+    whole_q, whole_p = motion.world()
     fk = FrameFK(motion.skeleton.parents, motion.skeleton.offsets)
     for k in (0, 2047, 2048, 4999):
         _, p = fk(motion.rotations[k], motion.translations[k, 0])
