@@ -14,8 +14,6 @@ import shutil
 import tempfile
 from dataclasses import asdict, dataclass
 
-import bpy
-
 
 @dataclass
 class ImportSettings:
@@ -49,6 +47,7 @@ def make_motion(path: str, s: ImportSettings, progress=lambda fraction: None):
 def add_armature(context, motion, name: str, progress=lambda fraction: None):
     """Put ``motion`` into the scene as an armature named ``name`` with one action;
     set the scene's frame rate and range. Returns the armature object."""
+    from armocap.io.blender import import_bvh
     from armocap.io.bvh import write_bvh
 
     folder = tempfile.mkdtemp(prefix="armocap-blender-")
@@ -56,23 +55,9 @@ def add_armature(context, motion, name: str, progress=lambda fraction: None):
         bvh = os.path.join(folder, "take.bvh")
         total = max(1, motion.n_frames)
         write_bvh(motion, bvh, units="m", progress=lambda done: progress(0.6 + 0.25 * done / total))
-        before = set(context.scene.objects)
-        result = bpy.ops.import_anim.bvh(
-            filepath=bvh,
-            target="ARMATURE",
-            global_scale=1.0,
-            frame_start=1,
-            rotate_mode="NATIVE",
-            axis_forward="-Z",
-            axis_up="Y",
-            update_scene_fps=True,
-            update_scene_duration=True,
-        )
-        if "FINISHED" not in result:
-            raise RuntimeError("Blender's BVH importer failed")
+        arm = import_bvh(bvh)
     finally:
         shutil.rmtree(folder, ignore_errors=True)
-    arm = next(o for o in context.scene.objects if o not in before and o.type == "ARMATURE")
     arm.name = arm.data.name = name
     if arm.animation_data and arm.animation_data.action:
         arm.animation_data.action.name = f"{name} take"

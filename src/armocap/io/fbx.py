@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import ArmocapError
 from ..motion import Motion
+from .blender import import_bvh
 from .bvh import write_bvh
 
 
@@ -40,17 +41,8 @@ def write_fbx(motion: Motion, path: str | os.PathLike) -> None:
         )
         write_bvh(rest, bvh, units="m")
         bpy.ops.wm.read_factory_settings(use_empty=True)
-        bpy.ops.import_anim.bvh(
-            filepath=bvh,
-            global_scale=1.0,
-            rotate_mode="NATIVE",
-            axis_forward="-Z",
-            axis_up="Y",
-            update_scene_fps=True,
-            update_scene_duration=True,
-        )
+        arm = import_bvh(bvh)
         scene = bpy.context.scene
-        arm = next(o for o in scene.objects if o.type == "ARMATURE")
         _shift_keys(arm, -2.0)  # the importer keys from frame 1: rest at -1, the take at 0 .. F-1
         # the take's frames at 0 .. F-1 (time 0 .. duration), the rest pose at -1
         scene.frame_start, scene.frame_end = 0, motion.n_frames - 1  # the exporter bakes this range
