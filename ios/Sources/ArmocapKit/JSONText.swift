@@ -47,6 +47,11 @@ struct JSONText {
 
     mutating func string(_ s: String) { text += JSONText.quoted(s) }
 
+    /// `[1,2,3]`
+    mutating func ints(_ xs: [Int]) {
+        text += "[" + xs.map(String.init).joined(separator: ",") + "]"
+    }
+
     /// `["a","b"]`
     mutating func strings(_ ss: [String]) {
         text += "[" + ss.map(JSONText.quoted).joined(separator: ",") + "]"

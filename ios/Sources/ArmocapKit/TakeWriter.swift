@@ -65,7 +65,9 @@ public final class TakeWriter {
         j.stringObject(h.source)
         j.raw(",\"skeleton\":{\"joints\":")
         j.strings(h.joints)
-        j.raw(",\"parents\":[" + h.parents.map(String.init).joined(separator: ",") + "],\"neutral_local\":")
+        j.raw(",\"parents\":")
+        j.ints(h.parents)
+        j.raw(",\"neutral_local\":")
         j.matrices(h.neutralLocal)
         if h.neutralModelAgrees(), let model = h.neutralModel {
             j.raw(",\"neutral_model\":")
