@@ -7,7 +7,7 @@ from typing import Callable
 
 from .convert import ConvertOptions, take_to_motion
 from .errors import ArmocapError
-from .io.formats import MOTION_KINDS, TAKE_WRITERS, WRITE_ONLY_KINDS, kind_of, load, loaded, save_motion, save_take
+from .io.formats import MOTION_WRITERS, TAKE_WRITERS, kind_of, load, loaded, save_motion, save_take
 from .motion import Motion
 from .resample import resample
 from .sample import sample_take
@@ -53,7 +53,7 @@ def convert_file(
         save_take(data, output)
         summary = take_summary(data)
         summary["warnings"] = list(data.warnings)
-    elif out_kind in MOTION_KINDS + WRITE_ONLY_KINDS:
+    elif out_kind in MOTION_WRITERS:
         motion = make_motion(data, options, rig=rig)
         write_motion(motion, output, rotation_order, units, progress)
         summary = summary_of(motion)
@@ -61,7 +61,7 @@ def convert_file(
         raise ArmocapError(f"cannot write {out_kind} from a take", os.fspath(output))
     else:
         raise ArmocapError(
-            f"a BVH holds a motion, not a take: it can be written as {', '.join(MOTION_KINDS + WRITE_ONLY_KINDS)} only",
+            f"a BVH holds a motion, not a take: it can be written as {', '.join(MOTION_WRITERS)} only",
             os.fspath(output),
         )
     summary["output"] = os.fspath(output)
@@ -171,10 +171,8 @@ def clean_file(
     clean_options = clean_options or CleanOptions()
     options = options or ConvertOptions()
     options.check()
-    if kind_of(output) not in MOTION_KINDS + WRITE_ONLY_KINDS:
-        raise ArmocapError(
-            f"a cleaned motion is written as {', '.join(MOTION_KINDS + WRITE_ONLY_KINDS)}", os.fspath(output)
-        )
+    if kind_of(output) not in MOTION_WRITERS:
+        raise ArmocapError(f"a cleaned motion is written as {', '.join(MOTION_WRITERS)}", os.fspath(output))
     data = loaded(input, input_units)
     motion = make_motion(data, options, clean_options, rig)
     write_motion(motion, output, rotation_order, units, progress)

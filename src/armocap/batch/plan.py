@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path, PurePosixPath
 
 from ..errors import ArmocapError
-from ..io.formats import MOTION_KINDS, TAKE_READERS, WRITE_ONLY_KINDS
+from ..io.formats import MOTION_KINDS, MOTION_WRITERS, TAKE_READERS
 
 READABLE = tuple(TAKE_READERS) + tuple(MOTION_KINDS)  # what a batch picks up in a folder
 OUTPUT_KINDS = {
@@ -63,7 +63,7 @@ def output_kinds(to: str) -> list[str]:
             kinds.append(OUTPUT_KINDS[part])
     if not kinds:
         raise ArmocapError("--to needs at least one output kind")
-    assert all(k in MOTION_KINDS + WRITE_ONLY_KINDS for k in kinds)
+    assert all(k in MOTION_WRITERS for k in kinds)
     return kinds
 
 
