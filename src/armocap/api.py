@@ -7,7 +7,18 @@ from typing import Callable
 
 from .convert import ConvertOptions, take_to_motion
 from .errors import ArmocapError
-from .io.formats import MOTION_WRITERS, TAKE_WRITERS, kind_of, load, loaded, save_motion, save_take
+from .io.formats import (
+    MOTION_WRITERS,
+    TAKE_STREAMS,
+    TAKE_WRITERS,
+    kind_of,
+    load,
+    loaded,
+    open_take,
+    save_motion,
+    save_take,
+)
+from .io.take_chunks import TakeChunks
 from .motion import Motion
 from .resample import resample
 from .sample import sample_take
@@ -48,6 +59,11 @@ def convert_file(
     options = options or ConvertOptions()
     options.check()
     out_kind = kind_of(output)
+    if out_kind in MOTION_WRITERS and isinstance(input, (str, os.PathLike)) and kind_of(input) in TAKE_STREAMS:
+        # a long take converts in a streaming pass: memory holds the motion, not the take
+        motion = make_motion(open_take(input), options, rig=rig)
+        write_motion(motion, output, rotation_order, units, progress)
+        return dict(summary_of(motion), output=os.fspath(output))
     data = loaded(input, input_units)
     if isinstance(data, Take) and out_kind in TAKE_WRITERS:
         save_take(data, output)
@@ -69,12 +85,17 @@ def convert_file(
 
 
 def make_motion(
-    data: Take | Motion, options: ConvertOptions | None = None, clean_options=None, rig: str | None = None
+    data: Take | TakeChunks | Motion, options: ConvertOptions | None = None, clean_options=None, rig: str | None = None
 ) -> Motion:
     """The motion ``convert`` (and with ``clean_options``, ``clean``) writes for a loaded
-    take or BVH motion: converted (takes), cleaned, on the rig, at ``options.fps``.
-    Its ``info["warnings"]`` holds the reading's and the conversion's warnings."""
+    take (or one opened in chunks: ``io.formats.open_take``) or BVH motion: converted
+    (takes), cleaned, on the rig, at ``options.fps``. Its ``info["warnings"]`` holds the
+    reading's and the conversion's warnings."""
     options = options or ConvertOptions()
+    if isinstance(data, TakeChunks):
+        if clean_options is None:
+            return _on_rig(take_to_motion(data, options), rig)
+        data = data.read()  # offline cleaning works on the whole take
     if isinstance(data, Motion) and data.n_frames == 0:
         raise ArmocapError(
             "the motion has no frames (a BVH of no frames is a skeleton: it serves as a --rig)", data.info.get("source")

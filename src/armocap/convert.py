@@ -15,6 +15,7 @@ l_j, the captured position. Zero rotations give G = I: the neutral T-pose.
 
 from __future__ import annotations
 
+from collections import deque
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -25,10 +26,11 @@ from .choices import FLOOR_MODES, JOINT_SETS, ROOT_MODES
 from .errors import ArmocapError
 from .machine import cores
 from .motion import Motion
-from .resample import resample
+from .io.take_chunks import TakeChunks
+from .resample import resample_arrays
 from .skeleton import Skeleton
 from .choices import MAX_FPS
-from .take import UNTRACKED_TOLERANCE_RAD, Take, lost_gaps, remove_basis_scale
+from .take import UNTRACKED_TOLERANCE_RAD, Take, lost_gaps
 from .transforms import quat_apply, quat_from_matrix, quat_inverse, quat_multiply
 
 _CHUNK = 1024  # frames per chunk
@@ -76,11 +78,14 @@ class ConvertOptions:
             raise ArmocapError(f"--fps must be a number in (0, {MAX_FPS:g}], not {self.fps}")
 
 
-def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
+def take_to_motion(take: Take | TakeChunks, options: ConvertOptions | None = None) -> Motion:
     """Convert a take into a Motion whose zero pose is the take's neutral T-pose.
 
     Args:
-        take: the capture (metres, ARKit world and model spaces).
+        take: the capture (metres, ARKit world and model spaces): a Take, or a take
+            file opened in chunks (io.take_chunks; ``armocap.open_take``), which is read
+            twice, a chunk at a time - once for the take-wide facts (tracking, the
+            floor), once to convert - so memory holds the motion, not the take.
         options: see ConvertOptions.
 
     Returns:
@@ -102,12 +107,14 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
     """
     options = options or ConvertOptions()
     options.check()
-    take = remove_basis_scale(take)  # rigid bases: rotations and offsets from scaled ones are wrong
-    warnings = list(take.warnings)
-    names = take.names
-    keep = joint_subset(take, options.joints, warnings)
-    valid_frame, valid = _validity(take)
-    frames = _convert_frames(take, keep, valid_frame, valid[:, keep])
+    chunks = take if isinstance(take, TakeChunks) else TakeChunks.of(take)
+    head = chunks.head
+    own_warnings: list[str] = []
+    keep = joint_subset(head, options.joints, own_warnings)
+    scan = _scan(chunks)
+    names = head.names
+    valid_frame, valid = _validity(scan, head.n_joints)
+    frames = _convert_frames(chunks, keep, scan, valid_frame, valid[:, keep])
     rotations, root_pos = frames.rotations, frames.root_pos
 
     untracked = ~frames.moved
@@ -122,38 +129,104 @@ def take_to_motion(take: Take, options: ConvertOptions | None = None) -> Motion:
 
     floor_shift = 0.0
     if options.floor == "auto":
-        floor_shift = -lowest_foot(take, valid_frame)
+        floor_shift = -scan.lowest_foot
         root_pos[:, 1] += floor_shift
 
-    skeleton = output_skeleton(take, keep, frames.offsets)
-    translations = np.broadcast_to(skeleton.offsets, (take.n_frames, len(keep), 3)).copy()
-    translations[:, 0] = root_pos
-    motion = resample(Motion(skeleton, take.fps, rotations, translations), take.times, options.fps or take.fps)
+    skeleton = output_skeleton(head, keep, frames.offsets)
+    out_fps = options.fps or head.fps
+    # resampled before the translations are made: one motion in memory at a time, not two
+    rotations, root_pos = resample_arrays(scan.times, out_fps, rotations, root_pos[:, None])
+    spread = frames.spread
+    del frames
+    translations = np.broadcast_to(skeleton.offsets, (len(rotations), len(keep), 3)).copy()
+    translations[:, 0] = root_pos[:, 0]
+    motion = Motion(skeleton, out_fps, rotations, translations)
     motion.info = {
-        "gaps": lost_gaps(take.tracked, take.times),
-        "lost_frames": int((~take.tracked).sum()),
+        "gaps": lost_gaps(scan.tracked, scan.times),
+        "lost_frames": int((~scan.tracked).sum()),
         "untracked": [names[keep[k]] for k in np.flatnonzero(untracked)],
         "frozen": frozen,
         "floor_shift_m": floor_shift,
-        "bone_length_spread_m": frames.spread,
-        "joint_set": options.joints if len(keep) < take.n_joints or options.joints == "all" else "all",
-        "source_frames": take.n_frames,
-        "warnings": warnings,
-        "basis_scale": take.basis_scale,
+        "bone_length_spread_m": spread,
+        "joint_set": options.joints if len(keep) < head.n_joints or options.joints == "all" else "all",
+        "source_frames": len(scan.times),
+        "warnings": scan.warnings + own_warnings,
+        "basis_scale": scan.basis_scale,
     }
     return motion
 
 
-def _validity(take: Take) -> tuple[np.ndarray, np.ndarray]:
+@dataclass
+class _Scan:
+    """The take-wide facts of a first pass over a take's frames: (F,) times (seconds),
+    tracked, (F, J) joint_tracked or None, (F, 4, 4) anchors; the lowest foot height
+    (metres, ARKit's world); the transforms (J, 4, 4) of the frames a joint's first
+    valid one can be (``rows``, by frame); the reading's warnings and basis scale."""
+
+    times: np.ndarray
+    tracked: np.ndarray
+    joint_tracked: np.ndarray | None
+    anchors: np.ndarray
+    lowest_foot: float
+    rows: dict[int, np.ndarray]
+    warnings: list[str]
+    basis_scale: dict | None
+
+
+def _scan(chunks: TakeChunks) -> _Scan:
+    """The first pass (see _Scan)."""
+    tracked, joint_tracked, anchors = [], [], []
+    rows: dict[int, np.ndarray] = {}
+    lowest = np.inf
+    n_joints = chunks.head.n_joints
+    found_frame = False  # the first tracked frame's transforms are kept
+    found_joint = np.zeros(n_joints, bool)  # and each joint's first tracked frame's
+    for first, piece in chunks.chunks(_CHUNK):
+        jt = piece.joint_tracked
+        tracked.append(piece.tracked)
+        joint_tracked.append(jt)
+        anchors.append(piece.anchors)
+        if piece.tracked.any():
+            lowest = min(lowest, lowest_foot(piece, piece.tracked))
+            wanted = []
+            if not found_frame:
+                wanted.append(int(np.argmax(piece.tracked)))
+                found_frame = True
+            per_joint = piece.tracked[:, None] & (np.ones((1, n_joints), bool) if jt is None else jt)
+            new = per_joint.any(axis=0) & ~found_joint
+            wanted += np.argmax(per_joint[:, new], axis=0).tolist()
+            found_joint |= new
+            for k in set(wanted):
+                rows[first + k] = np.array(piece.transforms[k])
+    report = chunks.report
+    assert report is not None  # the pass completed
+    jt_all = None
+    if any(jt is not None for jt in joint_tracked):
+        jt_all = np.concatenate(
+            [np.ones((len(t), n_joints), bool) if jt is None else jt for t, jt in zip(tracked, joint_tracked)]
+        )
+    return _Scan(
+        report.times,
+        np.concatenate(tracked),
+        jt_all,
+        np.concatenate(anchors),
+        lowest,
+        rows,
+        report.warnings,
+        report.basis_scale,
+    )
+
+
+def _validity(scan: _Scan, n_joints: int) -> tuple[np.ndarray, np.ndarray]:
     """(F,) the frames with the body tracked, and (F, J) per joint: tracked frame and
     joint (a joint never flagged tracked keeps the frame's flag); ArmocapError when no
     frame is tracked."""
-    valid_frame = take.tracked.copy()
+    valid_frame = scan.tracked.copy()
     if not valid_frame.any():
         raise ArmocapError("the take has no tracked frame")
-    valid = np.broadcast_to(valid_frame[:, None], (take.n_frames, take.n_joints)).copy()
-    if take.joint_tracked is not None:
-        per_joint = valid & take.joint_tracked
+    valid = np.broadcast_to(valid_frame[:, None], (len(valid_frame), n_joints)).copy()
+    if scan.joint_tracked is not None:
+        per_joint = valid & scan.joint_tracked
         has_any = per_joint.any(axis=0)
         valid[:, has_any] = per_joint[:, has_any]
     return valid_frame, valid
@@ -170,49 +243,85 @@ class _Frames:
     spread: float  # the largest change of a bone's length over the take, metres
 
 
-def _convert_frames(take: Take, keep: np.ndarray, valid_frame: np.ndarray, valid_kept: np.ndarray) -> _Frames:
-    """Every frame's rotations and root position, holding the last good value over
-    lost frames and untracked joints, and the bones: in frame chunks, which keep the
-    temporaries in cache (whole-take temporaries of a long take cost more in page faults
-    than in arithmetic), on every core (numpy releases the GIL in its kernels)."""
-    hold = _hold_index(valid_kept)
+def _convert_frames(
+    chunks: TakeChunks, keep: np.ndarray, scan: _Scan, valid_frame: np.ndarray, valid_kept: np.ndarray
+) -> _Frames:
+    """The second pass: every frame's rotations and root position, holding the last
+    good value over lost frames and untracked joints, and the bones. A chunk at a time
+    (whole-take temporaries of a long take cost more in page faults than in
+    arithmetic), converted on every core (numpy releases the GIL in its kernels) while
+    the next is read.
+
+    A joint holds its last good local transform: its own matrix and its parent's from
+    the frame where it was last valid (before its first valid frame, that frame's),
+    carried from chunk to chunk."""
+    head = chunks.head
     anchor_idx = _hold_index(valid_frame[:, None])[:, 0]
-    q_neutral = quat_from_matrix(take.neutral_model()[keep, :3, :3])  # (K, 4)
-    kp_local = _kept_parent_index(take, keep)
-    n_frames, n_keep = take.n_frames, len(keep)
+    q_neutral = quat_from_matrix(head.neutral_model()[keep, :3, :3])  # (K, 4)
+    kp_local = _kept_parent_index(head, keep)
+    parents = head.parents[keep[1:]]  # the kept joints' parents among all joints
+    n_frames, n_keep = len(scan.times), len(keep)
     rotations = np.empty((n_frames, n_keep, 4))
     root_pos = np.empty((n_frames, 3))
-    first_valid = hold[np.argmax(valid_kept, axis=0), np.arange(n_keep)][None]
-    anchor_first = take.anchors[anchor_idx[np.argmax(valid_kept, axis=0)]]
-    q_ref, _, _ = bvh_rotations(take, keep, kp_local, q_neutral, first_valid, anchor_first[:1])
+    first_valid = np.argmax(valid_kept, axis=0)  # (K,)
+    carry_model = np.stack([scan.rows[int(f)][j] for f, j in zip(first_valid, keep)])  # (K, 4, 4)
+    carry_parent = np.array([scan.rows[int(f)][p] for f, p in zip(first_valid[1:], parents)]).reshape(-1, 4, 4)
+    anchor_first = scan.anchors[anchor_idx[first_valid[0]]][None]
+    model_space = head.space == "model"
+    q_ref, _, _ = rows_to_rotations(
+        model_space, carry_model[None], carry_parent[None] if model_space else None, kp_local, q_neutral, anchor_first
+    )
     cos_tol = np.cos(UNTRACKED_TOLERANCE_RAD / 2)
+    # ARKit's bones are rigid to micrometres: a sample of frames suffices
+    sample = np.arange(0, n_frames, max(1, n_frames // 4096))
+    all_kept = len(keep) == head.n_joints
 
-    def convert_chunk(f0: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        rows = slice(f0, f0 + _CHUNK)
-        anchors = take.anchors[anchor_idx[rows]]
-        q, root_t, lengths = bvh_rotations(take, keep, kp_local, q_neutral, hold[rows], anchors)
+    def convert_chunk(
+        rows: slice, model: np.ndarray, parent: np.ndarray | None, anchors: np.ndarray, picks: np.ndarray
+    ):
+        q, root_t, lengths = rows_to_rotations(model_space, model, parent, kp_local, q_neutral, anchors)
         rotations[rows] = q
         root_pos[rows] = anchors[:, :3, 3] + np.einsum("fij,fj->fi", anchors[:, :3, :3], root_t)
         # Q_j is the local rotation conjugated by a constant: it moves exactly when L_j does
         moved = (np.abs(np.sum(q * q_ref, axis=-1)) < cos_tol).any(axis=0)
-        return moved, lengths.min(axis=0), lengths.max(axis=0)
+        bones = None
+        if n_keep > 1 and len(picks):
+            bones = rows_to_bones(model_space, model[picks], None if parent is None else parent[picks], kp_local)
+        if n_keep == 1:
+            return moved, np.zeros(0), np.zeros(0), bones
+        return moved, lengths.min(axis=0), lengths.max(axis=0), bones
 
-    # Offsets: the captured bones (median over the tracked frames), world-aligned by the
-    # parent's neutral rotation. Held frames repeat tracked ones, so extremes over all
-    # frames are extremes over the tracked ones.
-    step = max(1, n_frames // 4096)  # ARKit's bones are rigid to micrometres: a sample suffices
-    sample = np.arange(0, n_frames, step)
-
-    def bones_chunk(k: int) -> np.ndarray:
-        return captured_bones(take, keep, hold[sample[k : k + _CHUNK]])
-
+    parts = []
     with ThreadPoolExecutor(max_workers=cores()) as pool:
-        parts = list(pool.map(convert_chunk, range(0, n_frames, _CHUNK)))
-        bones = list(pool.map(bones_chunk, range(0, len(sample), _CHUNK))) if n_keep > 1 else []
+        pending: deque = deque()
+        for first, piece in chunks.chunks(_CHUNK):
+            n = piece.n_frames
+            rows = slice(first, first + n)
+            held = valid_kept[rows]
+            kept = piece.transforms if all_kept else piece.transforms[:, keep]
+            parent: np.ndarray | None = None
+            if held.all():  # every joint valid: the rows as they are, parents among them
+                model = kept
+                last_parent = piece.transforms[-1, parents]
+            else:  # each joint's last valid row, from this chunk or carried in
+                idx = np.maximum.accumulate(np.where(held, np.arange(1, n + 1)[:, None], 0), axis=0)
+                model = np.concatenate([carry_model[None], kept])[idx, np.arange(n_keep)]
+                if model_space:
+                    own = np.concatenate([carry_parent[None], piece.transforms[:, parents]])
+                    parent = own[idx[:, 1:], np.arange(n_keep - 1)]
+                last_parent = parent[-1] if parent is not None else piece.transforms[-1, parents]
+            carry_model, carry_parent = np.array(model[-1]), np.array(last_parent)
+            anchors = scan.anchors[anchor_idx[rows]]
+            picks = sample[(sample >= first) & (sample < first + n)] - first
+            pending.append(pool.submit(convert_chunk, rows, model, parent, anchors, picks))
+            while len(pending) > 2 * cores():  # bounded: a file is read as fast as it converts
+                parts.append(pending.popleft().result())
+        parts += [fut.result() for fut in pending]
     offsets = np.zeros((n_keep, 3))
     spread = 0.0
     if n_keep > 1:
-        offsets[1:] = quat_apply(q_neutral[kp_local], _bone_median(np.concatenate(bones), valid_kept[sample, 1:]))
+        bones = np.concatenate([p[3] for p in parts if p[3] is not None])
+        offsets[1:] = quat_apply(q_neutral[kp_local], _bone_median(bones, valid_kept[sample, 1:]))
         spread = float(np.max(np.max([p[2] for p in parts], 0) - np.min([p[1] for p in parts], 0)))
     return _Frames(rotations, root_pos, np.logical_or.reduce([p[0] for p in parts]), offsets, spread)
 
@@ -251,47 +360,71 @@ def apply_root_origin(
 def bvh_rotations(
     take: Take, keep: np.ndarray, kp_local: np.ndarray, q_neutral: np.ndarray, hold: np.ndarray, anchors: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """BVH local rotations of the kept joints, joint k taken at frame ``hold[i, k]``.
+    """BVH local rotations of the kept joints, joint k taken at frame ``hold[i, k]``
+    (see ``rows_to_rotations``); ``anchors`` (n, 4, 4) the anchor of each row."""
+    model, parent = _held_rows(take, keep, hold)
+    return rows_to_rotations(take.space == "model", model, parent, kp_local, q_neutral, anchors)
 
-    With model transforms M: Q_j = inverse(M_p N_p^-1) (M_j N_j^-1), the same as
+
+def rows_to_rotations(
+    model_space: bool,
+    rows: np.ndarray,
+    parent: np.ndarray | None,
+    kp_local: np.ndarray,
+    q_neutral: np.ndarray,
+    anchors: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """BVH local rotations from rows of the kept joints' transforms.
+
+    ``rows`` (n, K, 4, 4): model transforms M (``model_space``) or local ones; for model
+    transforms, ``parent`` (n, K-1, 4, 4) the parent's model transform of joints 1..
+    from the same frame as the joint's own row, or None when each row is one frame
+    (the parents are then among the rows: ``kp_local`` (K-1,), the parent of kept
+    joints 1.. among the kept joints). ``q_neutral`` (K, 4) the neutral model
+    rotations, ``anchors`` (n, 4, 4) each row's anchor.
+
+    With model transforms: Q_j = inverse(M_p N_p^-1) (M_j N_j^-1), the same as
     N_p L_j N_j^-1 with L_j = inverse(M_p) M_j, in two products instead of three.
-    The root: Q_0 = A M_0 N_0^-1 with A the anchor (rows (n, 4, 4)).
-    ``kp_local`` (K-1,) is the parent of kept joints 1.. among the kept joints.
+    The root: Q_0 = A M_0 N_0^-1 with A the anchor.
 
     Returns (n, K, 4) rotations, (n, 3) the root's captured translation in the
     anchor's frame (metres), and (n, K-1) bone lengths (metres).
     """
     q_n_inv = quat_inverse(q_neutral)[None]  # (1, K, 4)
     q_anchor = quat_from_matrix(anchors[:, :3, :3])
-    if take.space == "local":
-        local = take.transforms[hold, keep[None, :]]
-        q_local = quat_from_matrix(local[..., :3, :3])
+    if not model_space:
+        q_local = quat_from_matrix(rows[..., :3, :3])
         q = np.empty_like(q_local)
         q[:, 1:] = quat_multiply(quat_multiply(q_neutral[kp_local][None], q_local[:, 1:]), q_n_inv[:, 1:])
         q[:, 0] = quat_multiply(q_anchor, quat_multiply(q_local[:, 0], q_n_inv[:, 0]))
-        return q, local[:, 0, :3, 3], np.linalg.norm(local[:, 1:, :3, 3], axis=-1)
-    model, parent = _model_rows(take, keep, hold)
-    g = quat_multiply(quat_from_matrix(model[..., :3, :3]), q_n_inv)  # M_j N_j^-1
-    if parent is None:  # whole frames held: each model matrix converted once
-        g_parent, parent = g[:, kp_local], model[:, kp_local]
+        return q, rows[:, 0, :3, 3], np.linalg.norm(rows[:, 1:, :3, 3], axis=-1)
+    g = quat_multiply(quat_from_matrix(rows[..., :3, :3]), q_n_inv)  # M_j N_j^-1
+    if parent is None:  # whole frames: each model matrix converted once
+        g_parent, parent = g[:, kp_local], rows[:, kp_local]
     else:
         g_parent = quat_multiply(quat_from_matrix(parent[..., :3, :3]), q_n_inv[:, kp_local])
     q = np.empty_like(g)
     q[:, 1:] = quat_multiply(quat_inverse(g_parent), g[:, 1:])
     q[:, 0] = quat_multiply(q_anchor, g[:, 0])
-    bone = model[:, 1:, :3, 3] - parent[..., :3, 3]
-    return q, model[:, 0, :3, 3], np.sqrt(np.einsum("fji,fji->fj", bone, bone))
+    bone = rows[:, 1:, :3, 3] - parent[..., :3, 3]
+    return q, rows[:, 0, :3, 3], np.sqrt(np.einsum("fji,fji->fj", bone, bone))
 
 
 def captured_bones(take: Take, keep: np.ndarray, hold: np.ndarray) -> np.ndarray:
     """(n, K-1, 3) the captured bone of each kept joint but the root - its translation
     in its parent's frame, metres - joint k taken at frame ``hold[i, k]``."""
-    if take.space == "local":
-        return take.transforms[hold[:, 1:], keep[None, 1:], :3, 3]
-    model, parent = _model_rows(take, keep, hold)
+    model, parent = _held_rows(take, keep, hold)
+    return rows_to_bones(take.space == "model", model, parent, _kept_parent_index(take, keep))
+
+
+def rows_to_bones(model_space: bool, rows: np.ndarray, parent: np.ndarray | None, kp_local: np.ndarray) -> np.ndarray:
+    """(n, K-1, 3) the captured bones (metres, in the parent's frame) from rows of the
+    kept joints' transforms, as ``rows_to_rotations`` takes them."""
+    if not model_space:
+        return rows[:, 1:, :3, 3]
     if parent is None:
-        parent = model[:, _kept_parent_index(take, keep)]
-    bone = model[:, 1:, :3, 3] - parent[..., :3, 3]
+        parent = rows[:, kp_local]
+    bone = rows[:, 1:, :3, 3] - parent[..., :3, 3]
     return np.einsum("fjik,fji->fjk", parent[..., :3, :3], bone)
 
 
@@ -302,17 +435,19 @@ def _kept_parent_index(take: Take, keep: np.ndarray) -> np.ndarray:
     return remap[take.parents[keep[1:]]]
 
 
-def _model_rows(take: Take, keep: np.ndarray, hold: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
-    """The kept joints' model transforms (n, K, 4, 4) at ``hold``, and their parents'
-    (n, K-1, 4, 4) - or None when whole frames are held, so the parents are among the
-    rows (the caller picks them, converting each matrix once)."""
+def _held_rows(take: Take, keep: np.ndarray, hold: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    """The kept joints' transforms (n, K, 4, 4) at ``hold`` (n, K) frame indices, and for
+    model transforms their parents' (n, K-1, 4, 4) from the same frames - or None when
+    whole frames are held (or the take is local), so the parents are among the rows."""
     if (hold == hold[:, :1]).all():
         frames = hold[:, 0]
         if len(frames) > 1 and (np.diff(frames) == 1).all():
-            model = take.transforms[frames[0] : frames[-1] + 1]  # a view, no copy
+            rows = take.transforms[frames[0] : frames[-1] + 1]  # a view, no copy
         else:
-            model = take.transforms[frames]
-        return (model if len(keep) == take.n_joints else model[:, keep]), None
+            rows = take.transforms[frames]
+        return (rows if len(keep) == take.n_joints else rows[:, keep]), None
+    if take.space == "local":
+        return take.transforms[hold, keep[None, :]], None
     parents = take.parents[keep[1:]]
     return take.transforms[hold, keep[None, :]], take.transforms[hold[:, 1:], parents[None, :]]
 

@@ -20,18 +20,34 @@ def sample_times(times: np.ndarray, fps: float) -> np.ndarray:
 
 
 def resample(motion: Motion, times: np.ndarray, fps: float) -> Motion:
-    """Resample ``motion``, whose frame k was taken at ``times[k]`` seconds, to ``fps``.
-
-    Rotations (F, J, 4) by SLERP between the two frames around each output time,
-    translations (F, J, 3) linearly. Frames already on the grid (within a microsecond)
-    are passed through unchanged.
+    """Resample ``motion``, whose frame k was taken at ``times[k]`` seconds, to ``fps``
+    (see ``resample_arrays``).
 
     Returns a new Motion with N = floor((t_last - t_0) * fps) + 1 frames.
+    """
+    rotations, translations = resample_arrays(times, fps, motion.rotations, motion.translations)
+    return motion.replace(rotations, translations, fps)
+
+
+def resample_arrays(
+    times: np.ndarray, fps: float, rotations: np.ndarray, positions: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Frames taken at (F,) ``times`` (seconds) resampled to ``fps``: (F, J, 4) rotation
+    quats by SLERP between the two frames around each output time, (F, P, 3) positions
+    linearly. Frames already on the grid (within a microsecond) are passed through: the
+    same arrays come back.
+
+    Returns (N, J, 4) and (N, P, 3), N = floor((t_last - t_0) * fps) + 1.
+
+    >>> q = np.array([[[0, 0, 0, 1.0]], [[0, 0, 1.0, 0]]])  # a half turn about z
+    >>> r, p = resample_arrays(np.array([0.0, 1.0]), 2.0, q, np.array([[[0, 0, 0.0]], [[1.0, 0, 0]]]))
+    >>> r[1].round(4).tolist(), p[1].tolist()
+    ([[0.0, 0.0, 0.7071, 0.7071]], [[0.5, 0.0, 0.0]])
     """
     times = np.asarray(times, dtype=np.float64)
     out_t = sample_times(times, fps)
     if len(out_t) == len(times) and np.allclose(out_t, times, rtol=0.0, atol=1e-6):
-        return motion.replace(fps=fps)
+        return rotations, positions
     if len(times) == 1:
         i0 = np.zeros(len(out_t), np.int64)
         i1, alpha = i0, np.zeros(len(out_t))
@@ -39,19 +55,16 @@ def resample(motion: Motion, times: np.ndarray, fps: float) -> Motion:
         i0 = np.clip(np.searchsorted(times, out_t, side="right") - 1, 0, len(times) - 2)
         i1 = i0 + 1
         alpha = np.clip((out_t - times[i0]) / (times[i1] - times[i0]), 0.0, 1.0)
-    n_joints = motion.rotations.shape[1]
-    rotations = np.empty((len(out_t), n_joints, 4))
-    translations = np.empty((len(out_t), n_joints, 3))
+    rot_out = np.empty((len(out_t),) + rotations.shape[1:])
+    pos_out = np.empty((len(out_t),) + positions.shape[1:])
 
     def resample_chunk(f0: int) -> None:
         rows = slice(f0, f0 + _CHUNK)
         a, b, w = i0[rows], i1[rows], alpha[rows]
-        rotations[rows] = quat_slerp(motion.rotations[a], motion.rotations[b], w[:, None])
-        translations[rows] = motion.translations[a] + w[:, None, None] * (
-            motion.translations[b] - motion.translations[a]
-        )
+        rot_out[rows] = quat_slerp(rotations[a], rotations[b], w[:, None])
+        pos_out[rows] = positions[a] + w[:, None, None] * (positions[b] - positions[a])
 
     # chunks keep temporaries in cache, and run on both cores (numpy releases the GIL)
     with ThreadPoolExecutor(max_workers=cores()) as pool:
         list(pool.map(resample_chunk, range(0, len(out_t), _CHUNK)))
-    return motion.replace(rotations, translations, fps)
+    return rot_out, pos_out

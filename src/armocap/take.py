@@ -180,12 +180,23 @@ def plausible(values: np.ndarray) -> np.ndarray:
 
 def validate_take(take: Take, file: str | None = None) -> Take:
     """Check a take read from ``file``: structure errors raise ArmocapError; frames
-    with non-finite numbers are marked lost (tracked False) with a warning.
+    with non-finite numbers are marked lost (tracked False) with a warning; the bases
+    are made rigid (``remove_basis_scale``).
 
-    Returns the same take (modified in place for lost frames)."""
+    Returns the take (modified in place for lost frames; a new one when bases had scale)."""
+    validate_header(take, file)
+    lost = validate_frames(take, file)
+    check_span(take.times, take.fps, file)
+    if len(lost):
+        take.warnings.append(lost_warning(lost, file))
+    return remove_basis_scale(take, file)
+
+
+def validate_header(take: Take, file: str | None = None) -> None:
+    """Check what a take holds besides its frames: the joint tree, the neutral pose
+    (J, 4, 4), the fps. Raises ArmocapError naming ``file`` and the field."""
     validate_tree(take.names, take.parents, file)
     j = take.n_joints
-    f = take.n_frames
     if take.neutral_local.shape != (j, 4, 4):
         raise ArmocapError(
             f"neutral_local has {take.neutral_local.shape[0]} matrices for {j} joints", file, "skeleton.neutral_local"
@@ -199,6 +210,23 @@ def validate_take(take: Take, file: str | None = None) -> Take:
         )
     if not np.isfinite(take.fps) or not 0 < take.fps <= MAX_FPS:
         raise ArmocapError(f"fps must be a number in (0, {MAX_FPS:g}], not {take.fps}", file, "fps")
+
+
+def validate_frames(
+    take: Take, file: str | None = None, first_frame: int = 0, after: float = -np.inf, where=None
+) -> np.ndarray:
+    """Check a take's frames - the whole take, or a piece of one whose first frame is
+    frame ``first_frame`` of the file and comes after time ``after`` (seconds): array
+    shapes, increasing finite time stamps (the span is for ``check_span``, over the
+    whole take). Structure errors raise ArmocapError naming the frame (``where(k)``
+    labels frame k of the file; default "frame k"). Frames with non-finite numbers, or
+    numbers beyond MAX_ABS_VALUE, are marked lost in place (tracked False, identity
+    transforms).
+
+    Returns (n,) the lost frames' indices in the file."""
+    where = where or (lambda k: f"frame {k}")
+    j = take.n_joints
+    f = take.n_frames
     if f == 0:
         raise ArmocapError("the take has no frames", file, "frames")
     if take.anchors.shape != (f, 4, 4) or take.transforms.shape != (f, j, 4, 4):
@@ -207,14 +235,14 @@ def validate_take(take: Take, file: str | None = None) -> Take:
         raise ArmocapError(f"unknown transform space {take.space!r}", file, "frames")
     if not np.isfinite(take.times).all():
         k = int(np.flatnonzero(~np.isfinite(take.times))[0])
-        raise ArmocapError("time stamp is not a finite number", file, f"frame {k}, field 't'")
-    back = np.flatnonzero(np.diff(take.times) <= 0)
+        raise ArmocapError("time stamp is not a finite number", file, f"{where(first_frame + k)}, field 't'")
+    times = np.concatenate([[after], take.times])
+    back = np.flatnonzero(np.diff(times) <= 0)
     if len(back):
-        k = int(back[0]) + 1
+        k = int(back[0])  # the piece's frame k comes after times[k]
         raise ArmocapError(
-            f"time stamps must increase ({take.times[k]} after {take.times[k - 1]})", file, f"frame {k}, field 't'"
+            f"time stamps must increase ({times[k + 1]} after {times[k]})", file, f"{where(first_frame + k)}, field 't'"
         )
-    check_span(take.times, take.fps, file)
     for name, value, shape in (("camera", take.camera, (f, 4, 4)), ("intrinsics", take.intrinsics, (f, 3, 3))):
         if value is not None and np.shape(value) != shape:
             raise ArmocapError(f"{name} does not match the frames", file, "frames")
@@ -239,12 +267,16 @@ def validate_take(take: Take, file: str | None = None) -> Take:
         take.anchors[lost] = np.eye(4)
         take.transforms[lost] = np.eye(4)
         take.scale[lost] = 1.0
-        shown = ", ".join(str(k) for k in lost[:5]) + (" ..." if len(lost) > 5 else "")
-        take.warnings.append(
-            f"{file or 'take'}: {len(lost)} frame(s) with non-finite numbers (or beyond {MAX_ABS_VALUE:g}) treated as"
-            f" lost (frames {shown})"
-        )
-    return remove_basis_scale(take, file)
+    return lost + first_frame
+
+
+def lost_warning(lost: np.ndarray, file: str | None = None) -> str:
+    """The warning for frames ``validate_frames`` marked lost, (n,) indices."""
+    shown = ", ".join(str(k) for k in lost[:5]) + (" ..." if len(lost) > 5 else "")
+    return (
+        f"{file or 'take'}: {len(lost)} frame(s) with non-finite numbers (or beyond {MAX_ABS_VALUE:g}) treated as"
+        f" lost (frames {shown})"
+    )
 
 
 def remove_basis_scale(take: Take, file: str | None = None, with_neutral: bool = True) -> Take:
@@ -253,50 +285,85 @@ def remove_basis_scale(take: Take, file: str | None = None, with_neutral: bool =
     position ``anchor @ model`` exactly: ARKit's matrices carry the skeleton's estimated
     scale in their bases (tyrax-mocap normalizes the columns for that reason), and a
     rotation taken from a scaled basis, or an offset measured in a scaled parent frame,
-    is wrong.
+    is wrong. See ``rigid_bases`` for how; what was found goes to ``take.basis_scale``
+    ({"anchor", "joints", "neutral"}: (min, max)), and a warning names shear or clearly
+    non-uniform scale. ``with_neutral`` False leaves the neutral pose as it is (the live
+    link normalizes it once, not per frame)."""
+    rigid, found, distorted = rigid_bases(take, with_neutral)
+    if found is None:
+        return take
+    warnings = list(take.warnings)
+    if distorted:
+        warnings.append(distortion_warning(distorted, file))
+    return replace(rigid, basis_scale=found, warnings=warnings)
+
+
+def distortion_warning(distorted: int, file: str | None = None) -> str:
+    """The warning for ``distorted`` matrices with shear or non-uniform scale."""
+    return (
+        f"{file or 'take'}: {distorted} matrices have shear or non-uniform scale in their bases; "
+        "each was taken as its nearest rotation (polar decomposition)"
+    )
+
+
+def rigid_bases(take: Take, with_neutral: bool = True) -> tuple[Take, dict | None, int]:
+    """The work of ``remove_basis_scale``, frame by frame (a piece of a take gives the
+    frames the whole take would).
 
     Bases: the rotation nearest each 3x3 (transforms.split_scale). The anchor's scale is
     folded into the model translations (R_a^T A_3 t: the world position a + A_3 t is
-    unchanged); local takes are composed to model space with their full matrices first,
-    and the neutral pose likewise. A take without scale is left untouched. What was
-    found goes to ``take.basis_scale`` ({"anchor", "joints", "neutral"}: (min, max)),
-    and a warning names shear or clearly non-uniform scale. ``with_neutral`` False
-    leaves the neutral pose as it is (the live link normalizes it once, not per frame)."""
+    unchanged) on the frames whose anchor has scale; local takes are composed to model
+    space with their full matrices first (and back, on the frames that had scale), and
+    the neutral pose likewise.
+
+    Returns (the take, rigid: a new Take, or the same one when it has no scale; the
+    scale found, {"anchor", "joints", "neutral"}: (min, max), or None when none; how
+    many matrices had shear or non-uniform scale)."""
     anchors, s_anchor, d_anchor = split_scale(take.anchors)
     stored, s_stored, d_stored = split_scale(take.transforms)  # rigid parts compose to rigid models: check these first
     neutral_rigid = not with_neutral or (split_scale(take.neutral_local)[1] == 1).all()
     if (s_anchor == 1).all() and (s_stored == 1).all() and neutral_rigid:
-        return take
+        return take, None, 0
     model_in = take.model_transforms()
     model, s_joint, d_joint = (stored, s_stored, d_stored) if take.space == "model" else split_scale(model_in)
     neutral_local, s_neutral, d_neutral = take.neutral_local, np.ones(1), np.zeros(1)
     if with_neutral:
-        neutral_model, s_neutral, d_neutral = split_scale(take.neutral_model())
-        if (s_neutral != 1).any():
-            neutral_local = local_from_model(take.parents, neutral_model[None])[0]
+        neutral_local, s_neutral, d_neutral = rigid_neutral(take.parents, take.neutral_local)
     # the anchor's basis beyond its rotation, applied to the model translations instead
     fold = np.einsum("fki,fkj->fij", anchors[:, :3, :3], take.anchors[:, :3, :3])  # R_a^T A_3
-    if not np.allclose(fold, np.eye(3), atol=SCALE_TOLERANCE):
+    off = np.flatnonzero(~np.isclose(fold, np.eye(3), rtol=1e-5, atol=SCALE_TOLERANCE).all(axis=(1, 2)))
+    if len(off):
         model = model.copy() if model is model_in else model
-        model[..., :3, 3] = np.einsum("fij,fkj->fki", fold, model_in[..., :3, 3])
+        model[off, :, :3, 3] = np.einsum("fij,fkj->fki", fold[off], model_in[off, :, :3, 3])
     distorted = sum(int((d > DISTORTION_WARN).sum()) for d in (d_anchor, d_joint, d_neutral))
-    warnings = list(take.warnings)
-    if distorted:
-        warnings.append(
-            f"{file or 'take'}: {distorted} matrices have shear or non-uniform scale in their bases; "
-            "each was taken as its nearest rotation (polar decomposition)"
-        )
-    return replace(
-        take,
-        anchors=anchors,
-        transforms=model if take.space == "model" else local_from_model(take.parents, model),
-        neutral_local=neutral_local,
-        basis_scale={
-            name: (float(s.min()), float(s.max()))
-            for name, s in (("anchor", s_anchor), ("joints", s_joint), ("neutral", s_neutral))
-        },
-        warnings=warnings,
-    )
+    transforms = model
+    if take.space == "local":  # back to local on the frames that changed; the others as they were, bit for bit
+        changed = (s_anchor != 1) | (s_stored != 1).any(axis=1) | (s_joint != 1).any(axis=1)
+        changed[off] = True
+        transforms = take.transforms.copy()
+        transforms[changed] = local_from_model(take.parents, model[changed])
+    rigid = replace(take, anchors=anchors, transforms=transforms, neutral_local=neutral_local)
+    found = {
+        name: (float(s.min()), float(s.max()))
+        for name, s in (("anchor", s_anchor), ("joints", s_joint), ("neutral", s_neutral))
+    }
+    return rigid, found, distorted
+
+
+def rigid_neutral(parents: np.ndarray, neutral_local: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(J, 4, 4) neutral local transforms with rigid model-space bases (composed with
+    their full matrices first, as ``rigid_bases`` does), and (J,) the scale and (J,) the
+    distortion of each joint's neutral model basis (see split_scale)."""
+    neutral_model, scale, distortion = split_scale(model_from_local(parents, neutral_local[None])[0])
+    if (scale != 1).any():
+        neutral_local = local_from_model(parents, neutral_model[None])[0]
+    return neutral_local, scale, distortion
+
+
+def merge_found_scale(a: dict, b: dict) -> dict:
+    """Two ``rigid_bases`` findings (pieces of one take) as one: the smallest minimum and
+    the largest maximum of each."""
+    return {k: (min(a[k][0], b[k][0]), max(a[k][1], b[k][1])) for k in a}
 
 
 def check_span(times: np.ndarray, fps: float, file: str | None = None) -> None:

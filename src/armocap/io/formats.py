@@ -11,8 +11,9 @@ from ..errors import ArmocapError
 from ..motion import Motion
 from ..take import Take
 from .bvh import read_bvh
-from .take_bin import read_take_bin, write_take_bin
-from .take_json import read_take_json, read_take_jsonl, write_take_json, write_take_jsonl
+from .take_bin import open_take_bin, read_take_bin, write_take_bin
+from .take_chunks import TakeChunks
+from .take_json import open_take_jsonl, read_take_json, read_take_jsonl, write_take_json, write_take_jsonl
 from .tmocap import read_tmocap
 
 TAKE_READERS = {
@@ -21,6 +22,8 @@ TAKE_READERS = {
     ".take.bin": read_take_bin,
     ".tmocap": read_tmocap,
 }
+# the forms read a chunk of frames at a time (the others are read whole, then cut)
+TAKE_STREAMS = {".take.jsonl": open_take_jsonl, ".take.bin": open_take_bin}
 TAKE_WRITERS = {
     ".take.json": write_take_json,
     ".take.jsonl": write_take_jsonl,
@@ -77,6 +80,31 @@ def load(path: str | os.PathLike, units: str | float | None = None) -> Take | Mo
     if kind in MOTION_READERS:
         return MOTION_READERS[kind](path, units=units)
     return TAKE_READERS[kind](path)
+
+
+def open_take(path: str | os.PathLike) -> TakeChunks:
+    """A take file opened for reading a chunk of frames at a time (io.take_chunks):
+    ``.take.bin`` and ``.take.jsonl`` from the file as they are read, in flat memory;
+    the whole-file forms (``.take.json``, ``.tmocap``) read whole, then cut. Header
+    errors raise ArmocapError now, frame errors as the frames are read.
+
+    >>> import os, tempfile
+    >>> from armocap import sample_take, take_to_motion
+    >>> path = os.path.join(tempfile.mkdtemp(), "sample.take.bin")
+    >>> save_take(sample_take(seconds=1.0), path)
+    >>> take_to_motion(open_take(path)).n_frames
+    60
+    """
+    kind = kind_of(path)
+    if kind not in TAKE_READERS:
+        raise ArmocapError(f"{kind} files hold no take", os.fspath(path))
+    if not os.path.exists(path):
+        raise ArmocapError("no such file", os.fspath(path))
+    if kind in TAKE_STREAMS:
+        return TAKE_STREAMS[kind](path)
+    take = TAKE_READERS[kind](path)
+    assert isinstance(take, Take)  # a take reader's
+    return TakeChunks.of(take)
 
 
 def loaded(data: str | os.PathLike | Take | Motion, units: str | float | None = None) -> Take | Motion:

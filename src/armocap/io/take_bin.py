@@ -30,15 +30,18 @@ from __future__ import annotations
 import json
 import os
 import struct
+from dataclasses import replace
+from typing import BinaryIO, Callable, Iterator
 
 import numpy as np
 
 from ..errors import ArmocapError
 from ..skeleton import MAX_JOINTS
-from ..take import Take, validate_take
+from ..take import Take
 from ..transforms import from_column_major, to_column_major
-from .files import atomic_write, read_bytes
-from .binary import Cursor, frame_records, pack_joints
+from .binary import Cursor, pack_joints
+from .files import atomic_write
+from .take_chunks import TakeChunks, head_take
 
 MAGIC = b"ARMOTAKE"
 VERSION = 2  # 2: flags bit 2, the camera per frame
@@ -70,8 +73,71 @@ def _frame_dtype(n_joints: int, with_bits: bool, with_camera: bool = False) -> n
 
 def read_take_bin(path: str | os.PathLike) -> Take:
     """Read a ``*.take.bin`` file into a validated Take."""
+    return open_take_bin(path).read()
+
+
+def open_take_bin(path: str | os.PathLike) -> TakeChunks:
+    """A ``*.take.bin`` file's header, and its frames read from the file a chunk at a
+    time (see io.take_chunks). Header errors raise ArmocapError now, frame errors when
+    the frames are read."""
     path = os.fspath(path)
-    data = read_bytes(path)
+    head, dtype, start = _read_header(path)
+
+    def pieces(size: int, warnings: list) -> Iterator[tuple[Take, Callable[[int], str]]]:
+        with _open(path) as f:
+            left = os.fstat(f.fileno()).st_size - start
+            f.seek(start)
+            n_whole = 0
+            while True:
+                want = min(size * dtype.itemsize, left)
+                data = f.read(want)
+                left -= len(data)
+                records = np.frombuffer(data, dtype, len(data) // dtype.itemsize)
+                if len(records):
+                    yield _piece(head, records), _frame_label
+                n_whole += len(records)
+                if left <= 0 or len(data) < want:
+                    rest = len(data) - len(records) * dtype.itemsize
+                    if rest:
+                        warnings.append(
+                            f"{path}: the file ends inside frame {n_whole} ({rest} of {dtype.itemsize} bytes);"
+                            f" {n_whole} whole frames kept"
+                        )
+                    return
+
+    return TakeChunks(head, pieces, path)
+
+
+def _frame_label(k: int) -> str:
+    return f"frame {k}"
+
+
+def _open(path: str) -> BinaryIO:
+    try:
+        return open(path, "rb")
+    except OSError as e:
+        raise ArmocapError(f"cannot read: {e.strerror}", path)
+
+
+def _read_header(path: str) -> tuple[Take, np.dtype, int]:
+    """The header as a Take of no frames, the frame records' dtype and the byte where
+    the frames start. The header is read from the file's start, more as it needs
+    (the source block has no set size)."""
+    with _open(path) as f:
+        size = os.fstat(f.fileno()).st_size
+        want = 1 << 16
+        while True:
+            f.seek(0)
+            data = f.read(want)
+            try:
+                return _parse_header(data, path)
+            except ArmocapError:
+                if len(data) >= size:
+                    raise  # the whole file was read: the error stands
+                want *= 8
+
+
+def _parse_header(data: bytes, path: str) -> tuple[Take, np.dtype, int]:
     cur = Cursor(data, path)
     (magic,) = cur.unpack("8s", "the magic")
     if magic != MAGIC:
@@ -83,37 +149,39 @@ def read_take_bin(path: str | os.PathLike) -> Take:
         raise ArmocapError(f"implausible joint count {n_joints}", path, "byte 20")
     names, parents = cur.joints(n_joints)
     (src_len,) = cur.unpack("I", "the source length")
+    if cur.pos + src_len > len(data):
+        raise ArmocapError("file ends inside the header, reading the source block", path, f"byte {cur.pos}")
     try:
         source = json.loads(data[cur.pos : cur.pos + src_len].decode("utf-8")) if src_len else {}
     except (UnicodeDecodeError, json.JSONDecodeError):
         raise ArmocapError("the source block is not UTF-8 JSON", path, f"byte {cur.pos}")
     cur.pos += src_len
     neutral = from_column_major(cur.floats(16 * n_joints, "the neutral pose").reshape(n_joints, 16))
-    with_bits, with_camera = bool(flags & 2), bool(flags & 4)
-    records, warnings = frame_records(data, cur.pos, _frame_dtype(n_joints, with_bits, with_camera), path)
-    if len(records) == 0:
-        raise ArmocapError("the take has no frames", path, f"byte {cur.pos}")
+    head = head_take(
+        names, parents, neutral, fps, "local" if flags & 1 else "model", source if isinstance(source, dict) else {}
+    )
+    return head, _frame_dtype(n_joints, bool(flags & 2), bool(flags & 4)), cur.pos
+
+
+def _piece(head: Take, records: np.ndarray) -> Take:
+    """Frame records -> a Take of them (not yet validated)."""
+    names = records.dtype.names or ()
     joint_tracked = None
-    if with_bits:
+    if "bits" in names:
         words = records["bits"]
-        j = np.arange(n_joints)
+        j = np.arange(head.n_joints)
         joint_tracked = (words[:, j // 32] >> (j % 32).astype(np.uint32)) & 1 == 1
-    take = Take(
-        names=names,
-        parents=parents,
-        neutral_local=neutral,
-        fps=float(fps),
+    take = replace(
+        head,
         times=records["t"].astype(np.float64),
         anchors=from_column_major(records["anchor"]),
         transforms=from_column_major(records["joints"]),
-        space="local" if flags & 1 else "model",
         tracked=(records["flags"] & 1) == 1,
         scale=records["scale"].astype(np.float64),
         joint_tracked=joint_tracked,
-        source=source if isinstance(source, dict) else {},
-        warnings=warnings,
+        warnings=[],
     )
-    if with_camera:
+    if "camera" in names:
         cam = records["camera"].astype(np.float64)
         cam[~cam.any(axis=1)] = np.nan  # all zero: the frame did not say
         intr = records["intrinsics"].astype(np.float64)
@@ -122,7 +190,7 @@ def read_take_bin(path: str | os.PathLike) -> Take:
         take.intrinsics = from_column_major(intr)
         take.tracking_state = [STATES[c] if c < len(STATES) else "" for c in records["state"]]
         take.tracking_reason = [REASONS[c] if c < len(REASONS) else "" for c in records["reason"]]
-    return validate_take(take, path)
+    return take
 
 
 def write_take_bin(take: Take, path: str | os.PathLike) -> None:

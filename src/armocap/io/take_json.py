@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import os
-from typing import Any, NoReturn
+from typing import Any, BinaryIO, Callable, Iterator, NoReturn
 
 import numpy as np
 
@@ -18,6 +18,7 @@ from ..skeleton import validate_tree
 from ..take import Take, validate_take
 from ..transforms import from_column_major, to_column_major
 from .files import atomic_write, read_bytes
+from .take_chunks import TakeChunks, head_take
 
 FORMAT = "armocap.take"
 VERSION = 2  # 2: optional per-frame camera, intrinsics, state, reason, vision
@@ -59,32 +60,93 @@ def read_take_jsonl(path: str | os.PathLike) -> Take:
 
     A last line cut off in the middle (a recorder still writing, or killed) is
     dropped with a warning; every complete frame is kept."""
+    return open_take_jsonl(path).read()
+
+
+def open_take_jsonl(path: str | os.PathLike) -> TakeChunks:
+    """A ``*.take.jsonl`` file's header, and its frames parsed from the file a chunk of
+    lines at a time (see io.take_chunks): memory stays flat however long the take.
+    Header errors raise ArmocapError now, frame errors when the frames are read."""
     path = os.fspath(path)
-    text = _read_text(path)
-    lines = text.split("\n")
-    numbered = [(i + 1, line) for i, line in enumerate(lines) if line.strip()]
-    if not numbered:
-        raise ArmocapError("the file is empty", path, "line 1")
-    warnings: list[str] = []
-    objects: list[tuple[int, Any]] = []
-    for pos, (lineno, line) in enumerate(numbered):
-        try:
-            objects.append((lineno, json.loads(line)))
-        except RecursionError:
-            raise ArmocapError(_TOO_DEEP, path, f"line {lineno}")
-        except json.JSONDecodeError as e:
-            is_tail = pos == len(numbered) - 1 and not text.endswith("\n") and pos > 0
-            if is_tail:
-                warnings.append(f"{path}: line {lineno} is cut off; it was dropped ({len(objects) - 1} frames kept)")
+    with _open(path) as f:
+        lineno, offset = 0, 0
+        for raw in f:
+            lineno += 1
+            if raw.strip():
                 break
-            raise ArmocapError(f"not valid JSON: {e.msg}", path, f"line {lineno}, column {e.colno}")
-    first_line, doc = objects[0]
+            offset += len(raw)
+        else:
+            raise ArmocapError("the file is empty", path, "line 1")
+    doc = _json_line(raw, path, lineno, offset)
     if not isinstance(doc, dict):
-        raise ArmocapError("line 1 must be the take's header object", path, f"line {first_line}")
+        raise ArmocapError("line 1 must be the take's header object", path, f"line {lineno}")
     header = _parse_header(doc, path)
-    frames = [o for _, o in objects[1:]]
-    frame_lines = [n for n, _ in objects[1:]]
-    return _build(header, frames, path, warnings, lambda k: f"line {frame_lines[k]} (frame {k})")
+    head_line, start = lineno, offset + len(raw)
+
+    def pieces(size: int, warnings: list) -> Iterator[tuple[Take, Callable[[int], str]]]:
+        space: str | None = None
+        first = 0
+        objects: list = []
+        lines: list[int] = []
+        with _open(path) as f:
+            f.seek(start)
+            lineno, offset = head_line, start
+            for raw in f:
+                lineno += 1
+                if raw.strip():
+                    try:
+                        objects.append(_json_line(raw, path, lineno, offset))
+                    except ArmocapError:
+                        if raw.endswith(b"\n"):
+                            raise
+                        # only the last line can lack its newline: a recorder stopped mid-line
+                        warnings.append(
+                            f"{path}: line {lineno} is cut off; it was dropped ({first + len(objects)} frames kept)"
+                        )
+                        break
+                    lines.append(lineno)
+                offset += len(raw)
+                if len(objects) == size:
+                    piece, space = _piece(header, objects, path, _line_label(lines, first), first, space)
+                    yield piece, _line_label(lines, first)
+                    first += len(objects)
+                    objects, lines = [], []
+        if objects:
+            piece, space = _piece(header, objects, path, _line_label(lines, first), first, space)
+            yield piece, _line_label(lines, first)
+
+    head = head_take(
+        header["names"], header["parents"], header["neutral_local"], header["fps"], "model", header["source"]
+    )
+    _check_neutral_model(head, header["neutral_model"], path)
+    return TakeChunks(head, pieces, path)
+
+
+def _open(path: str) -> BinaryIO:
+    try:
+        return open(path, "rb")
+    except OSError as e:
+        raise ArmocapError(f"cannot read: {e.strerror}", path)
+
+
+def _json_line(raw: bytes, path: str, lineno: int, offset: int) -> Any:
+    """One line of a JSON Lines file (bytes, starting at byte ``offset``) parsed."""
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ArmocapError(f"not UTF-8 text (byte {offset + e.start})", path)
+    try:
+        return json.loads(text)
+    except RecursionError:
+        raise ArmocapError(_TOO_DEEP, path, f"line {lineno}")
+    except json.JSONDecodeError as e:
+        raise ArmocapError(f"not valid JSON: {e.msg}", path, f"line {lineno}, column {e.colno}")
+
+
+def _line_label(lines: list[int], first: int) -> Callable[[int], str]:
+    """Labels frame k of the file (the piece starting at frame ``first``, its frames on
+    ``lines``) by its line."""
+    return lambda k: f"line {lines[k - first]} (frame {k})"
 
 
 def _parse_header(doc: dict, path: str) -> dict:
@@ -159,11 +221,41 @@ def _is_number(x: Any) -> bool:
 
 
 def _build(header: dict, frames: list, path: str, warnings: list[str], where) -> Take:
+    """A whole-file take from its parsed header and frame objects, validated."""
+    validate_tree(header["names"], header["parents"], path)
+    take, _ = _piece(header, frames, path, where, 0, None)
+    take.warnings = warnings
+    _check_neutral_model(take, header["neutral_model"], path)
+    return validate_take(take, path)
+
+
+def _check_neutral_model(take: Take, neutral_model: np.ndarray | None, path: str) -> None:
+    """A header's optional neutral model transforms must agree with its local ones by FK."""
+    if neutral_model is None:
+        return
+    validate_tree(take.names, take.parents, path)
+    fk = take.neutral_model()
+    err = np.abs(fk - neutral_model).max(axis=(1, 2))
+    if err.max() > 1e-4:
+        j = int(np.argmax(err))
+        raise ArmocapError(
+            f"neutral_model disagrees with neutral_local by forward kinematics ({err[j]:.3g})",
+            path,
+            f"skeleton.neutral_model, joint {take.names[j]}",
+        )
+
+
+def _piece(header: dict, frames: list, path: str, file_where, first: int, space: str | None) -> tuple[Take, str]:
+    """Frame objects (frames ``first``.. of the file; ``file_where(k)`` labels frame k) -> a
+    Take of them, not yet validated, and their transform space (each frame must hold
+    ``space`` when given: the earlier frames')."""
     names, n = header["names"], len(header["names"])
-    validate_tree(names, header["parents"], path)
     if not frames:
         raise ArmocapError("the take has no frames", path, "frames")
-    space: str | None = None
+
+    def where(k: int) -> str:  # the piece's frame k
+        return file_where(first + k)
+
     for k, fr in enumerate(frames):
         if not isinstance(fr, dict):
             raise ArmocapError("a frame must be an object", path, where(k))
@@ -223,24 +315,14 @@ def _build(header: dict, frames: list, path: str, warnings: list[str], where) ->
         scale=np.array(scale, dtype=np.float64),
         joint_tracked=joint_tracked,
         source=header["source"],
-        warnings=warnings,
+        warnings=[],
         camera=camera,
         intrinsics=intrinsics,
         tracking_state=tracking_state,
         tracking_reason=tracking_reason,
         vision=vision,
     )
-    if header["neutral_model"] is not None:
-        fk = take.neutral_model()
-        err = np.abs(fk - header["neutral_model"]).max(axis=(1, 2))
-        if err.max() > 1e-4:
-            j = int(np.argmax(err))
-            raise ArmocapError(
-                f"neutral_model disagrees with neutral_local by forward kinematics ({err[j]:.3g})",
-                path,
-                f"skeleton.neutral_model, joint {names[j]}",
-            )
-    return validate_take(take, path)
+    return take, space
 
 
 def _optional_matrices(frames: list, key: str, size: int, path: str, where) -> np.ndarray | None:

@@ -1,0 +1,184 @@
+"""Takes read and converted a chunk of frames at a time (io.take_chunks): on takes many
+chunks long, with damage in every branch (lost frames across chunk boundaries, joints
+tracked late, a frame of non-finite numbers, scale in some chunks' bases and not in
+others, fields some frames lack, a cut tail), the pieces join to what one piece gives,
+the streamed conversion equals the conversion of the take in memory, errors name the
+frame in the file, and memory holds the motion, not the take."""
+
+import json
+import tracemalloc
+
+import numpy as np
+import pytest
+
+from armocap import convert as convert_module
+from armocap import load, sample_take, save_take, take_to_motion
+from armocap.convert import ConvertOptions
+from armocap.errors import ArmocapError
+from armocap.io.formats import open_take
+from armocap.io.take_chunks import TakeChunks
+
+from random_takes import random_take, scaled_take
+
+N_FRAMES = 150
+FIELDS = ("times", "anchors", "transforms", "tracked", "scale", "joint_tracked", "camera", "intrinsics")
+
+
+def _damaged(space: str, seed: int = 3):
+    """A take whose damage falls across chunk boundaries of 7 (and of 64)."""
+    rigid, _ = random_take(seed, n_joints=8, n_frames=N_FRAMES, space=space)
+    scaled, _ = scaled_take(seed, n_joints=8, n_frames=N_FRAMES, space=space)
+    take = scaled
+    take.transforms[:60] = rigid.transforms[:60]  # scale in the bases from frame 60 on only
+    take.anchors[:60] = rigid.anchors[:60]
+    take.tracked[[5, 6, 7, 8, 63, 64, 65, 100]] = False
+    take.joint_tracked = np.ones((N_FRAMES, 8), bool)
+    take.joint_tracked[:20, 3] = False  # tracked late: held at frame 20 before
+    take.joint_tracked[40:90, 5] = False  # lost over seven chunks of 7
+    take.joint_tracked[:, 6] = False  # never flagged: the frame's flag counts
+    take.transforms[77, 2, 1, 1] = np.nan  # a frame of damage: lost
+    take.camera = np.broadcast_to(np.eye(4), (N_FRAMES, 4, 4)).copy()
+    take.camera[:, 0, 3] = np.arange(N_FRAMES) * 0.01
+    take.camera[30:50] = np.nan  # frames that did not say
+    take.tracking_state = ["normal"] * N_FRAMES
+    take.tracking_state[64] = "limited"
+    return take
+
+
+def _file(tmp_path, take, ext, cut=0):
+    path = tmp_path / f"damaged{ext}"
+    save_take(take, path)
+    if cut:
+        path.write_bytes(path.read_bytes()[:-cut])
+    return path
+
+
+def _assert_same_take(a, b):
+    for name in FIELDS:
+        x, y = getattr(a, name), getattr(b, name)
+        assert (x is None) == (y is None), name
+        if x is not None:
+            assert x.shape == y.shape and np.array_equal(x, y, equal_nan=True), name
+    assert a.tracking_state == b.tracking_state
+    assert np.array_equal(a.neutral_local, b.neutral_local)
+    assert a.warnings == b.warnings
+    assert a.basis_scale == b.basis_scale
+    assert a.space == b.space and a.names == b.names
+
+
+@pytest.mark.parametrize("ext", [".take.bin", ".take.jsonl"])
+@pytest.mark.parametrize("space", ["model", "local"])
+@pytest.mark.parametrize("cut", [0, 100])
+def test_pieces_join_to_one_piece(tmp_path, ext, space, cut):
+    path = _file(tmp_path, _damaged(space), ext, cut)
+    whole = open_take(path).read(10**9)
+    assert whole.basis_scale is not None and whole.basis_scale["joints"][0] < 1 < whole.basis_scale["joints"][1]
+    assert not whole.tracked[77] and any("non-finite" in w for w in whole.warnings)
+    assert any("cut" in w or "ends inside" in w for w in whole.warnings) == bool(cut)
+    for size in (1, 7, 64):
+        _assert_same_take(open_take(path).read(size), whole)
+    _assert_same_take(load(path), whole)
+
+
+def test_jsonl_frames_lacking_optional_fields_join_filled(tmp_path):
+    """Some chunks carry joint_tracked and camera, others do not: joined, they read as
+    the whole-file reading fills them."""
+    take = _damaged("model")
+    path = _file(tmp_path, take, ".take.jsonl")
+    lines = path.read_text().splitlines()
+    for k in range(1, 30):  # frames 0..28 without the optional keys
+        frame = json.loads(lines[k])
+        for key in ("joint_tracked", "camera", "state"):
+            frame.pop(key, None)
+        lines[k] = json.dumps(frame)
+    path.write_text("\n".join(lines) + "\n")
+    whole = open_take(path).read(10**9)
+    assert whole.joint_tracked[:29].all() and np.isnan(whole.camera[:29]).all()
+    assert whole.tracking_state[:29] == [""] * 29
+    _assert_same_take(open_take(path).read(7), whole)
+
+
+@pytest.mark.parametrize("ext", [".take.bin", ".take.jsonl"])
+@pytest.mark.parametrize("space", ["model", "local"])
+@pytest.mark.parametrize(
+    "options",
+    [
+        ConvertOptions(joints="all"),
+        ConvertOptions(joints="all", root="in-place", freeze_untracked=True, fps=24.0),
+        ConvertOptions.as_captured(),
+    ],
+    ids=["default", "in-place-frozen-24fps", "as-captured"],
+)
+def test_streamed_conversion_equals_the_take_in_memory(tmp_path, monkeypatch, ext, space, options):
+    path = _file(tmp_path, _damaged(space), ext)
+    in_memory = take_to_motion(load(path), options)  # one chunk: 150 frames < 1024
+    monkeypatch.setattr(convert_module, "_CHUNK", 7)
+    streamed = take_to_motion(open_take(path), options)
+    assert np.array_equal(streamed.rotations, in_memory.rotations)
+    assert np.array_equal(streamed.translations, in_memory.translations)
+    assert np.array_equal(streamed.skeleton.offsets, in_memory.skeleton.offsets)
+    assert streamed.fps == in_memory.fps
+    assert streamed.info == in_memory.info
+    assert streamed.info["lost_frames"] == 9 and streamed.info["untracked"] == []
+
+
+def test_conversion_in_chunks_equals_one_piece_on_a_sample_take(monkeypatch):
+    """The sample take in chunks of 7 - held joints carried across every boundary -
+    against one piece."""
+    take = sample_take(seconds=3.0)
+    take.tracked[50:60] = False
+    take.joint_tracked = np.ones((take.n_frames, take.n_joints), bool)
+    take.joint_tracked[:33, 20] = False
+    one = take_to_motion(take, ConvertOptions(joints="all"))
+    monkeypatch.setattr(convert_module, "_CHUNK", 7)
+    many = take_to_motion(TakeChunks.of(take), ConvertOptions(joints="all"))
+    assert np.array_equal(many.rotations, one.rotations)
+    assert np.array_equal(many.translations, one.translations)
+
+
+@pytest.mark.parametrize("ext, place", [(".take.bin", "frame 50, field 't'"), (".take.jsonl", "line 52 (frame 50)")])
+def test_errors_name_the_frame_in_the_file(tmp_path, ext, place):
+    take, _ = random_take(5, n_joints=4, n_frames=N_FRAMES)
+    take.times[50] = take.times[49] - 0.001
+    path = _file(tmp_path, take, ext)
+    with pytest.raises(ArmocapError) as err:
+        open_take(path).read(7)
+    assert place in str(err.value) and str(path) in str(err.value)
+    with pytest.raises(ArmocapError) as err:
+        take_to_motion(open_take(path))
+    assert place in str(err.value)
+
+
+def test_jsonl_bad_frame_named_by_line_across_chunks(tmp_path):
+    take, _ = random_take(6, n_joints=4, n_frames=N_FRAMES)
+    path = _file(tmp_path, take, ".take.jsonl")
+    lines = path.read_text().splitlines()
+    frame = json.loads(lines[41])
+    frame["model"][2] = [1.0, "x"] + [0.0] * 14
+    lines[41] = json.dumps(frame)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ArmocapError) as err:
+        open_take(path).read(7)
+    assert "line 42 (frame 40), joint j2" in str(err.value)
+
+
+def test_streamed_conversion_holds_the_motion_not_the_take(tmp_path):
+    """Python's own allocation tracer, on a take and one three times as long: what a
+    streamed conversion's peak grows by is well under the added float32 transforms
+    (the motion at 30 joints is a third of them; the chunks in work stay the same);
+    loading the take whole first grows by over twice them."""
+    peaks = {}
+    for seconds in (60.0, 180.0):
+        path = tmp_path / f"long{seconds:g}.take.bin"
+        save_take(sample_take(seconds=seconds), path)
+        for name, source in (("streamed", open_take), ("whole", load)):
+            tracemalloc.start()
+            motion = take_to_motion(source(path), ConvertOptions(joints="body"))
+            peaks[name, seconds] = tracemalloc.get_traced_memory()[1]
+            tracemalloc.stop()
+            assert abs(motion.n_frames - seconds * 60) <= 1
+    added = 120.0 * 60 * 91 * 16 * 4  # float32 transforms of the added 120 s
+    streamed = (peaks["streamed", 180.0] - peaks["streamed", 60.0]) / added
+    whole = (peaks["whole", 180.0] - peaks["whole", 60.0]) / added
+    assert streamed < 0.75, (streamed, whole)
+    assert whole > 2.0, (streamed, whole)
