@@ -66,10 +66,21 @@ def _assert_same_take(a, b):
     assert a.space == b.space and a.names == b.names
 
 
-@pytest.mark.parametrize("ext", [".take.bin", ".take.jsonl"])
+# the readers: binary, and JSON Lines line by line or through polars wherever a chunk allows it
+READERS = [(".take.bin", "bin"), (".take.jsonl", "lines"), (".take.jsonl", "fast")]
+
+
+def _reading(monkeypatch, how: str) -> None:
+    from armocap.io import take_json
+
+    monkeypatch.setattr(take_json, "FAST_PARSE_MIN_BYTES", 0 if how == "fast" else 1 << 60)
+
+
+@pytest.mark.parametrize("ext, how", READERS)
 @pytest.mark.parametrize("space", ["model", "local"])
 @pytest.mark.parametrize("cut", [0, 100])
-def test_pieces_join_to_one_piece(tmp_path, ext, space, cut):
+def test_pieces_join_to_one_piece(tmp_path, monkeypatch, ext, how, space, cut):
+    _reading(monkeypatch, how)
     path = _file(tmp_path, _damaged(space), ext, cut)
     whole = open_take(path).read(10**9)
     assert whole.basis_scale is not None and whole.basis_scale["joints"][0] < 1 < whole.basis_scale["joints"][1]
@@ -98,7 +109,7 @@ def test_jsonl_frames_lacking_optional_fields_join_filled(tmp_path):
     _assert_same_take(open_take(path).read(7), whole)
 
 
-@pytest.mark.parametrize("ext", [".take.bin", ".take.jsonl"])
+@pytest.mark.parametrize("ext, how", READERS)
 @pytest.mark.parametrize("space", ["model", "local"])
 @pytest.mark.parametrize(
     "options",
@@ -109,7 +120,8 @@ def test_jsonl_frames_lacking_optional_fields_join_filled(tmp_path):
     ],
     ids=["default", "in-place-frozen-24fps", "as-captured"],
 )
-def test_streamed_conversion_equals_the_take_in_memory(tmp_path, monkeypatch, ext, space, options):
+def test_streamed_conversion_equals_the_take_in_memory(tmp_path, monkeypatch, ext, how, space, options):
+    _reading(monkeypatch, how)
     path = _file(tmp_path, _damaged(space), ext)
     in_memory = take_to_motion(load(path), options)  # one chunk: 150 frames < 1024
     monkeypatch.setattr(convert_module, "_CHUNK", 7)
@@ -182,3 +194,95 @@ def test_streamed_conversion_holds_the_motion_not_the_take(tmp_path):
     whole = (peaks["whole", 180.0] - peaks["whole", 60.0]) / added
     assert streamed < 0.75, (streamed, whole)
     assert whole > 2.0, (streamed, whole)
+
+
+# --- the JSON Lines fast path (polars) reads what the line-by-line path reads ----------------------
+
+
+def _mutated(text: str, change: str) -> str:
+    """A take's JSON Lines text with one kind of oddity in frames 3 and 11."""
+    lines = text.splitlines()
+    for k in (4, 12):  # frames 3 and 11 (line 1 is the header)
+        fr = json.loads(lines[k])
+        if change == "no-tracked":
+            del fr["tracked"]
+        elif change == "no-scale":
+            del fr["scale"]
+        elif change == "joint-tracked-some":
+            fr["joint_tracked"] = [True, False] * 2
+        elif change == "camera-some":
+            fr["camera"] = [float(i) for i in range(16)]
+        elif change == "state-number":
+            fr["state"] = 5
+        elif change == "t-string":
+            fr["t"] = str(fr["t"])
+        elif change == "short-anchor":
+            fr["anchor"] = fr["anchor"][:15]
+        elif change == "short-matrix":
+            fr["model"][1] = fr["model"][1][:12]
+        elif change == "missing-joint":
+            fr["model"] = fr["model"][:3]
+        elif change == "integers":
+            fr["anchor"] = [int(round(x)) for x in fr["anchor"]]
+        elif change == "tracked-number":
+            fr["tracked"] = 1
+        elif change == "unicode-state":
+            fr["state"] = "normal \u00e9\u4e2d" * 10
+        elif change == "escaped-state":
+            fr["state"] = 'normal \\ "' * 10
+        if change in ("null-number", "dup-key", "exponent", "spaces", "nan-text", "big-int"):
+            line = json.dumps(fr)
+            if change == "null-number":
+                line = line.replace('"anchor": [', '"anchor": [null, ', 1).replace(", 1.0]", "]", 1)
+            elif change == "dup-key":
+                line = line[:-1] + ', "t": 99.5}'
+            elif change == "exponent":
+                line = line.replace('"scale": 1.0', '"scale": 1.0E0')
+            elif change == "spaces":
+                line = line.replace('"t": ', '"t" :  ')
+            elif change == "nan-text":
+                line = line.replace('"scale": 1.0', '"scale": NaN')
+            elif change == "big-int":
+                line = line.replace('"scale": 1.0', '"scale": 100000000000000000000000000000')
+            lines[k] = line
+        else:
+            lines[k] = json.dumps(fr, separators=(",", ":"), ensure_ascii=change != "unicode-state")
+    return "\n".join(lines) + "\n"
+
+
+CHANGES = [
+    "none", "no-tracked", "no-scale", "joint-tracked-some", "camera-some", "state-number", "t-string",
+    "short-anchor", "short-matrix", "missing-joint", "integers", "tracked-number", "unicode-state", "escaped-state",
+    "null-number", "dup-key", "exponent", "spaces", "nan-text", "big-int",
+]  # fmt: skip
+
+
+FAST_READS = {"none", "no-tracked", "no-scale", "joint-tracked-some", "camera-some", "integers", "unicode-state"}
+FAST_READS |= {"exponent"}  # "spaces" before a colon: read line by line
+
+
+@pytest.mark.parametrize("change", CHANGES)
+def test_jsonl_fast_path_reads_as_the_line_by_line_path(tmp_path, monkeypatch, change):
+    from armocap.io import take_json
+
+    take, _ = random_take(8, n_joints=4, n_frames=20)
+    take.tracking_state = ["normal"] * 20
+    path = tmp_path / "odd.take.jsonl"
+    save_take(take, path)
+    path.write_text(_mutated(path.read_text(), change))
+    results = {}
+    for name, threshold in (("fast", 0), ("lines", 1 << 60)):
+        monkeypatch.setattr(take_json, "FAST_PARSE_MIN_BYTES", threshold)
+        try:
+            results[name] = open_take(path).read(8)
+        except ArmocapError as e:
+            results[name] = str(e)
+    fast, lines = results["fast"], results["lines"]
+    if isinstance(lines, str):
+        assert fast == lines
+    else:
+        _assert_same_take(fast, lines)
+    if change in FAST_READS:  # these the fast path reads itself: the line-by-line builder is not called
+        monkeypatch.setattr(take_json, "_piece", None)
+        monkeypatch.setattr(take_json, "FAST_PARSE_MIN_BYTES", 0)
+        _assert_same_take(open_take(path).read(8), lines)

@@ -7,6 +7,7 @@ translation in elements 12, 13, 14).
 
 from __future__ import annotations
 
+import io
 import json
 import os
 from typing import Any, BinaryIO, Callable, Iterator, NoReturn
@@ -86,33 +87,34 @@ def open_take_jsonl(path: str | os.PathLike) -> TakeChunks:
     def pieces(size: int, warnings: list) -> Iterator[tuple[Take, Callable[[int], str]]]:
         space: str | None = None
         first = 0
-        objects: list = []
+        raws: list[bytes] = []
         lines: list[int] = []
+        offsets: list[int] = []
         with _open(path) as f:
             f.seek(start)
             lineno, offset = head_line, start
             for raw in f:
                 lineno += 1
                 if raw.strip():
-                    try:
-                        objects.append(_json_line(raw, path, lineno, offset))
-                    except ArmocapError:
-                        if raw.endswith(b"\n"):
-                            raise
-                        # only the last line can lack its newline: a recorder stopped mid-line
-                        warnings.append(
-                            f"{path}: line {lineno} is cut off; it was dropped ({first + len(objects)} frames kept)"
-                        )
-                        break
+                    if not raw.endswith(b"\n"):  # only the last line can lack its newline
+                        try:
+                            _json_line(raw, path, lineno, offset)
+                        except ArmocapError:  # a recorder stopped mid-line
+                            warnings.append(
+                                f"{path}: line {lineno} is cut off; it was dropped ({first + len(raws)} frames kept)"
+                            )
+                            break
+                    raws.append(raw)
                     lines.append(lineno)
+                    offsets.append(offset)
                 offset += len(raw)
-                if len(objects) == size:
-                    piece, space = _piece(header, objects, path, _line_label(lines, first), first, space)
+                if len(raws) == size:
+                    piece, space = _chunk_piece(header, raws, lines, offsets, path, first, space)
                     yield piece, _line_label(lines, first)
-                    first += len(objects)
-                    objects, lines = [], []
-        if objects:
-            piece, space = _piece(header, objects, path, _line_label(lines, first), first, space)
+                    first += len(raws)
+                    raws, lines, offsets = [], [], []
+        if raws:
+            piece, space = _chunk_piece(header, raws, lines, offsets, path, first, space)
             yield piece, _line_label(lines, first)
 
     head = head_take(
@@ -141,6 +143,156 @@ def _json_line(raw: bytes, path: str, lineno: int, offset: int) -> Any:
         raise ArmocapError(_TOO_DEEP, path, f"line {lineno}")
     except json.JSONDecodeError as e:
         raise ArmocapError(f"not valid JSON: {e.msg}", path, f"line {lineno}, column {e.colno}")
+
+
+def _chunk_piece(
+    header: dict, raws: list[bytes], lines: list[int], offsets: list[int], path: str, first: int, space: str | None
+) -> tuple[Take, str]:
+    """Frame lines (frames ``first``.. of the file, on ``lines``, starting at byte
+    ``offsets``) -> a Take of them (not yet validated) and their space: through polars'
+    multi-threaded JSON reader when the lines are plain enough for it to read exactly as
+    Python's json does (``_fast_piece``), else line by line, with errors naming the line."""
+    if sum(len(r) for r in raws) >= FAST_PARSE_MIN_BYTES:
+        fast = _fast_piece(header, raws, space)
+        if fast is not None:
+            return fast
+    objects = [_json_line(raw, path, n, offset) for raw, n, offset in zip(raws, lines, offsets)]
+    return _piece(header, objects, path, _line_label(lines, first), first, space)
+
+
+FAST_PARSE_MIN_BYTES = 1 << 20  # below this, polars' import costs more than it saves
+
+_FRAME_KEYS = (
+    "t",
+    "anchor",
+    "model",
+    "local",
+    "tracked",
+    "scale",
+    "joint_tracked",
+    "camera",
+    "intrinsics",
+    "state",
+    "reason",
+)
+
+
+def _plain_keys(blob: bytes) -> dict[str, int] | None:
+    """How many times each frame key occurs as a key in JSON Lines text, or None when the
+    text holds what polars' reader would read otherwise than Python's json, or not at
+    all: JSON null (a number or a field left out: the line-by-line path knows which),
+    NaN or Infinity, Vision's free-form values (or any key unknown here holding an
+    object), a state or reason that is not a string (polars would make it one), escapes.
+    From the quotes' places (numpy) and single-byte counts: substring searches or a
+    regular expression over the numbers cost as much as polars' whole parse."""
+    if b"\\" in blob:
+        return None
+    a = np.frombuffer(blob, np.uint8)
+    quotes = np.flatnonzero(a == ord('"'))
+    if len(quotes) % 2:
+        return None
+    starts, ends = quotes[0::2].tolist(), quotes[1::2].tolist()
+    tokens = [blob[x + 1 : y] for x, y in zip(starts, ends)]
+    inside = b"".join(tokens)
+    if any(blob.count(ch) != inside.count(ch) for ch in (b"n", b"N", b"I")):  # null, NaN, Infinity outside strings
+        return None
+    after = a[np.minimum(np.array(ends, np.int64) + 1, len(a) - 1)] == ord(":")
+    counts = dict.fromkeys(_FRAME_KEYS, 0)
+    for i in np.flatnonzero(after).tolist():
+        key = tokens[i].decode("utf-8", "replace")
+        if key not in counts:
+            continue  # a key this reader ignores (its value a number, string or list: no letters n/N/I)
+        counts[key] += 1
+        if key in ("state", "reason") and (i + 1 == len(tokens) or blob[ends[i] + 2 : starts[i + 1]].strip()):
+            return None  # the value is not the next string
+    if b'"vision"' in inside:
+        return None
+    return counts
+
+
+def _fast_piece(header: dict, raws: list[bytes], space: str | None) -> tuple[Take, str] | None:
+    """Frame lines read by polars' ``read_ndjson`` (both cores), or None when the lines
+    hold anything it would read otherwise than Python's json (see _FAST_UNSAFE; a key
+    given twice in a frame, where json keeps the last value and polars the first) or
+    anything the line-by-line path must name as an error (a missing or mistyped field, a
+    matrix of the wrong size). The numbers are the same to the bit: both round decimal
+    text to the nearest double."""
+    blob = b"".join(raws)
+    n, n_joints = len(raws), len(header["names"])
+    try:
+        blob.decode("utf-8")
+    except UnicodeDecodeError:
+        return None
+    counts = _plain_keys(blob)  # a key given twice in a frame shows in its count
+    if counts is None or any(c > n for c in counts.values()) or counts["t"] != n or counts["anchor"] != n:
+        return None
+    found = [key for key in ("model", "local") if counts[key]]
+    if len(found) != 1 or counts[found[0]] != n or found[0] != (space or found[0]):
+        return None
+    space = found[0]
+    import polars as pl
+
+    lists = pl.List(pl.Float64)
+    schema: dict[str, Any] = {
+        "t": pl.Float64,
+        "anchor": lists,
+        space: pl.List(lists),
+        "tracked": pl.Boolean,
+        "scale": pl.Float64,
+    }
+    schema.update(joint_tracked=pl.List(pl.Boolean), camera=lists, intrinsics=lists, state=pl.String, reason=pl.String)
+    try:
+        df = pl.read_ndjson(io.BytesIO(blob), schema=schema)
+    except Exception:  # polars names no line: the line-by-line path will
+        return None
+    if df.height != n or df["t"].null_count():
+        return None
+
+    anchor, joint = df["anchor"], df[space]
+    if anchor.null_count() or (anchor.list.len() != 16).any() or joint.null_count():
+        return None
+    if (joint.list.len() != n_joints).any():
+        return None
+    joint = joint.explode()
+    if (joint.list.len() != 16).any():
+        return None
+    # copies: polars' arrays are read-only, and validation marks lost frames in place
+    anchors = np.array(anchor.explode().to_numpy()).reshape(n, 16)
+    joints = np.array(joint.explode().to_numpy()).reshape(n, n_joints, 16)
+    optional: dict[str, Any] = {}
+    for key, size in (("camera", 16), ("intrinsics", 9), ("joint_tracked", n_joints)):
+        if not counts[key]:
+            optional[key] = None
+            continue
+        rows = df[key].is_not_null().to_numpy()
+        present = df[key].drop_nulls()
+        if (present.list.len() != size).any():
+            return None
+        out = np.full((n, size), True if key == "joint_tracked" else np.nan)
+        out[rows] = present.explode().to_numpy().reshape(-1, size)
+        optional[key] = out.astype(bool) if key == "joint_tracked" else from_column_major(out)
+    strings: dict[str, Any] = {}
+    for key in ("state", "reason"):
+        strings[key] = None if not counts[key] else [v[:64] if v is not None else "" for v in df[key].to_list()]
+    take = Take(
+        names=list(header["names"]),
+        parents=header["parents"],
+        neutral_local=header["neutral_local"],
+        fps=header["fps"],
+        times=np.array(df["t"].to_numpy(), np.float64),
+        anchors=from_column_major(anchors),
+        transforms=from_column_major(joints),
+        space=space,
+        tracked=np.array(df["tracked"].fill_null(True).to_numpy(), bool),
+        scale=np.array(df["scale"].fill_null(1.0).to_numpy(), np.float64),
+        joint_tracked=optional["joint_tracked"],
+        source=header["source"],
+        camera=optional["camera"],
+        intrinsics=optional["intrinsics"],
+        tracking_state=strings["state"],
+        tracking_reason=strings["reason"],
+    )
+    return take, space
 
 
 def _line_label(lines: list[int], first: int) -> Callable[[int], str]:
