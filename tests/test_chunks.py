@@ -236,3 +236,21 @@ def test_threaded_row_kernels_equal_one_piece_over_many_tasks(monkeypatch):
     calls = []
     machine.map_rows(lambda part: calls.append(len(part)) or part, np.zeros(5000), np.empty(5000))
     assert len(calls) == 52 and sum(calls) == 5000  # the threads really ran, every row once
+
+
+def test_clean_on_every_core_equals_clean_on_one(monkeypatch):
+    """Cleaning's threads (joint blocks smoothed apart, detection's tests side by side,
+    the legs' FK alone) give the one-thread numbers to the bit, on a take with glitches
+    and lost tracking."""
+    from armocap import ConvertOptions, machine, sample_take
+    from armocap.clean.pipeline import clean_take
+
+    take = sample_take(seconds=20.0)
+    take.tracked[300:320] = False
+    take.transforms[500:503, 20, :3, 3] += 0.3  # a glitch
+    many = clean_take(take, convert=ConvertOptions(joints="body"))
+    monkeypatch.setattr(machine, "cores", lambda: 1)
+    one = clean_take(take, convert=ConvertOptions(joints="body"))
+    assert np.array_equal(many.rotations, one.rotations)
+    assert np.array_equal(many.translations, one.translations)
+    assert many.info["cleaning"]["glitch_frames"] == one.info["cleaning"]["glitch_frames"]

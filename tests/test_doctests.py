@@ -14,11 +14,15 @@ MODULES = [
     "armocap.euler",
     "armocap.io.bvh",
     "armocap.io.formats",
+    "armocap.io.take_chunks",
     "armocap.lab.evaluate",
     "armocap.live.pairing",
     "armocap.machine",
     "armocap.motion",
+    "armocap.resample",
     "armocap.rigs",
+    "armocap.skeleton",
+    "armocap.take",
     "armocap.transforms",
 ]
 

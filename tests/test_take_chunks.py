@@ -286,3 +286,20 @@ def test_jsonl_fast_path_reads_as_the_line_by_line_path(tmp_path, monkeypatch, c
         monkeypatch.setattr(take_json, "_piece", None)
         monkeypatch.setattr(take_json, "FAST_PARSE_MIN_BYTES", 0)
         _assert_same_take(open_take(path).read(8), lines)
+
+
+@pytest.mark.parametrize("ext", [".take.bin", ".take.jsonl", ".take.json"])
+@pytest.mark.parametrize("fps", [None, 30.0])
+def test_streamed_body_conversion_equals_the_loaded_take(tmp_path, ext, fps):
+    """ARKit's body joints: the take in memory converts its kept joints only, the
+    streamed one picks them from every chunk; the same bits either way (found by the
+    batch test: a layout-dependent sum once made the bones differ in the last bit)."""
+    path = tmp_path / f"sample{ext}"
+    save_take(sample_take(seconds=3.0), path)
+    options = ConvertOptions(fps=fps)
+    loaded, streamed = take_to_motion(load(path), options), take_to_motion(open_take(path), options)
+    assert loaded.skeleton.n_joints == 30
+    assert np.array_equal(loaded.rotations, streamed.rotations)
+    assert np.array_equal(loaded.translations, streamed.translations)
+    assert np.array_equal(loaded.skeleton.offsets, streamed.skeleton.offsets)
+    assert loaded.info == streamed.info

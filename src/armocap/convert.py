@@ -28,9 +28,9 @@ from .machine import cores
 from .motion import Motion
 from .io.take_chunks import TakeChunks
 from .resample import resample_arrays
-from .skeleton import Skeleton
+from .skeleton import Skeleton, with_ancestors
 from .choices import MAX_FPS
-from .take import UNTRACKED_TOLERANCE_RAD, Take, lost_gaps
+from .take import UNTRACKED_TOLERANCE_RAD, Take, lost_gaps, select_joints
 from .transforms import quat_apply, quat_from_matrix, quat_inverse, quat_multiply
 
 _CHUNK = 1024  # frames per chunk
@@ -107,14 +107,22 @@ def take_to_motion(take: Take | TakeChunks, options: ConvertOptions | None = Non
     """
     options = options or ConvertOptions()
     options.check()
-    chunks = take if isinstance(take, TakeChunks) else TakeChunks.of(take)
-    head = chunks.head
     own_warnings: list[str] = []
-    keep = joint_subset(head, options.joints, own_warnings)
-    scan = _scan(chunks)
+    if isinstance(take, TakeChunks):
+        chunks, head = take, take.head
+        keep = joint_subset(head, options.joints, own_warnings)
+        work = keep  # the kept joints among the chunks' joints
+    else:  # in memory: the joints read only (the kept ones, and the feet for the floor), nor checked for scale
+        head = take
+        keep = joint_subset(take, options.joints, own_warnings)
+        feet = arkit.floor_joints(take.names) if options.floor == "auto" else []
+        read = with_ancestors(take.parents, list(keep) + feet)
+        chunks = TakeChunks.of(select_joints(take, np.flatnonzero(read)) if not read.all() else take)
+        work = np.searchsorted(np.flatnonzero(read), keep)
+    scan = _scan(chunks, options.floor == "auto")
     names = head.names
-    valid_frame, valid = _validity(scan, head.n_joints)
-    frames = _convert_frames(chunks, keep, scan, valid_frame, valid[:, keep])
+    valid_frame, valid = _validity(scan, chunks.head.n_joints)
+    frames = _convert_frames(chunks, work, scan, valid_frame, valid[:, work])
     rotations, root_pos = frames.rotations, frames.root_pos
 
     untracked = ~frames.moved
@@ -173,8 +181,8 @@ class _Scan:
     basis_scale: dict | None
 
 
-def _scan(chunks: TakeChunks) -> _Scan:
-    """The first pass (see _Scan)."""
+def _scan(chunks: TakeChunks, floor: bool = True) -> _Scan:
+    """The first pass (see _Scan); the lowest foot only when ``floor`` (else inf)."""
     tracked, joint_tracked, anchors = [], [], []
     rows: dict[int, np.ndarray] = {}
     lowest = np.inf
@@ -187,7 +195,8 @@ def _scan(chunks: TakeChunks) -> _Scan:
         joint_tracked.append(jt)
         anchors.append(piece.anchors)
         if piece.tracked.any():
-            lowest = min(lowest, lowest_foot(piece, piece.tracked))
+            if floor:
+                lowest = min(lowest, lowest_foot(piece, piece.tracked))
             wanted = []
             if not found_frame:
                 wanted.append(int(np.argmax(piece.tracked)))

@@ -45,3 +45,26 @@ def map_rows(kernel, inputs: np.ndarray, out: np.ndarray, min_rows: int | None =
     with ThreadPoolExecutor(max_workers=cores()) as pool:
         list(pool.map(run, range(0, n, ROWS_PER_TASK)))
     return out
+
+
+def map_blocks(kernel, n: int) -> None:
+    """``kernel(block)`` for consecutive slices that split range(n) - one a core - in
+    threads: for work whose columns (joints) are independent of each other, done by
+    numpy kernels, which release the GIL.
+
+    >>> import numpy as np
+    >>> x = np.arange(6.0)
+    >>> def double(block): x[block] *= 2
+    >>> map_blocks(double, 6); x.tolist()
+    [0.0, 2.0, 4.0, 6.0, 8.0, 10.0]
+    """
+    parts = max(1, min(cores(), n))
+    edges = [round(k * n / parts) for k in range(parts + 1)]
+    blocks = [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]
+    if parts == 1:
+        kernel(blocks[0])
+        return
+    from concurrent.futures import ThreadPoolExecutor
+
+    with ThreadPoolExecutor(max_workers=parts) as pool:
+        list(pool.map(kernel, blocks))

@@ -111,9 +111,10 @@ def validate_tree(names: list[str], parents: np.ndarray, file: str | None = None
 
 
 def forward_kinematics(
-    parents: np.ndarray, rotations: np.ndarray, translations: np.ndarray
+    parents: np.ndarray, rotations: np.ndarray, translations: np.ndarray, targets=None
 ) -> tuple[np.ndarray, np.ndarray]:
-    """World rotations and positions of every joint.
+    """World rotations and positions of every joint (or of ``targets`` and their
+    ancestors: the other joints' rows are NaN).
 
     Args:
         parents: (J,) parent indices, topological order, -1 for the root.
@@ -121,15 +122,29 @@ def forward_kinematics(
             to its parent's frame.
         translations: (F, J, 3) each joint's position in its parent's frame, metres
             (the root's: in world).
+        targets: joint indices whose world pose is wanted; None for all.
 
     Returns:
         (F, J, 4) world rotation quats and (F, J, 3) world positions in metres.
+
+    >>> q = np.tile([0.0, 0.0, np.sin(np.pi / 4), np.cos(np.pi / 4)], (1, 3, 1))  # 90 degrees about z
+    >>> t = np.array([[[0.0, 0, 0], [1, 0, 0], [1, 0, 0]]])
+    >>> forward_kinematics(np.array([-1, 0, 0]), q, t)[1].round(6).tolist()
+    [[[0.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 1.0, 0.0]]]
+    >>> bool(np.isnan(forward_kinematics(np.array([-1, 0, 0]), q, t, targets=[1])[1][0, 2]).all())
+    True
     """
     parents = np.asarray(parents)
     n_frames, n_joints = rotations.shape[:2]
     world_q = np.empty((n_frames, n_joints, 4))
     world_p = np.empty((n_frames, n_joints, 3))
     levels = depth_levels(parents)
+    if targets is not None:
+        need = with_ancestors(parents, targets)
+        levels = [level[need[level]] for level in levels]
+        levels = [level for level in levels if len(level)]
+        world_q[:, ~need] = np.nan
+        world_p[:, ~need] = np.nan
 
     def run(f0: int) -> None:
         rows = slice(f0, f0 + _FK_CHUNK)
@@ -151,6 +166,21 @@ def forward_kinematics(
     return world_q, world_p
 
 
+def with_ancestors(parents: np.ndarray, joints) -> np.ndarray:
+    """(J,) bools: ``joints`` and every joint on their way to the root.
+
+    >>> with_ancestors(np.array([-1, 0, 1, 0]), [2]).tolist()
+    [True, True, True, False]
+    """
+    need = np.zeros(len(parents), bool)
+    for j in joints:
+        j = int(j)
+        while j >= 0 and not need[j]:
+            need[j] = True
+            j = int(parents[j])
+    return need
+
+
 class FrameFK:
     """Forward kinematics of one frame over the joints that ``targets`` need (the
     targets and their ancestors): the live link's per-frame path. A frame's tree is a
@@ -163,11 +193,7 @@ class FrameFK:
 
     def __init__(self, parents: np.ndarray, offsets: np.ndarray, targets=None):
         parents = np.asarray(parents)
-        need = np.zeros(len(parents), bool)
-        for j in range(len(parents)) if targets is None else targets:
-            while j >= 0 and not need[j]:
-                need[j] = True
-                j = int(parents[j])
+        need = with_ancestors(parents, range(len(parents)) if targets is None else targets)
         self.n = len(parents)
         self.joints = np.flatnonzero(need)
         index = {int(j): k for k, j in enumerate(self.joints)}

@@ -153,6 +153,32 @@ class Take:
         return local_from_model(self.parents, self.transforms)
 
 
+def select_joints(take: Take, keep: np.ndarray) -> Take:
+    """The take on joints ``keep`` (K,) only: increasing indices that hold every kept
+    joint's parent (the root first). Frames are shared where they can be, the joints'
+    matrices copied.
+
+    >>> from armocap import sample_take
+    >>> legs = select_joints(sample_take(seconds=0.1), np.array([0, 1, 2, 3]))
+    >>> legs.names, legs.parents.tolist(), legs.transforms.shape
+    (['root', 'hips_joint', 'left_upLeg_joint', 'left_leg_joint'], [-1, 0, 1, 2], (6, 4, 4, 4))
+    """
+    keep = np.asarray(keep, np.int64)
+    remap = -np.ones(take.n_joints, np.int64)
+    remap[keep] = np.arange(len(keep))
+    parents = np.where(take.parents[keep] < 0, -1, remap[take.parents[keep]])
+    if keep[0] != 0 or (parents[1:] < 0).any():
+        raise ValueError("the joints kept must hold the root and each kept joint's parent")
+    return replace(
+        take,
+        names=[take.names[k] for k in keep],
+        parents=parents,
+        neutral_local=take.neutral_local[keep],
+        transforms=take.transforms[:, keep],
+        joint_tracked=None if take.joint_tracked is None else take.joint_tracked[:, keep],
+    )
+
+
 def model_from_local(parents: np.ndarray, local: np.ndarray) -> np.ndarray:
     """(F, J, 4, 4) parent-relative transforms -> (F, J, 4, 4) root-relative ones.
     The root's model transform is its local one (the identity in ARKit)."""

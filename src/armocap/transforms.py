@@ -15,9 +15,13 @@ from numpy.typing import ArrayLike
 def from_column_major(values: np.ndarray) -> np.ndarray:
     """(..., n*n) column-major numbers -> (..., n, n) matrices (n = 4 for transforms,
     3 for intrinsics: simd's memory order)."""
-    values = np.asarray(values, dtype=np.float64)
+    values = np.asarray(values)
     n = int(round(values.shape[-1] ** 0.5))
-    return np.swapaxes(values.reshape(values.shape[:-1] + (n, n)), -1, -2)
+    # a C-ordered copy, converted in the same pass: every reader gives the same layout,
+    # and numpy's kernels (einsum's sums above all) give the same bits for the same numbers
+    out = np.empty(values.shape[:-1] + (n, n))
+    out[...] = np.swapaxes(values.reshape(values.shape[:-1] + (n, n)), -1, -2)
+    return out
 
 
 def to_column_major(matrices: np.ndarray) -> np.ndarray:

@@ -46,7 +46,9 @@ def resolve_depth(
     for k in range(1, len(names)):
         depth[k] = depth[parents[k]] + 1
     q = motion.rotations.copy()
-    world0, pos0 = forward_kinematics(parents, q, motion.translations)
+    # the limbs, the ends of their bones, and the joints above them: all this stage reads
+    targets = limbs + [int(k) for j in limbs for k in np.flatnonzero(parents == j)[:1]]
+    world0, pos0 = forward_kinematics(parents, q, motion.translations, targets)
     now_q, now_pos = world0.copy(), pos0.copy()
     for j in sorted(limbs, key=lambda k: depth[k]):
         kids = np.flatnonzero(parents == j)
@@ -77,7 +79,7 @@ def resolve_depth(
         q[rows, j] = turn_in_world(q[rows, j], delta, gp)
         mask[rows, j] = True
         # the subtree moved on those rows: refresh its pose there for the limbs below
-        now_q[rows], now_pos[rows] = forward_kinematics(parents, q[rows], motion.translations[rows])
+        now_q[rows], now_pos[rows] = forward_kinematics(parents, q[rows], motion.translations[rows], targets)
     out = motion.replace(q)
     return out, mask
 

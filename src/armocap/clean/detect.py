@@ -26,6 +26,7 @@ from .. import arkit
 from ..errors import check_ranges
 from ..machine import cores
 from ..motion import Motion
+from ..skeleton import forward_kinematics
 from ..transforms import (
     IDENTITY,
     quat_angle,
@@ -120,8 +121,39 @@ def detect(
     n_frames, n_joints = q.shape[:2]
     half = max(2, int(round(p.window_s * motion.fps / 2)))
     reasons = {}
-    dev = _deviation_from_median(q, half, p.chunk)  # (F, J) radians
-    reasons["hampel"] = _hampel(dev, half, p.k, np.radians(p.floor_deg))
+    # the tests are independent: the slower ones run beside this thread's (numpy
+    # releases the GIL in its loops)
+    with ThreadPoolExecutor(max_workers=3) as pool:
+        dev_job = pool.submit(_deviation_from_median, q, half, p.chunk)  # (F, J) radians
+        jump_job = pool.submit(_jump_segments, q, motion.fps, p)
+        swap_job = pool.submit(_swaps, motion)
+        dev = dev_job.result()
+        hampel_job = pool.submit(_hampel, dev, half, p.k, np.radians(p.floor_deg))
+        reasons.update(_other_tests(motion, q, half, p))
+        reasons["hampel"] = hampel_job.result()
+        reasons["jump"], segments = jump_job.result()
+        reasons["swap"] = swap_job.result()
+    root_jumps, root_segments = _position_jump_segments(motion.translations[:, 0], motion.fps, p)
+    reasons["root"][:, 0] |= root_jumps
+    if depth_mask is not None:
+        reasons["depth"] = depth_mask
+    if lost is not None:
+        reasons["lost"] = np.broadcast_to(np.asarray(lost, bool)[:, None], (n_frames, n_joints)).copy()
+    # the reasons in the order they have always been listed
+    order = ["hampel", "speed", "root", "jump", "depth", "limits", "swap", "lost"]
+    reasons = {key: reasons[key] for key in order if key in reasons}
+    glitch = np.any(list(reasons.values()), axis=0)
+    # confidence: falls off with the robust deviation, zero where a test failed
+    scale = np.radians(p.floor_deg)
+    confidence = np.exp(-0.5 * (dev / scale) ** 2) * ~glitch
+    return Detection(confidence, glitch, reasons, segments, root_segments)
+
+
+def _other_tests(motion: Motion, q: np.ndarray, half: int, p: DetectParams) -> dict[str, np.ndarray]:
+    """The quick tests: one-frame speed spikes, the root's outliers, hinges bent off
+    their axis."""
+    n_frames, n_joints = q.shape[:2]
+    reasons = {}
     fast = quat_step_angles(q) * motion.fps > p.max_speed
     # a one-frame spike is fast going in and coming out; longer stretches are the
     # jump test's
@@ -132,20 +164,8 @@ def detect(
     root_dev = np.linalg.norm(root - _windowed_median(root[:, None], half, p.chunk)[:, 0], axis=-1)
     reasons["root"] = np.zeros((n_frames, n_joints), bool)
     reasons["root"][:, 0] = _hampel(root_dev[:, None], half, p.k, p.root_floor_m)[:, 0]
-    reasons["jump"], segments = _jump_segments(q, motion.fps, p)
-    root_jumps, root_segments = _position_jump_segments(root, motion.fps, p)
-    reasons["root"][:, 0] |= root_jumps
-    if depth_mask is not None:
-        reasons["depth"] = depth_mask
     reasons["limits"] = _hinge_violations(motion, q, np.radians(p.hinge_off_axis_deg))
-    reasons["swap"] = _swaps(motion)
-    if lost is not None:
-        reasons["lost"] = np.broadcast_to(np.asarray(lost, bool)[:, None], (n_frames, n_joints)).copy()
-    glitch = np.any(list(reasons.values()), axis=0)
-    # confidence: falls off with the robust deviation, zero where a test failed
-    scale = np.radians(p.floor_deg)
-    confidence = np.exp(-0.5 * (dev / scale) ** 2) * ~glitch
-    return Detection(confidence, glitch, reasons, segments, root_segments)
+    return reasons
 
 
 def _windowed_median(x: np.ndarray, half: int, chunk: int) -> np.ndarray:
@@ -329,7 +349,8 @@ def _swaps(motion: Motion) -> np.ndarray:
     pairs = [("left_leg_joint", "right_leg_joint"), ("left_forearm_joint", "right_forearm_joint")]
     if not all(a in names and b in names for a, b in pairs):
         return out
-    world_q, pos = motion.world()
+    ends = [names.index(n) for pair in pairs for n in pair]
+    world_q, pos = forward_kinematics(motion.skeleton.parents, motion.rotations, motion.translations, targets=ends)
     left_axis = quat_apply(world_q[:, 0], np.array([1.0, 0.0, 0.0]))
     for a, b in pairs:
         ia, ib = names.index(a), names.index(b)

@@ -109,7 +109,7 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
     q = motion.rotations.copy()
     tr = motion.translations.copy()
     parents = motion.skeleton.parents
-    world_q, pos = _fk(motion, q, tr)
+    world_q, pos = _fk(motion, q, tr, legs)
     toes_idx = [legs["left"][3], legs["right"][3]]
     floor = fit_floor(pos[:, toes_idx]) if floor is None else floor
     rest = motion.skeleton.rest_positions()
@@ -120,7 +120,7 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
         from scipy.ndimage import gaussian_filter1d
 
         tr[:, 0, 1] -= gaussian_filter1d(np.maximum(deficit, 0), 3.0)
-        world_q, pos = _fk(motion, q, tr)
+        world_q, pos = _fk(motion, q, tr, legs)
     before = q.copy()
     for side, (hip, knee, ankle, _toe) in legs.items():
         w = weights[side]
@@ -131,7 +131,7 @@ def lock_feet(motion: Motion, p: FeetParams | None = None, floor: float | None =
         _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, want, foot_turns[side][rows])
     _smooth_corrections(q, before, sorted({k for leg in legs.values() for k in leg[:3]}), motion.fps, p.correction_hz)
     if p.exact:  # and a last exact pass puts the planted ankle on its target
-        world_q, pos = _fk(motion, q, tr)
+        world_q, pos = _fk(motion, q, tr, legs)
         for side, (hip, knee, ankle, _toe) in legs.items():
             rows = np.flatnonzero(weights[side] >= 1.0)
             if len(rows):
@@ -187,10 +187,11 @@ def _smooth_corrections(q: np.ndarray, before: np.ndarray, joints: list[int], fp
     q[:, joints] = quat_multiply(before[:, joints], quat_from_rotvec(corr))
 
 
-def _fk(motion, q, tr):
+def _fk(motion, q, tr, legs):
+    """World rotations and positions of the legs' joints (and the joints above them)."""
     from ..skeleton import forward_kinematics
 
-    return forward_kinematics(motion.skeleton.parents, q, tr)
+    return forward_kinematics(motion.skeleton.parents, q, tr, targets=[k for leg in legs.values() for k in leg])
 
 
 def _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, target, foot_world) -> None:

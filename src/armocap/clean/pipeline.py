@@ -17,6 +17,7 @@ from ..choices import CLEAN_PRESETS
 from .. import arkit
 from ..convert import ConvertOptions, place_root, take_to_motion
 from ..errors import ArmocapError
+from ..machine import map_blocks
 from ..motion import Motion
 from ..take import Take, grid_frames, lost_on_grid
 from .detect import DetectParams, detect
@@ -119,16 +120,25 @@ def clean(
     if o.smooth:
         groups = [arkit.filter_group(n) for n in motion.skeleton.names]
         cut = np.array([o.cutoffs.get(g, o.cutoffs["other"]) for g in groups])
-        base, residual = tangent_residual(q, motion.fps)
+        ref = np.array([NOISE_DEG.get(g, NOISE_DEG["other"]) for g in groups])
+        smoothed = np.empty_like(q)
+
+        def smooth_joints(cols: slice) -> None:
+            """Joints ``cols`` smoothed: each joint's filter is its own, so blocks of
+            joints run on every core."""
+            base, residual = tangent_residual(q[:, cols], motion.fps)
+            if o.adapt_cutoffs:
+                # the cut-offs suit a capture as noisy as ARKit's; a cleaner one is smoothed less,
+                # a noisier one more: cut-off ~ noise^-0.4 (the minimum of noise passed plus
+                # motion removed for a spectrum falling as f^-4)
+                noise = residual_noise_deg(residual)
+                cut[cols] = np.round(cut[cols] * np.clip((ref[cols] / np.maximum(noise, 1e-6)) ** 0.4, 0.5, 4.0), 1)
+            smoothed[:, cols] = smooth_tangent(base, residual, motion.fps, cut[cols])
+
+        map_blocks(smooth_joints, n_joints)
         if o.adapt_cutoffs:
-            # the cut-offs suit a capture as noisy as ARKit's; a cleaner one is smoothed less,
-            # a noisier one more: cut-off ~ noise^-0.4 (the minimum of noise passed plus
-            # motion removed for a spectrum falling as f^-4)
-            ref = np.array([NOISE_DEG.get(g, NOISE_DEG["other"]) for g in groups])
-            noise = residual_noise_deg(residual)
-            cut = np.round(cut * np.clip((ref / np.maximum(noise, 1e-6)) ** 0.4, 0.5, 4.0), 1)
             report["cutoffs_hz"] = dict(zip(motion.skeleton.names, cut.tolist()))
-        q = smooth_tangent(base, residual, motion.fps, cut)
+        q = smoothed
         tr[:, 0] = smooth_positions_zero_phase(tr[:, 0], motion.fps, o.cutoffs["root"])
     out = motion.replace(q, tr)
     if o.feet:
