@@ -35,6 +35,11 @@ def _child(target: str, libfuzzer_args: list[str], mem_mb: int) -> None:
     import atheris
 
     sys.path.insert(0, str(HERE))
+    # the live path's kernels compiled first, as they are (numba compiles plain Python, not
+    # atheris' instrumented code) and before the memory limit (LLVM maps much address space)
+    from armocap import frame_kernels
+
+    frame_kernels.warm_up()
     with atheris.instrument_imports(include=["armocap"]):
         import armocap.api  # noqa: F401
         import armocap.clean.pipeline  # noqa: F401

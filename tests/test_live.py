@@ -349,3 +349,49 @@ def test_ctrl_c_closes_the_recording_and_prints_a_summary(take, tmp_path):
     assert summary.startswith("served 50 frames") and "recorded 1 file(s)" in summary
     (path,) = rec.glob("*.take.jsonl")
     assert load(path).n_frames == 50 and path.read_bytes().endswith(b"\n")
+
+
+@pytest.mark.parametrize("bundle", [True, False])
+def test_vmc_datagrams_are_python_oscs_to_the_byte(bundle):
+    """The sender writes each frame's float32 arguments into messages python-osc built
+    once: the datagrams equal the ones python-osc's builders make for that frame."""
+    from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
+    from pythonosc.osc_message_builder import OscMessageBuilder
+
+    from armocap.live.vmc import MAX_BUNDLE, VmcSender, to_unity
+    from armocap.rigs import load_rig
+
+    rig = load_rig("unity-humanoid").skeleton()
+    sender = VmcSender(rig, [("127.0.0.1", 9)], bundle=bundle)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q = rng.normal(size=(rig.n_joints, 4))
+        q /= np.linalg.norm(q, axis=1, keepdims=True)
+        root, t = rng.normal(size=3), float(rng.uniform(0, 1000))
+
+        def message(address, *args):
+            m = OscMessageBuilder(address)
+            for a in args:
+                m.add_arg(a, "s" if isinstance(a, str) else "i" if isinstance(a, int) else "f")
+            return m.build()
+
+        pos = rig.offsets.copy()
+        pos[0] = root
+        pos, uq = to_unity(pos, q)
+        built = [message("/VMC/Ext/Root/Pos", "root", 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)]
+        built += [
+            message("/VMC/Ext/Bone/Pos", n, *map(float, pos[k]), *map(float, uq[k])) for k, n in enumerate(rig.names)
+        ]
+        built += [message("/VMC/Ext/T", t), message("/VMC/Ext/OK", 1, 3, 0)]
+        want = [m.dgram for m in built]
+        if bundle:
+            want, group, size = [], OscBundleBuilder(IMMEDIATELY), 16
+            for m in built:
+                if size + 4 + m.size > MAX_BUNDLE:
+                    want.append(group.build().dgram)
+                    group, size = OscBundleBuilder(IMMEDIATELY), 16
+                group.add_content(m)
+                size += 4 + m.size
+            want.append(group.build().dgram)
+        assert sender.datagrams(q, root, t) == want
+    sender.close()

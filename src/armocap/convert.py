@@ -31,7 +31,7 @@ from .resample import resample_arrays
 from .skeleton import Skeleton, with_ancestors
 from .choices import MAX_FPS
 from .take import UNTRACKED_TOLERANCE_RAD, Take, lost_gaps, select_joints
-from .transforms import quat_apply, quat_from_matrix, quat_inverse, quat_multiply
+from .transforms import NUMPY_OPS, QuatOps, quat_apply, quat_from_matrix
 
 _CHUNK = 1024  # frames per chunk
 
@@ -354,25 +354,36 @@ def root_origin(root_q: np.ndarray, root_pos: np.ndarray) -> tuple[np.ndarray, n
 
 
 def apply_root_origin(
-    root_q: np.ndarray, root_pos: np.ndarray, origin: tuple[np.ndarray, np.ndarray], mode: str = "start"
+    root_q: np.ndarray,
+    root_pos: np.ndarray,
+    origin: tuple[np.ndarray, np.ndarray],
+    mode: str = "start",
+    ops: QuatOps = NUMPY_OPS,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Root rotations (..., 4) and positions (..., 3) relative to ``origin`` (see
-    ``root_origin``); ``mode="in-place"`` also drops the horizontal travel."""
+    ``root_origin``); ``mode="in-place"`` also drops the horizontal travel. ``ops``:
+    the quaternion kernels (the live path's per-frame ones for one frame)."""
     heading_inv, start = origin
-    root_pos = quat_apply(heading_inv, root_pos - start)
-    root_q = quat_multiply(heading_inv, root_q)
+    root_pos = ops.apply(heading_inv, root_pos - start)
+    root_q = ops.multiply(heading_inv, root_q)
     if mode == "in-place":
         root_pos[..., [0, 2]] = 0.0
     return root_q, root_pos
 
 
 def bvh_rotations(
-    take: Take, keep: np.ndarray, kp_local: np.ndarray, q_neutral: np.ndarray, hold: np.ndarray, anchors: np.ndarray
+    take: Take,
+    keep: np.ndarray,
+    kp_local: np.ndarray,
+    q_neutral: np.ndarray,
+    hold: np.ndarray,
+    anchors: np.ndarray,
+    ops: QuatOps = NUMPY_OPS,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """BVH local rotations of the kept joints, joint k taken at frame ``hold[i, k]``
     (see ``rows_to_rotations``); ``anchors`` (n, 4, 4) the anchor of each row."""
     model, parent = _held_rows(take, keep, hold)
-    return rows_to_rotations(take.space == "model", model, parent, kp_local, q_neutral, anchors)
+    return rows_to_rotations(take.space == "model", model, parent, kp_local, q_neutral, anchors, ops)
 
 
 def rows_to_rotations(
@@ -382,6 +393,7 @@ def rows_to_rotations(
     kp_local: np.ndarray,
     q_neutral: np.ndarray,
     anchors: np.ndarray,
+    ops: QuatOps = NUMPY_OPS,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """BVH local rotations from rows of the kept joints' transforms.
 
@@ -397,26 +409,40 @@ def rows_to_rotations(
     The root: Q_0 = A M_0 N_0^-1 with A the anchor.
 
     Returns (n, K, 4) rotations, (n, 3) the root's captured translation in the
-    anchor's frame (metres), and (n, K-1) bone lengths (metres).
+    anchor's frame (metres), and (n, K-1) bone lengths (metres). ``ops``: the quaternion
+    kernels (the live path's per-frame ones for a frame).
     """
-    q_n_inv = quat_inverse(q_neutral)[None]  # (1, K, 4)
-    q_anchor = quat_from_matrix(anchors[:, :3, :3])
+    mul, from_matrix, inverse = ops.multiply, ops.from_matrix, ops.inverse
+    n, k = rows.shape[:2]
+    q_n_inv = inverse(q_neutral)  # (K, 4)
+    q_anchor = from_matrix(anchors[:, :3, :3])
     if not model_space:
-        q_local = quat_from_matrix(rows[..., :3, :3])
+        q_local = from_matrix(rows[..., :3, :3]).reshape(n, k, 4)
         q = np.empty_like(q_local)
-        q[:, 1:] = quat_multiply(quat_multiply(q_neutral[kp_local][None], q_local[:, 1:]), q_n_inv[:, 1:])
-        q[:, 0] = quat_multiply(q_anchor, quat_multiply(q_local[:, 0], q_n_inv[:, 0]))
+        q[:, 1:] = _rowwise(
+            mul, _rowwise(mul, np.broadcast_to(q_neutral[kp_local], (n, k - 1, 4)), q_local[:, 1:]), q_n_inv[1:]
+        )
+        q[:, 0] = mul(q_anchor, mul(q_local[:, 0], q_n_inv[:1]))
         return q, rows[:, 0, :3, 3], np.linalg.norm(rows[:, 1:, :3, 3], axis=-1)
-    g = quat_multiply(quat_from_matrix(rows[..., :3, :3]), q_n_inv)  # M_j N_j^-1
+    g = _rowwise(mul, from_matrix(rows[..., :3, :3]).reshape(n, k, 4), q_n_inv)  # M_j N_j^-1
     if parent is None:  # whole frames: each model matrix converted once
         g_parent, parent = g[:, kp_local], rows[:, kp_local]
     else:
-        g_parent = quat_multiply(quat_from_matrix(parent[..., :3, :3]), q_n_inv[:, kp_local])
+        g_parent = _rowwise(mul, from_matrix(parent[..., :3, :3]).reshape(n, k - 1, 4), q_n_inv[kp_local])
     q = np.empty_like(g)
-    q[:, 1:] = quat_multiply(quat_inverse(g_parent), g[:, 1:])
-    q[:, 0] = quat_multiply(q_anchor, g[:, 0])
+    q[:, 1:] = _rowwise(mul, inverse(g_parent), g[:, 1:])
+    q[:, 0] = mul(q_anchor, g[:, 0])
     bone = rows[:, 1:, :3, 3] - parent[..., :3, 3]
     return q, rows[:, 0, :3, 3], np.sqrt(np.einsum("fji,fji->fj", bone, bone))
+
+
+def _rowwise(mul, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """mul(a, b) of (n, K, 4) quats and (n, K, 4) or (K, 4) ones, for kernels that take
+    rows (the live path's) as for numpy's: the joints flattened into rows."""
+    n, k = a.shape[:2]
+    if b.ndim == 2:
+        b = np.broadcast_to(b, (n, k, 4))
+    return mul(a.reshape(n * k, 4), b.reshape(n * k, 4)).reshape(n, k, 4)
 
 
 def captured_bones(take: Take, keep: np.ndarray, hold: np.ndarray) -> np.ndarray:

@@ -185,7 +185,7 @@ class FrameFK:
     """Forward kinematics of one frame over the joints that ``targets`` need (the
     targets and their ancestors): the live link's per-frame path. A frame's tree is a
     few dozen 3x3 products, where numpy's per-call overhead outweighs the arithmetic,
-    so the chain runs in plain Python floats.
+    so the chain runs as one compiled loop (armocap.frame_kernels).
 
     ``FrameFK(parents, offsets, targets)(q (J, 4), root (3,))`` returns world rotation
     matrices (J, 3, 3) and positions (J, 3), metres; rows of joints not needed are zero.
@@ -197,44 +197,10 @@ class FrameFK:
         self.n = len(parents)
         self.joints = np.flatnonzero(need)
         index = {int(j): k for k, j in enumerate(self.joints)}
-        self._parent = [index.get(int(parents[j]), -1) for j in self.joints]
-        self._offset = np.asarray(offsets, float)[self.joints].tolist()
+        self._parent = np.array([index.get(int(parents[j]), -1) for j in self.joints], np.int64)
+        self._offset = np.ascontiguousarray(np.asarray(offsets, float)[self.joints])
 
     def __call__(self, q: np.ndarray, root: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        from .transforms import quat_to_matrix
+        from .frame_kernels import frame_fk
 
-        local = quat_to_matrix(q[self.joints]).reshape(-1, 9).tolist()
-        rots: list = []
-        poss: list = []
-        for k, p in enumerate(self._parent):
-            m = local[k]
-            if p < 0:
-                rots.append(m)
-                poss.append([float(root[0]), float(root[1]), float(root[2])])
-                continue
-            a, (ox, oy, oz), pp = rots[p], self._offset[k], poss[p]
-            rots.append(
-                [
-                    a[0] * m[0] + a[1] * m[3] + a[2] * m[6],
-                    a[0] * m[1] + a[1] * m[4] + a[2] * m[7],
-                    a[0] * m[2] + a[1] * m[5] + a[2] * m[8],
-                    a[3] * m[0] + a[4] * m[3] + a[5] * m[6],
-                    a[3] * m[1] + a[4] * m[4] + a[5] * m[7],
-                    a[3] * m[2] + a[4] * m[5] + a[5] * m[8],
-                    a[6] * m[0] + a[7] * m[3] + a[8] * m[6],
-                    a[6] * m[1] + a[7] * m[4] + a[8] * m[7],
-                    a[6] * m[2] + a[7] * m[5] + a[8] * m[8],
-                ]
-            )
-            poss.append(
-                [
-                    pp[0] + a[0] * ox + a[1] * oy + a[2] * oz,
-                    pp[1] + a[3] * ox + a[4] * oy + a[5] * oz,
-                    pp[2] + a[6] * ox + a[7] * oy + a[8] * oz,
-                ]
-            )
-        rot = np.zeros((self.n, 3, 3))
-        pos = np.zeros((self.n, 3))
-        rot[self.joints] = np.array(rots).reshape(-1, 3, 3)
-        pos[self.joints] = poss
-        return rot, pos
+        return frame_fk(q, self.joints, self._parent, self._offset, root, self.n)

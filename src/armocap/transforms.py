@@ -8,6 +8,8 @@ elements 12, 13 and 14. Quaternions are scalar-last (x, y, z, w), as in scipy.
 
 from __future__ import annotations
 
+from typing import Callable, NamedTuple
+
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -320,3 +322,17 @@ def quat_between(u: np.ndarray, v: np.ndarray) -> np.ndarray:
         perp /= np.linalg.norm(perp, axis=-1, keepdims=True)
         q[opposite] = np.concatenate([perp, np.zeros(perp.shape[:-1] + (1,))], axis=-1)
     return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+class QuatOps(NamedTuple):
+    """The quaternion operations a stage that runs both over whole takes and a frame at
+    a time takes as a parameter: numpy's kernels (NUMPY_OPS, for arrays of any size) or
+    the live path's compiled ones (frame_kernels.FRAME_OPS, for one frame's rows)."""
+
+    multiply: Callable[[np.ndarray, np.ndarray], np.ndarray]
+    from_matrix: Callable[[np.ndarray], np.ndarray]
+    inverse: Callable[[np.ndarray], np.ndarray]
+    apply: Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+NUMPY_OPS = QuatOps(quat_multiply, quat_from_matrix, quat_inverse, quat_apply)

@@ -33,16 +33,13 @@ from .. import arkit
 from ..errors import ArmocapError
 from ..motion import Motion
 from ..skeleton import FrameFK, Skeleton
-from ..transforms import (
-    quat_angle,
-    quat_between,
-    quat_from_matrix,
-    quat_from_rotvec,
-    quat_inverse,
-    quat_multiply,
-    quat_to_rotvec,
-    turn_in_world,
-)
+from ..frame_kernels import quat_angle_rows as angle
+from ..frame_kernels import quat_from_matrix_rows as from_matrix
+from ..frame_kernels import quat_from_rotvec_rows as from_rotvec
+from ..frame_kernels import quat_inverse_rows as qinv
+from ..frame_kernels import quat_multiply_rows as qmul
+from ..frame_kernels import quat_to_rotvec_rows as to_rotvec
+from ..transforms import quat_between, turn_in_world
 from .depth import MIN_CAMERA_DISTANCE_M
 
 
@@ -172,7 +169,7 @@ class LiveCleaner:
                     cos_back = back[0] * last[0] + back[1] * last[1] + back[2] * last[2]
                     cos_d = d[0] * last[0] + d[1] * last[1] + d[2] * last[2]
                     if math.acos(max(-1.0, min(1.0, cos_back))) + self.prior < math.acos(max(-1.0, min(1.0, cos_d))):
-                        gp = quat_from_matrix(world[self.skeleton.parents[j]])
+                        gp = from_matrix(world[self.skeleton.parents[j]])[0]
                         q = q.copy()
                         turn = quat_between(np.array(d), np.array(back))  # in the world
                         q[j] = turn_in_world(q[j], turn, gp)
@@ -185,12 +182,12 @@ class LiveCleaner:
 
     def _gate(self, q: np.ndarray, root: np.ndarray) -> tuple[np.ndarray, bool]:
         """(J,) joints whose measurement to ignore, and whether to ignore the root's position."""
-        step = quat_angle(q, self.last_raw)
-        away = quat_angle(q, self.held)
+        step = angle(q, self.last_raw)
+        away = angle(q, self.held)
         jumped = step > self.gate
         # a glitch ends when the capture jumps back towards the pose it left, comes back
         # within the gate of it, or has lasted too long to be a misdetection
-        back = jumped & (away < quat_angle(self.last_raw, self.held))
+        back = jumped & (away < angle(self.last_raw, self.held))
         ends = self.glitch & (back | (away <= self.gate) | (self.glitch_frames >= self.max_glitch))
         starts = ~self.glitch & jumped
         self.glitch = (self.glitch & ~ends) | starts
@@ -222,9 +219,9 @@ class LiveCleaner:
         use = ~skip[:, None]
         for stage in self.stages:
             sq, sw, sr, sv = stage
-            qp = quat_multiply(sq, quat_from_rotvec(sw * dt))
-            e = quat_to_rotvec(quat_multiply(quat_inverse(qp), q))
-            sq = quat_multiply(qp, quat_from_rotvec(np.where(use, self.k_rot[0] * e, 0.0)))
+            qp = qmul(sq, from_rotvec(sw * dt))
+            e = to_rotvec(qmul(qinv(qp), q))
+            sq = qmul(qp, from_rotvec(np.where(use, self.k_rot[0] * e, 0.0)))
             sw = np.where(use, sw + self.k_rot[1] * e, sw * damping)
             rp = sr + sv * dt
             if skip_root:
@@ -243,9 +240,9 @@ class LiveCleaner:
         dt = self.dt
         c, cp = self.c_rot, self.c_pos
         for qf, wf, rf, vf in reversed(states[:-1]):
-            d_rot = quat_to_rotvec(quat_multiply(quat_inverse(quat_multiply(qf, quat_from_rotvec(wf * dt))), qs))
+            d_rot = to_rotvec(qmul(qinv(qmul(qf, from_rotvec(wf * dt))), qs))
             d_w = ws - wf
-            qs = quat_multiply(qf, quat_from_rotvec(c[0, 0] * d_rot + c[0, 1] * d_w))
+            qs = qmul(qf, from_rotvec(c[0, 0] * d_rot + c[0, 1] * d_w))
             ws = wf + c[1, 0] * d_rot + c[1, 1] * d_w
             d_r, d_v = rs - (rf + vf * dt), vs - vf
             rs, vs = rf + cp[0, 0] * d_r + cp[0, 1] * d_v, vf + cp[1, 0] * d_r + cp[1, 1] * d_v

@@ -37,8 +37,9 @@ from ..errors import ArmocapError
 from ..motion import Motion
 from ..resample import resample
 from ..skeleton import FrameFK, Skeleton
+from ..frame_kernels import FRAME_OPS, all_rigid
 from ..take import Take, remove_basis_scale
-from ..transforms import quat_apply, quat_from_matrix
+from ..transforms import SCALE_TOLERANCE, quat_apply, quat_from_matrix
 from .messages import LiveFrame, LiveHeader, take_of_header
 
 if TYPE_CHECKING:
@@ -146,13 +147,21 @@ class LivePipeline:
         """The frame as a one-frame take, its bases rigid (ARKit's carry scale)."""
         self._proto.transforms[0] = frame.transforms
         self._proto.anchors = frame.anchor[None]
+        if all_rigid(self._proto.transforms, SCALE_TOLERANCE) and all_rigid(self._proto.anchors, SCALE_TOLERANCE):
+            return self._proto  # nothing to remove (what remove_basis_scale would find, at a glance)
         return remove_basis_scale(self._proto, with_neutral=False)
 
     def _convert(self, frame: LiveFrame) -> tuple[np.ndarray, np.ndarray]:
         """(K, 4) BVH-space local rotations and (3,) world root position of a frame."""
         take = self._load(frame)
         q, root_t, _ = bvh_rotations(
-            take, self.keep, self.kp_local, self.q_neutral, np.zeros((1, len(self.keep)), np.int64), take.anchors
+            take,
+            self.keep,
+            self.kp_local,
+            self.q_neutral,
+            np.zeros((1, len(self.keep)), np.int64),
+            take.anchors,
+            FRAME_OPS,
         )
         a = take.anchors[0]
         return q[0], a[:3, 3] + a[:3, :3] @ root_t[0]
@@ -226,15 +235,15 @@ class LivePipeline:
         if self.rig_map is not None and self.rig_fk is not None:
             rot, pos = self.rig_fk(q, root)
             world_q = np.zeros((len(q), 4))
-            world_q[self.rig_fk.joints] = quat_from_matrix(rot[self.rig_fk.joints])
-            rig_q, rig_root = self.rig_map.apply(world_q[None], pos[None])
+            world_q[self.rig_fk.joints] = FRAME_OPS.from_matrix(rot[self.rig_fk.joints])
+            rig_q, rig_root = self.rig_map.apply(world_q[None], pos[None], FRAME_OPS)
             pose.rig_q, pose.rig_root = rig_q[0], rig_root[0]
         return pose
 
     def _placed(self, q: np.ndarray, root: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         q = q.copy()
         if self.root_mode != "world" and self.origin is not None:
-            q[0], root = apply_root_origin(q[0], root, self.origin, self.root_mode)
+            q[0], root = apply_root_origin(q[0], root, self.origin, self.root_mode, FRAME_OPS)
         root = root + [0.0, self.floor, 0.0]
         return q, root
 

@@ -485,6 +485,9 @@ def banner(server: LiveServer) -> list[str]:
 
 def serve_forever(options: ServeOptions, echo=print) -> LiveServer:
     """Run the server until Ctrl-C (SIGINT) or SIGTERM; print the banner and a summary."""
+    from ..frame_kernels import warm_up
+
+    warm_up()  # the per-frame kernels compiled (or loaded from numba's cache) before the first frame
     server = LiveServer(options)
 
     async def main() -> None:

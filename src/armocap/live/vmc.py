@@ -22,6 +22,7 @@ quaternions (x, -y, -z, w).
 from __future__ import annotations
 
 import socket
+import struct
 
 import numpy as np
 from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
@@ -32,6 +33,8 @@ from ..skeleton import Skeleton
 
 DEFAULT_PORT = 39539  # the receivers' ("Marionette") port
 MAX_BUNDLE = 1200  # bytes: what the reference sender keeps each bundle under
+_POSE = struct.Struct(">7f")  # a bone's position and rotation: OSC's big-endian float32
+_POSE_BYTES = _POSE.size
 
 
 def to_unity(positions: np.ndarray, quats: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -80,6 +83,34 @@ class VmcSender:
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.setblocking(False)
         self.sent = self.errors = 0
+        self._templates()
+
+    def _templates(self) -> None:
+        """The frame's messages as python-osc builds them, once: a frame changes only
+        their float32 arguments, which end each message (OSC: big-endian), so a frame
+        writes those into the built bytes - python-osc's builders cost 50 us a message,
+        more than the whole pose. Bundles are grouped once too (the sizes never change)."""
+        root = _message("/VMC/Ext/Root/Pos", "root", 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0).build().dgram
+        ok = _message("/VMC/Ext/OK", 1, 3, 0).build().dgram
+        self._bone_heads = []
+        for name in self.names:
+            built = _message("/VMC/Ext/Bone/Pos", name, *([0.0] * 7)).build().dgram
+            assert built[-_POSE_BYTES:] == _POSE.pack(*([0.0] * 7))  # the pose is the message's tail
+            self._bone_heads.append(built[:-_POSE_BYTES])
+        built_t = _message("/VMC/Ext/T", 0.0).build().dgram
+        self._t_head = built_t[:-4]
+        sizes = [len(root)] + [len(h) + _POSE_BYTES for h in self._bone_heads] + [len(built_t), len(ok)]
+        self._root, self._ok = root, ok
+        self._bundle_head = OscBundleBuilder(IMMEDIATELY).build().dgram  # "#bundle", the timetag
+        self._groups: list[list[int]] = [[]]
+        size = len(self._bundle_head)
+        for k, n in enumerate(sizes):
+            if self._groups[-1] and size + 4 + n > MAX_BUNDLE:
+                self._groups.append([])
+                size = len(self._bundle_head)
+            self._groups[-1].append(k)
+            size += 4 + n
+        self._sizes = [struct.pack(">i", n) for n in sizes]
 
     def datagrams(self, q: np.ndarray, root: np.ndarray, t: float) -> list[bytes]:
         """The datagrams of one frame: ``q`` (R, 4) the rig's local rotations (world-
@@ -88,31 +119,13 @@ class VmcSender:
         pos = self.offsets.copy()
         pos[0] = root
         pos, q = to_unity(pos, q)
-        pos, q = pos.astype(np.float32).tolist(), q.astype(np.float32).tolist()
-        messages = [_message("/VMC/Ext/Root/Pos", "root", 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0)]
-        messages += [_message("/VMC/Ext/Bone/Pos", name, *pos[k], *q[k]) for k, name in enumerate(self.names)]
-        messages += [_message("/VMC/Ext/T", float(t)), _message("/VMC/Ext/OK", 1, 3, 0)]
-        built = [m.build() for m in messages]
+        poses = np.concatenate([pos, q], axis=1).astype(">f4")  # the seven float32 arguments of each bone
+        messages = [self._root]
+        messages += [head + poses[k].tobytes() for k, head in enumerate(self._bone_heads)]
+        messages += [self._t_head + struct.pack(">f", t), self._ok]
         if not self.bundle:
-            return [m.dgram for m in built]
-        out: list[bytes] = []
-        current: list = []
-        size = 16  # "#bundle\0" and the timetag
-        for m in built:
-            if current and size + 4 + m.size > MAX_BUNDLE:
-                out.append(self._bundle(current))
-                current, size = [], 16
-            current.append(m)
-            size += 4 + m.size
-        out.append(self._bundle(current))
-        return out
-
-    @staticmethod
-    def _bundle(messages) -> bytes:
-        b = OscBundleBuilder(IMMEDIATELY)
-        for m in messages:
-            b.add_content(m)
-        return b.build().dgram
+            return messages
+        return [self._bundle_head + b"".join(self._sizes[k] + messages[k] for k in group) for group in self._groups]
 
     def send(self, q: np.ndarray, root: np.ndarray, t: float) -> None:
         """Send one frame to every target (UDP: a full socket buffer drops the frame,

@@ -26,7 +26,7 @@ from ..choices import RIG_PRESETS
 from ..errors import ArmocapError
 from ..motion import Motion
 from ..skeleton import Skeleton
-from ..transforms import quat_between, quat_inverse, quat_multiply
+from ..transforms import NUMPY_OPS, QuatOps, quat_between
 
 PRESETS = RIG_PRESETS
 
@@ -369,19 +369,25 @@ class RigMap:
             source.names, source.parents, s_rest, source.names
         )
 
-    def apply(self, world_q: np.ndarray, positions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def apply(
+        self, world_q: np.ndarray, positions: np.ndarray, ops: QuatOps = NUMPY_OPS
+    ) -> tuple[np.ndarray, np.ndarray]:
         """Source world rotations (F, S, 4) and joint positions (F, S, 3) metres -> the
         rig's local rotations (F, R, 4) (relative to its rest, world-aligned rest frames)
-        and its root's position (F, 3) metres (the source root's, scaled)."""
+        and its root's position (F, 3) metres (the source root's, scaled). ``ops``: the
+        quaternion kernels (the live path's per-frame ones for one frame)."""
         parents = self.rig.parents
         sources = np.asarray(self.sources)
         driven = np.flatnonzero(sources >= 0)
-        g = np.empty(world_q.shape[:1] + (len(parents), 4))
-        g[:, driven] = quat_multiply(world_q[:, sources[driven]], self.aligns[driven][None])
+        n, r = len(world_q), len(parents)
+        g = np.empty((n, r, 4))
+        aligned = world_q[:, sources[driven]].reshape(-1, 4)
+        g[:, driven] = ops.multiply(aligned, np.tile(self.aligns[driven], (n, 1))).reshape(n, -1, 4)
         for t in np.flatnonzero(sources < 0):  # moves with its parent, in its rest relation to it
             g[:, t] = g[:, parents[t]] if parents[t] >= 0 else [0.0, 0.0, 0.0, 1.0]
         local = g.copy()
-        local[:, 1:] = quat_multiply(quat_inverse(g[:, parents[1:]]), g[:, 1:])
+        above = g[:, parents[1:]].reshape(-1, 4)
+        local[:, 1:] = ops.multiply(ops.inverse(above), g[:, 1:].reshape(-1, 4)).reshape(n, r - 1, 4)
         return local, positions[:, self.root_source] * self.scale
 
 

@@ -1,0 +1,93 @@
+"""The live path's compiled per-frame kernels (armocap.frame_kernels) against the numpy
+kernels of armocap.transforms and armocap.skeleton, on random rows (and, compiled or
+not, the Python functions themselves)."""
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from armocap import transforms as tf
+from armocap import frame_kernels as kernels
+from armocap.skeleton import FrameFK, forward_kinematics
+
+
+@pytest.fixture(scope="module")
+def rows():
+    rng = np.random.default_rng(4)
+    a = Rotation.random(200, random_state=1).as_quat()
+    b = Rotation.random(200, random_state=2).as_quat()
+    b[:50] = a[:50]  # equal ones (zero angles, the small-angle branches)
+    b[50:60] = -a[50:60]  # the other sign
+    v = rng.normal(0, 1.5, (200, 3))
+    v[:10] *= 1e-10  # tiny angles
+    return a, b, v
+
+
+def test_products_and_angles(rows):
+    a, b, _ = rows
+    assert np.allclose(kernels.quat_multiply_rows(a, b), tf.quat_multiply(a, b), rtol=0, atol=1e-15)
+    assert np.allclose(kernels.quat_multiply_rows(a[:1], b), tf.quat_multiply(a[:1], b), rtol=0, atol=1e-15)
+    assert np.allclose(kernels.quat_multiply_rows(a[3], b[4]), tf.quat_multiply(a[3], b[4]), rtol=0, atol=1e-15)
+    assert np.allclose(kernels.quat_angle_rows(a, b), tf.quat_angle(a, b), rtol=0, atol=1e-12)
+    assert np.array_equal(kernels.quat_inverse_rows(a), tf.quat_inverse(a))
+
+
+def test_rotation_vectors(rows):
+    a, _, v = rows
+    assert np.allclose(kernels.quat_from_rotvec_rows(v), tf.quat_from_rotvec(v), rtol=0, atol=1e-15)
+    assert np.allclose(kernels.quat_to_rotvec_rows(a), tf.quat_to_rotvec(a), rtol=0, atol=1e-12)
+    assert np.allclose(kernels.quat_to_rotvec_rows(-a), tf.quat_to_rotvec(-a), rtol=0, atol=1e-12)
+
+
+def test_from_matrix_every_branch(rows):
+    a, _, _ = rows
+    m = Rotation.from_quat(a).as_matrix()
+    # each of Shepperd's four cases: near-identity (trace) and half turns about x, y, z
+    extra = Rotation.from_rotvec([[1e-9, 0, 0], [np.pi, 0, 0], [0, np.pi, 0], [0, 0, np.pi], [2.0, 2.0, 2.0]])
+    m = np.concatenate([m, extra.as_matrix(), np.eye(3)[None]]).astype(np.float32).astype(np.float64)
+    assert np.allclose(kernels.quat_from_matrix_rows(m), tf.quat_from_matrix(m), rtol=0, atol=1e-12)
+
+
+def test_frame_fk_equals_forward_kinematics():
+    rng = np.random.default_rng(5)
+    parents = np.array([-1, 0, 1, 2, 1, 4, 0, 6])
+    offsets = rng.normal(0, 0.3, (8, 3))
+    q = Rotation.random(8, random_state=3).as_quat()
+    root = np.array([0.1, 0.9, -2.0])
+    translations = np.broadcast_to(offsets, (1, 8, 3)).copy()
+    translations[0, 0] = root
+    world_q, world_p = forward_kinematics(parents, q[None], translations)
+    rot, pos = FrameFK(parents, offsets, [3, 5])(q, root)
+    need = [0, 1, 2, 3, 4, 5]
+    assert np.allclose(pos[need], world_p[0, need], atol=1e-12)
+    assert np.allclose(rot[need], tf.quat_to_matrix(world_q[0, need]), atol=1e-12)
+    assert not rot[[6, 7]].any()
+
+
+def test_rigid_check():
+    m = np.tile(np.eye(4), (5, 1, 1))
+    m[:, :3, :3] = Rotation.random(5, random_state=4).as_matrix()
+    assert kernels.all_rigid(m, 1e-4)
+    scaled = m.copy()
+    scaled[2, :3, :3] *= 1.001
+    assert not kernels.all_rigid(scaled, 1e-4)
+    scaled[2, :3, :3] = np.nan
+    assert not kernels.all_rigid(scaled, 1e-4)
+
+
+@pytest.mark.skipif(not kernels.COMPILED, reason="numba is not installed: the kernels run as Python")
+def test_compiled_equals_python(rows):
+    """numba's loops give what the same functions give as Python."""
+    a, b, v = rows
+    assert np.allclose(kernels._qmul(a, b, np.empty((200, 4))), kernels._qmul.py_func(a, b, np.empty((200, 4))))
+    m = Rotation.from_quat(a).as_matrix()
+    assert np.allclose(
+        kernels._from_matrix(m, np.empty((200, 4))), kernels._from_matrix.py_func(m, np.empty((200, 4))), atol=1e-15
+    )
+    assert np.allclose(kernels._to_rotvec(a, np.empty((200, 3))), kernels._to_rotvec.py_func(a, np.empty((200, 3))))
+
+
+def test_apply(rows):
+    a, _, v = rows
+    assert np.allclose(kernels.quat_apply_rows(a, v), tf.quat_apply(a, v), rtol=0, atol=1e-14)
+    assert np.allclose(kernels.quat_apply_rows(a[0], v[0]), tf.quat_apply(a[0], v[0]), rtol=0, atol=1e-14)
