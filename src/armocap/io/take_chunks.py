@@ -36,7 +36,7 @@ from ..take import (
 )
 from ..transforms import DISTORTION_WARN
 
-CHUNK = 4096  # frames a piece: 6 MB of float32 transforms at 91 joints
+CHUNK = 4096  # frames a piece: 24 MB of float32 transforms at 91 joints (95 MB as float64)
 
 # (size, warnings) -> the file's frames in pieces of at most ``size``, each with the
 # labeller of its frames' places (global frame index -> "frame k", "line n (frame k)");

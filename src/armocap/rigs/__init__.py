@@ -364,6 +364,11 @@ class RigMap:
                 aligns[t] = aligns[rig.parents[t]]
         self.rig, self.skeleton, self.aligns = rig, rig.skeleton(), aligns
         self.sources = [src[s] if s else -1 for s in rig.sources]
+        # the bones a source drives (and by which), and the others: found once, applied per frame
+        sources = np.asarray(self.sources)
+        self._driven = np.flatnonzero(sources >= 0)
+        self._driving = sources[self._driven]
+        self._free = np.flatnonzero(sources < 0).tolist()
         self.root_source = src[rig.sources[0]] if rig.sources[0] else 0
         self.scale = _leg_length(rig.names, rig.parents, rig.positions, rig.sources) / _leg_length(
             source.names, source.parents, s_rest, source.names
@@ -377,13 +382,12 @@ class RigMap:
         and its root's position (F, 3) metres (the source root's, scaled). ``ops``: the
         quaternion kernels (the live path's per-frame ones for one frame)."""
         parents = self.rig.parents
-        sources = np.asarray(self.sources)
-        driven = np.flatnonzero(sources >= 0)
+        driven = self._driven
         n, r = len(world_q), len(parents)
         g = np.empty((n, r, 4))
-        aligned = world_q[:, sources[driven]].reshape(-1, 4)
+        aligned = world_q[:, self._driving].reshape(-1, 4)
         g[:, driven] = ops.multiply(aligned, np.tile(self.aligns[driven], (n, 1))).reshape(n, -1, 4)
-        for t in np.flatnonzero(sources < 0):  # moves with its parent, in its rest relation to it
+        for t in self._free:  # moves with its parent, in its rest relation to it
             g[:, t] = g[:, parents[t]] if parents[t] >= 0 else [0.0, 0.0, 0.0, 1.0]
         local = g.copy()
         above = g[:, parents[1:]].reshape(-1, 4)
