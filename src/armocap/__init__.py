@@ -6,7 +6,8 @@ The pipeline, each stage a plain function::
     motion = take_to_motion(take, ConvertOptions(root="start"))   # Motion
     write_bvh(motion, "capture.bvh", rotation_order="ZXY", units="m")
 
-or in one call: ``convert_file("capture.take.json", "capture.bvh")``.
+or in one call: ``convert_file("capture.take.json", "capture.bvh")``. A long take
+converts in flat memory from ``open_take("capture.take.bin")`` (read a chunk at a time).
 """
 
 from importlib import import_module
@@ -23,6 +24,7 @@ _HOMES = {
     "read_bvh": "io.bvh",
     "write_bvh": "io.bvh",
     "load": "io.formats",
+    "open_take": "io.formats",
     "save_take": "io.formats",
     "Motion": "motion",
     "sample_take": "sample",
