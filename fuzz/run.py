@@ -35,11 +35,13 @@ def _child(target: str, libfuzzer_args: list[str], mem_mb: int) -> None:
     import atheris
 
     sys.path.insert(0, str(HERE))
-    # the live path's kernels compiled first, as they are (numba compiles plain Python, not
-    # atheris' instrumented code) and before the memory limit (LLVM maps much address space)
-    from armocap import frame_kernels
+    if target in FRAME_KERNEL_TARGETS:
+        # the live path's kernels compiled first, as they are (numba compiles plain Python,
+        # not atheris' instrumented code) and before the memory limit (LLVM maps much
+        # address space)
+        from armocap import frame_kernels
 
-    frame_kernels.warm_up()
+        frame_kernels.warm_up()
     with atheris.instrument_imports(include=["armocap"]):
         import armocap.api  # noqa: F401
         import armocap.clean.pipeline  # noqa: F401
@@ -119,6 +121,7 @@ TARGET_NAMES = (
     "live",
 )  # targets.TARGETS' keys: armocap is imported only under instrumentation
 JSON_TARGETS = ("take_json", "take_jsonl", "rig_json", "rig_gltf")  # mutated as JSON half the time (mutate.py)
+FRAME_KERNEL_TARGETS = ("pipeline", "live")  # run the live path's compiled kernels (armocap.frame_kernels)
 
 
 def main() -> int:
