@@ -303,3 +303,37 @@ def test_streamed_body_conversion_equals_the_loaded_take(tmp_path, ext, fps):
     assert np.array_equal(loaded.translations, streamed.translations)
     assert np.array_equal(loaded.skeleton.offsets, streamed.skeleton.offsets)
     assert loaded.info == streamed.info
+
+
+@pytest.mark.parametrize("ext", [".take.bin", ".take.jsonl"])
+def test_a_take_still_being_recorded_converts_as_it_was_first_read(tmp_path, monkeypatch, ext):
+    """A recording grows while it converts (armocap serve or the phone still appending):
+    the second pass converts the frames the first pass found, and a file that shrank
+    between the passes is a clear error, not a traceback."""
+    take = sample_take(seconds=2.0)
+    path = _file(tmp_path, take, ext)
+    whole = take_to_motion(load(path), ConvertOptions(joints="all"))
+    more = tmp_path / f"more{ext}"
+    save_take(sample_take(seconds=3.0), more)
+    full_bytes, more_bytes = path.read_bytes(), more.read_bytes()
+    monkeypatch.setattr(convert_module, "_CHUNK", 16)
+    for change, grown in (("grows", more_bytes), ("shrinks", full_bytes[: len(full_bytes) // 2])):
+        path.write_bytes(full_bytes)
+        chunks = open_take(path)
+        passes = []
+        real = chunks._pieces
+
+        def pieces(size, warnings, real=real, grown=grown, passes=passes):
+            passes.append(size)
+            if len(passes) == 2:  # between the passes, the file changed
+                path.write_bytes(grown)
+            yield from real(size, warnings)
+
+        chunks._pieces = pieces
+        if change == "grows":
+            motion = take_to_motion(chunks, ConvertOptions(joints="all"))
+            assert np.array_equal(motion.rotations, whole.rotations)
+            assert motion.info["source_frames"] == take.n_frames
+        else:
+            with pytest.raises(ArmocapError, match="changed while it was read"):
+                take_to_motion(chunks, ConvertOptions(joints="all"))

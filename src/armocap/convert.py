@@ -303,7 +303,7 @@ def _convert_frames(
     parts = []
     with ThreadPoolExecutor(max_workers=cores()) as pool:
         pending: deque = deque()
-        for first, piece in chunks.chunks(_CHUNK):
+        for first, piece in chunks.chunks(_CHUNK, frames=n_frames):  # a recording may have grown since
             n = piece.n_frames
             rows = slice(first, first + n)
             held = valid_kept[rows]

@@ -99,12 +99,15 @@ class TakeChunks:
 
         return cls(_head_of(rigid), pieces, None, whole=rigid)
 
-    def chunks(self, size: int = CHUNK) -> Iterator[tuple[int, Take]]:
+    def chunks(self, size: int = CHUNK, frames: int | None = None) -> Iterator[tuple[int, Take]]:
         """Yield (first frame, piece) for consecutive pieces of at most ``size`` frames:
         validated (structure errors raise ArmocapError naming the file and frame; frames
         with non-finite numbers are marked lost) and with rigid bases. After the last
         piece, ``report`` holds what the pass found; a file with no frames, or time
-        stamps spanning more than its frames can, raises ArmocapError then."""
+        stamps spanning more than its frames can, raises ArmocapError then.
+
+        ``frames``: the first ``frames`` frames exactly (what an earlier pass found: a
+        recording may have grown since; one that holds fewer now is an ArmocapError)."""
         warnings: list[str] = []
         found: dict | None = None
         rigid_seen = False  # a piece without scale: scale 1 is among the take's
@@ -113,6 +116,10 @@ class TakeChunks:
         times: list[np.ndarray] = []
         first, after = 0, -np.inf
         for piece, where in self._pieces(size, warnings):
+            if frames is not None and first + piece.n_frames > frames:
+                piece = piece_of(piece, slice(0, frames - first))  # frames appended since
+                if piece.n_frames == 0:
+                    break
             if self._whole is None:
                 lost.append(validate_frames(piece, self.path, first, after, where))
                 piece, piece_found, piece_distorted = rigid_bases(piece, with_neutral=False)
@@ -128,6 +135,10 @@ class TakeChunks:
             yield first, piece
             first += piece.n_frames
             after = float(piece.times[-1])
+        if frames is not None and first < frames:
+            raise ArmocapError(
+                f"the file changed while it was read: {frames} frames, then {first}", self.path, f"frame {first}"
+            )
         if first == 0:
             raise ArmocapError("the take has no frames", self.path, "frames")
         all_times = np.concatenate(times)
