@@ -79,7 +79,9 @@ def process(task: tuple[Job, Settings]) -> dict:
     """Make every output of one job; returns its manifest record (status "ok"). Errors
     propagate (the engine turns them into the record's one-line error)."""
     from ..api import make_motion, summary_of, write_motion
-    from ..io.formats import load
+    from ..io.formats import TAKE_STREAMS, kind_of, load, open_take
+    from ..io.take_chunks import TakeChunks
+    from ..motion import Motion
     from ..take import Take
 
     job, s = task
@@ -89,7 +91,11 @@ def process(task: tuple[Job, Settings]) -> dict:
         _local_copy(job.input) as local,
         tempfile.TemporaryDirectory(prefix="armocap-batch-") if remote else contextlib.nullcontext() as staging,
     ):
-        data = load(local, units=s.input_units)
+        data: Take | Motion | TakeChunks
+        if s.clean is None and not s.report and kind_of(local) in TAKE_STREAMS:
+            data = open_take(local)  # converted in a streaming pass: memory holds the motion, not the take
+        else:  # cleaning and the report look at the whole take
+            data = load(local, units=s.input_units)
         motion = make_motion(data, s.convert, s.clean, s.rig)
         timeline = None
         for rel in output_paths(job, s):
