@@ -91,3 +91,31 @@ def test_apply(rows):
     a, _, v = rows
     assert np.allclose(kernels.quat_apply_rows(a, v), tf.quat_apply(a, v), rtol=0, atol=1e-14)
     assert np.allclose(kernels.quat_apply_rows(a[0], v[0]), tf.quat_apply(a[0], v[0]), rtol=0, atol=1e-14)
+
+
+def test_the_live_path_without_numba_gives_the_same_poses(monkeypatch):
+    """Where numba is missing (Blender's Python, say) the kernels run as Python: the live
+    pipeline's poses equal the compiled ones."""
+    from armocap import sample_take
+    from armocap.clean.live import LiveParams
+    from armocap.live.pipeline import LivePipeline, frame_of, header_of
+
+    take = sample_take(seconds=1.0)
+
+    def poses():
+        pipe = LivePipeline(header_of(take), params=LiveParams(delay_frames=2), rig="unity-humanoid", joints="body")
+        out = [p for k in range(take.n_frames) if (p := pipe.step(frame_of(take, k))) is not None]
+        return out + pipe.flush()
+
+    compiled = poses()
+    kernels_in_module = [k for k in vars(kernels).values() if isinstance(k, kernels.compiled)]
+    assert len(kernels_in_module) >= 8
+    monkeypatch.setattr(kernels, "COMPILED", False)
+    for k in kernels_in_module:
+        monkeypatch.setattr(k, "_run", None)  # recompiled on next call: as Python now
+    python = poses()
+    assert all(k._run is k.py_func for k in kernels_in_module)
+    assert len(python) == len(compiled) == take.n_frames
+    for a, b in zip(python, compiled):
+        assert np.allclose(a.q, b.q, atol=1e-12) and np.allclose(a.root, b.root, atol=1e-12)
+        assert np.allclose(a.rig_q, b.rig_q, atol=1e-12)
