@@ -250,7 +250,7 @@ def validate_frames(
     transforms).
 
     Returns (n,) the lost frames' indices in the file."""
-    where = where or (lambda k: f"frame {k}")
+    where = where or frame_label
     j = take.n_joints
     f = take.n_frames
     if f == 0:
@@ -294,6 +294,11 @@ def validate_frames(
         take.transforms[lost] = np.eye(4)
         take.scale[lost] = 1.0
     return lost + first_frame
+
+
+def frame_label(k: int) -> str:
+    """The place of frame k of a file in an error: "frame k" (JSON Lines readers name the line too)."""
+    return f"frame {k}"
 
 
 def lost_warning(lost: np.ndarray, file: str | None = None) -> str:

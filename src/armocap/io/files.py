@@ -13,13 +13,21 @@ from typing import BinaryIO, Iterator
 from ..errors import ArmocapError
 
 
-def read_bytes(path: str) -> bytes:
-    """The whole file; an unreadable one raises ArmocapError naming it."""
+def open_for_reading(path: str) -> BinaryIO:
+    """The file opened for reading (binary); an unreadable one raises ArmocapError naming it."""
     try:
-        with open(path, "rb") as f:
-            return f.read()
+        return open(path, "rb")
     except OSError as e:
         raise ArmocapError(f"cannot read: {e.strerror}", path)
+
+
+def read_bytes(path: str) -> bytes:
+    """The whole file; an unreadable one raises ArmocapError naming it."""
+    with open_for_reading(path) as f:
+        try:
+            return f.read()
+        except OSError as e:
+            raise ArmocapError(f"cannot read: {e.strerror}", path)
 
 
 @contextlib.contextmanager

@@ -31,16 +31,16 @@ import json
 import os
 import struct
 from dataclasses import replace
-from typing import BinaryIO, Callable, Iterator
+from typing import Callable, Iterator
 
 import numpy as np
 
 from ..errors import ArmocapError
 from ..skeleton import MAX_JOINTS
-from ..take import Take
+from ..take import Take, frame_label
 from ..transforms import from_column_major, to_column_major
 from .binary import Cursor, pack_joints
-from .files import atomic_write
+from .files import atomic_write, open_for_reading
 from .take_chunks import TakeChunks, head_take
 
 MAGIC = b"ARMOTAKE"
@@ -84,7 +84,7 @@ def open_take_bin(path: str | os.PathLike) -> TakeChunks:
     head, dtype, start = _read_header(path)
 
     def pieces(size: int, warnings: list) -> Iterator[tuple[Take, Callable[[int], str]]]:
-        with _open(path) as f:
+        with open_for_reading(path) as f:
             left = os.fstat(f.fileno()).st_size - start
             f.seek(start)
             n_whole = 0
@@ -94,7 +94,7 @@ def open_take_bin(path: str | os.PathLike) -> TakeChunks:
                 left -= len(data)
                 records = np.frombuffer(data, dtype, len(data) // dtype.itemsize)
                 if len(records):
-                    yield _piece(head, records), _frame_label
+                    yield _piece(head, records), frame_label
                 n_whole += len(records)
                 if left <= 0 or len(data) < want:
                     rest = len(data) - len(records) * dtype.itemsize
@@ -108,22 +108,11 @@ def open_take_bin(path: str | os.PathLike) -> TakeChunks:
     return TakeChunks(head, pieces, path)
 
 
-def _frame_label(k: int) -> str:
-    return f"frame {k}"
-
-
-def _open(path: str) -> BinaryIO:
-    try:
-        return open(path, "rb")
-    except OSError as e:
-        raise ArmocapError(f"cannot read: {e.strerror}", path)
-
-
 def _read_header(path: str) -> tuple[Take, np.dtype, int]:
     """The header as a Take of no frames, the frame records' dtype and the byte where
     the frames start. The header is read from the file's start, more as it needs
     (the source block has no set size)."""
-    with _open(path) as f:
+    with open_for_reading(path) as f:
         size = os.fstat(f.fileno()).st_size
         want = 1 << 16
         while True:

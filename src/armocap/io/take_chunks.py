@@ -25,6 +25,7 @@ from ..errors import ArmocapError
 from ..take import (
     Take,
     check_span,
+    frame_label,
     distortion_warning,
     lost_warning,
     merge_found_scale,
@@ -95,7 +96,7 @@ class TakeChunks:
 
         def pieces(size: int, warnings: list) -> Iterator[tuple[Take, Callable[[int], str]]]:
             for f0 in range(0, rigid.n_frames, size):
-                yield piece_of(rigid, slice(f0, f0 + size)), _frame_label
+                yield piece_of(rigid, slice(f0, f0 + size)), frame_label
 
         return cls(_head_of(rigid), pieces, None, whole=rigid)
 
@@ -197,10 +198,6 @@ class TakeChunks:
         return replace(
             self.head, **arrays, **lists, warnings=list(self.report.warnings), basis_scale=self.report.basis_scale
         )
-
-
-def _frame_label(k: int) -> str:
-    return f"frame {k}"
 
 
 def _head_of(take: Take) -> Take:

@@ -10,15 +10,15 @@ from __future__ import annotations
 import io
 import json
 import os
-from typing import Any, BinaryIO, Callable, Iterator, NoReturn
+from typing import Any, Callable, Iterator, NoReturn
 
 import numpy as np
 
 from ..errors import ArmocapError
 from ..skeleton import validate_tree
-from ..take import Take, validate_take
+from ..take import Take, frame_label, validate_take
 from ..transforms import from_column_major, to_column_major
-from .files import atomic_write, read_bytes
+from .files import atomic_write, open_for_reading, read_bytes
 from .take_chunks import TakeChunks, head_take
 
 FORMAT = "armocap.take"
@@ -53,7 +53,7 @@ def read_take_json(path: str | os.PathLike) -> Take:
     frames = doc.get("frames")
     if not isinstance(frames, list):
         raise ArmocapError("missing 'frames' (a list of frame objects)", path, "frames")
-    return _build(header, frames, path, [], lambda k: f"frame {k}")
+    return _build(header, frames, path, [], frame_label)
 
 
 def read_take_jsonl(path: str | os.PathLike) -> Take:
@@ -69,7 +69,7 @@ def open_take_jsonl(path: str | os.PathLike) -> TakeChunks:
     lines at a time (see io.take_chunks): memory stays flat however long the take.
     Header errors raise ArmocapError now, frame errors when the frames are read."""
     path = os.fspath(path)
-    with _open(path) as f:
+    with open_for_reading(path) as f:
         lineno, offset = 0, 0
         for raw in f:
             lineno += 1
@@ -90,7 +90,7 @@ def open_take_jsonl(path: str | os.PathLike) -> TakeChunks:
         raws: list[bytes] = []
         lines: list[int] = []
         offsets: list[int] = []
-        with _open(path) as f:
+        with open_for_reading(path) as f:
             f.seek(start)
             lineno, offset = head_line, start
             for raw in f:
@@ -122,13 +122,6 @@ def open_take_jsonl(path: str | os.PathLike) -> TakeChunks:
     )
     _check_neutral_model(head, header["neutral_model"], path)
     return TakeChunks(head, pieces, path)
-
-
-def _open(path: str) -> BinaryIO:
-    try:
-        return open(path, "rb")
-    except OSError as e:
-        raise ArmocapError(f"cannot read: {e.strerror}", path)
 
 
 def _json_line(raw: bytes, path: str, lineno: int, offset: int) -> Any:
