@@ -119,3 +119,17 @@ def test_the_live_path_without_numba_gives_the_same_poses(monkeypatch):
     for a, b in zip(python, compiled):
         assert np.allclose(a.q, b.q, atol=1e-12) and np.allclose(a.root, b.root, atol=1e-12)
         assert np.allclose(a.rig_q, b.rig_q, atol=1e-12)
+
+
+def test_shapes_as_numpy_broadcasts_them_and_misuse_refused(rows):
+    """A frame's (1, K, 4) with (K, 4) comes back (1, K, 4), as numpy's kernels give it;
+    operands that would need numpy's general broadcasting are refused, not misread."""
+    a, b, _ = rows
+    assert np.allclose(kernels.quat_multiply_rows(a[None, :30], b[:30]), tf.quat_multiply(a[None, :30], b[:30]))
+    assert kernels.quat_multiply_rows(a[None, :30], b[:30]).shape == (1, 30, 4)
+    assert kernels.quat_from_matrix_rows(np.eye(3)).shape == (4,)
+    for x, y in ((a[:1], b[:5]), (a[None, :1], b[:5]), (a[0], b[None, :5]), (a[:5], b[None, 0])):
+        assert kernels.quat_multiply_rows(x, y).shape == tf.quat_multiply(x, y).shape
+    assert kernels.quat_to_rotvec_rows(a[None, :5]).shape == (1, 5, 3)
+    with pytest.raises(ValueError, match="one to one"):
+        kernels.quat_multiply_rows(np.tile(a[:3], (2, 1, 1)), b[:3])  # (2, 3, 4) with (3, 4)

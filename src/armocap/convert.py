@@ -413,36 +413,24 @@ def rows_to_rotations(
     kernels (the live path's per-frame ones for a frame).
     """
     mul, from_matrix, inverse = ops.multiply, ops.from_matrix, ops.inverse
-    n, k = rows.shape[:2]
-    q_n_inv = inverse(q_neutral)  # (K, 4)
+    q_n_inv = inverse(q_neutral)[None]  # (1, K, 4)
     q_anchor = from_matrix(anchors[:, :3, :3])
     if not model_space:
-        q_local = from_matrix(rows[..., :3, :3]).reshape(n, k, 4)
+        q_local = from_matrix(rows[..., :3, :3])
         q = np.empty_like(q_local)
-        q[:, 1:] = _rowwise(
-            mul, _rowwise(mul, np.broadcast_to(q_neutral[kp_local], (n, k - 1, 4)), q_local[:, 1:]), q_n_inv[1:]
-        )
-        q[:, 0] = mul(q_anchor, mul(q_local[:, 0], q_n_inv[:1]))
+        q[:, 1:] = mul(mul(q_neutral[kp_local][None], q_local[:, 1:]), q_n_inv[:, 1:])
+        q[:, 0] = mul(q_anchor, mul(q_local[:, 0], q_n_inv[:, 0]))
         return q, rows[:, 0, :3, 3], np.linalg.norm(rows[:, 1:, :3, 3], axis=-1)
-    g = _rowwise(mul, from_matrix(rows[..., :3, :3]).reshape(n, k, 4), q_n_inv)  # M_j N_j^-1
+    g = mul(from_matrix(rows[..., :3, :3]), q_n_inv)  # M_j N_j^-1
     if parent is None:  # whole frames: each model matrix converted once
         g_parent, parent = g[:, kp_local], rows[:, kp_local]
     else:
-        g_parent = _rowwise(mul, from_matrix(parent[..., :3, :3]).reshape(n, k - 1, 4), q_n_inv[kp_local])
+        g_parent = mul(from_matrix(parent[..., :3, :3]), q_n_inv[:, kp_local])
     q = np.empty_like(g)
-    q[:, 1:] = _rowwise(mul, inverse(g_parent), g[:, 1:])
+    q[:, 1:] = mul(inverse(g_parent), g[:, 1:])
     q[:, 0] = mul(q_anchor, g[:, 0])
     bone = rows[:, 1:, :3, 3] - parent[..., :3, 3]
     return q, rows[:, 0, :3, 3], np.sqrt(np.einsum("fji,fji->fj", bone, bone))
-
-
-def _rowwise(mul, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """mul(a, b) of (n, K, 4) quats and (n, K, 4) or (K, 4) ones, for kernels that take
-    rows (the live path's) as for numpy's: the joints flattened into rows."""
-    n, k = a.shape[:2]
-    if b.ndim == 2:
-        b = np.broadcast_to(b, (n, k, 4))
-    return mul(a.reshape(n * k, 4), b.reshape(n * k, 4)).reshape(n, k, 4)
 
 
 def captured_bones(take: Take, keep: np.ndarray, hold: np.ndarray) -> np.ndarray:

@@ -51,6 +51,22 @@ def _rows(x: np.ndarray, width: int) -> np.ndarray:
     return np.ascontiguousarray(x, dtype=np.float64).reshape(-1, width)
 
 
+def _pair(a: np.ndarray, b: np.ndarray, width_a: int, width_b: int) -> tuple[np.ndarray, np.ndarray, tuple]:
+    """Two operands as rows, and the leading shape of their result as numpy would
+    broadcast them (so a stage can call these kernels as it calls numpy's). The rows
+    pair one to one, or one side is a single row: (1, K, 4) with (K, 4) is one frame's
+    K joints; an operand that would broadcast otherwise is refused, not misread."""
+    a2, b2 = _rows(a, width_a), _rows(b, width_b)
+    if len(a2) != len(b2) and 1 not in (len(a2), len(b2)):
+        raise ValueError(f"per-frame kernels pair rows one to one: shapes {np.shape(a)} and {np.shape(b)}")
+    # numpy's broadcast shape of the allowed pairs, without np.broadcast_shapes (4 us a call):
+    # the side with more rows, or on a tie the one with more axes
+    sa, sb = np.shape(a)[:-1], np.shape(b)[:-1]
+    if len(sa) != len(sb) and min(len(a2), len(b2)) == 1 < max(len(a2), len(b2)):
+        return a2, b2, np.broadcast_shapes(sa, sb)  # one row against many, of other ranks: numpy decides
+    return a2, b2, sa if (len(a2), len(sa)) >= (len(b2), len(sb)) else sb
+
+
 # -- quaternions (x, y, z, w), rows (n, 4); a side of one row is broadcast --------------------
 
 
@@ -70,11 +86,9 @@ def _qmul(a, b, out):
 
 
 def quat_multiply_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton products a * b of (n, 4) or (4,) quats (either side may be one row)."""
-    a2, b2 = _rows(a, 4), _rows(b, 4)
-    n = max(len(a2), len(b2))
-    out = _qmul(a2, b2, np.empty((n, 4)))
-    return out if np.ndim(a) > 1 or np.ndim(b) > 1 else out[0]
+    """Hamilton products a * b of (..., 4) quats (see _pair: rows one to one, or one)."""
+    a2, b2, shape = _pair(a, b, 4, 4)
+    return _qmul(a2, b2, np.empty((max(len(a2), len(b2)), 4))).reshape(shape + (4,))
 
 
 @compiled
@@ -92,14 +106,13 @@ def _apply(q, v, out):
 
 
 def quat_apply_rows(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(n, 3) or (3,) vectors rotated by unit (n, 4) or (4,) quats (either side one row)."""
-    q2, v2 = _rows(q, 4), _rows(v, 3)
-    out = _apply(q2, v2, np.empty((max(len(q2), len(v2)), 3)))
-    return out if np.ndim(q) > 1 or np.ndim(v) > 1 else out[0]
+    """(..., 3) vectors rotated by unit (..., 4) quats (see _pair: rows one to one, or one)."""
+    q2, v2, shape = _pair(q, v, 4, 3)
+    return _apply(q2, v2, np.empty((max(len(q2), len(v2)), 3))).reshape(shape + (3,))
 
 
 def quat_inverse_rows(q: np.ndarray) -> np.ndarray:
-    """The conjugates of unit (n, 4) quats."""
+    """The conjugates of unit (..., 4) quats."""
     return q * np.array([-1.0, -1.0, -1.0, 1.0])
 
 
@@ -138,10 +151,10 @@ def _from_matrix(m, out):
 
 
 def quat_from_matrix_rows(rot: np.ndarray) -> np.ndarray:
-    """(n, 3, 3) rotation matrices -> (n, 4) unit quats, w >= 0 (Shepperd's method, as
-    transforms.quat_from_matrix)."""
+    """(..., 3, 3) rotation matrices -> (..., 4) unit quats, w >= 0 (Shepperd's method,
+    as transforms.quat_from_matrix)."""
     m = np.ascontiguousarray(rot, dtype=np.float64).reshape(-1, 3, 3)
-    return _from_matrix(m, np.empty((len(m), 4)))
+    return _from_matrix(m, np.empty((len(m), 4))).reshape(np.shape(rot)[:-2] + (4,))
 
 
 @compiled
@@ -157,9 +170,9 @@ def _from_rotvec(v, out):
 
 
 def quat_from_rotvec_rows(v: np.ndarray) -> np.ndarray:
-    """(n, 3) rotation vectors (axis * angle, radians) -> (n, 4) unit quats."""
+    """(..., 3) rotation vectors (axis * angle, radians) -> (..., 4) unit quats."""
     v2 = _rows(v, 3)
-    return _from_rotvec(v2, np.empty((len(v2), 4)))
+    return _from_rotvec(v2, np.empty((len(v2), 4))).reshape(np.shape(v)[:-1] + (4,))
 
 
 @compiled
@@ -175,9 +188,9 @@ def _to_rotvec(q, out):
 
 
 def quat_to_rotvec_rows(q: np.ndarray) -> np.ndarray:
-    """(n, 4) unit quats -> (n, 3) rotation vectors (angle in [0, pi])."""
+    """(..., 4) unit quats -> (..., 3) rotation vectors (angle in [0, pi])."""
     q2 = _rows(q, 4)
-    return _to_rotvec(q2, np.empty((len(q2), 3)))
+    return _to_rotvec(q2, np.empty((len(q2), 3))).reshape(np.shape(q)[:-1] + (3,))
 
 
 @compiled
@@ -197,10 +210,10 @@ def _angle(a, b, out):
 
 
 def quat_angle_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(n,) geodesic angles in radians between (n, 4) unit quats (either sign), as
-    transforms.quat_angle."""
-    a2, b2 = _rows(a, 4), _rows(b, 4)
-    return _angle(a2, b2, np.empty(max(len(a2), len(b2))))
+    """(...) geodesic angles in radians between (..., 4) unit quats (either sign), as
+    transforms.quat_angle (see _pair: rows one to one, or one)."""
+    a2, b2, shape = _pair(a, b, 4, 4)
+    return _angle(a2, b2, np.empty(max(len(a2), len(b2)))).reshape(shape)
 
 
 # -- one frame's forward kinematics ---------------------------------------------------------

@@ -169,7 +169,7 @@ class LiveCleaner:
                     cos_back = back[0] * last[0] + back[1] * last[1] + back[2] * last[2]
                     cos_d = d[0] * last[0] + d[1] * last[1] + d[2] * last[2]
                     if math.acos(max(-1.0, min(1.0, cos_back))) + self.prior < math.acos(max(-1.0, min(1.0, cos_d))):
-                        gp = from_matrix(world[self.skeleton.parents[j]])[0]
+                        gp = from_matrix(world[self.skeleton.parents[j]])
                         q = q.copy()
                         turn = quat_between(np.array(d), np.array(back))  # in the world
                         q[j] = turn_in_world(q[j], turn, gp)

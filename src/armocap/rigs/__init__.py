@@ -383,15 +383,12 @@ class RigMap:
         quaternion kernels (the live path's per-frame ones for one frame)."""
         parents = self.rig.parents
         driven = self._driven
-        n, r = len(world_q), len(parents)
-        g = np.empty((n, r, 4))
-        aligned = world_q[:, self._driving].reshape(-1, 4)
-        g[:, driven] = ops.multiply(aligned, np.tile(self.aligns[driven], (n, 1))).reshape(n, -1, 4)
+        g = np.empty(world_q.shape[:1] + (len(parents), 4))
+        g[:, driven] = ops.multiply(world_q[:, self._driving], self.aligns[driven][None])
         for t in self._free:  # moves with its parent, in its rest relation to it
             g[:, t] = g[:, parents[t]] if parents[t] >= 0 else [0.0, 0.0, 0.0, 1.0]
         local = g.copy()
-        above = g[:, parents[1:]].reshape(-1, 4)
-        local[:, 1:] = ops.multiply(ops.inverse(above), g[:, 1:].reshape(-1, 4)).reshape(n, r - 1, 4)
+        local[:, 1:] = ops.multiply(ops.inverse(g[:, parents[1:]]), g[:, 1:])
         return local, positions[:, self.root_source] * self.scale
 
 
