@@ -171,34 +171,17 @@ def test_basis_scale_check_over_many_chunks():
     assert (scale != 1).sum() > len(m[::7]) * 0.99  # nearly every scaled one was found
 
 
-@pytest.mark.parametrize("damaged", [False, True])
-def test_windowed_median_equals_numpy_over_many_chunks(damaged):
-    """The threaded, chunked median (scipy's filter) against np.median over every
-    window of the whole input, many chunks long; with NaN (damaged input) as numpy has it."""
-    from numpy.lib.stride_tricks import sliding_window_view
-
-    from armocap.clean.detect import _windowed_median
-
-    rng = np.random.default_rng(2)
-    x = rng.normal(size=(5000, 3, 4))
-    if damaged:
-        x[500, 1, 2] = np.nan
-        x[1700:1705, 0] = np.nan
-    for half in (2, 7):
-        head, tail = 2 * x[:1] - x[half:0:-1], 2 * x[-1:] - x[-2 : -half - 2 : -1]
-        want = np.median(sliding_window_view(np.concatenate([head, x, tail]), 2 * half + 1, axis=0), axis=-1)
-        for chunk in (97, 4096, 10_000):
-            np.testing.assert_array_equal(_windowed_median(x, half, chunk), want)
-
-
 def test_forward_kinematics_chunks_equal_one_piece(monkeypatch):
-    """FK over frame chunks in threads equals FK in one piece (and frame by frame)."""
+    """FK's numpy path over frame chunks in threads equals FK in one piece (and frame by
+    frame)."""
+    import armocap.compiled
     import armocap.skeleton as skeleton
     from armocap.skeleton import FrameFK
 
     take, _ = random_take(8, n_joints=12, n_frames=5000)
     motion = take_to_motion(take)
     motion.rotations[3000, 5] = np.nan  # a damaged frame stays in its frame
+    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
     monkeypatch.setattr(skeleton, "cores", lambda: 2)
     monkeypatch.setattr(skeleton, "_FK_CHUNK", 97)  # 52 chunks, the last one short
     whole_q, whole_p = motion.world()
@@ -213,6 +196,29 @@ def test_forward_kinematics_chunks_equal_one_piece(monkeypatch):
     for k in (0, 2047, 2048, 4999):
         _, p = fk(motion.rotations[k], motion.translations[k, 0])
         np.testing.assert_allclose(p, whole_p[k], atol=1e-9)
+
+
+@pytest.mark.parametrize("targets", [None, [5, 9]])
+def test_compiled_forward_kinematics_gives_numpys_bits(monkeypatch, targets):
+    """The compiled FK (frames split over the cores) gives the numpy path's bits, on a
+    take many blocks long with a damaged frame, for all joints and for targets."""
+    import armocap.compiled
+    import armocap.machine as machine
+    from armocap.skeleton import forward_kinematics
+
+    if not armocap.compiled.COMPILED:
+        pytest.skip("numba is not installed: FK runs its numpy path only")
+    take, _ = random_take(9, n_joints=12, n_frames=5001)
+    motion = take_to_motion(take)
+    motion.rotations[3000, 5] = np.nan
+    parents = motion.skeleton.parents
+    monkeypatch.setattr(machine, "cores", lambda: 3)  # three blocks of frames, uneven
+    fast = forward_kinematics(parents, motion.rotations, motion.translations, targets)
+    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    slow = forward_kinematics(parents, motion.rotations, motion.translations, targets)
+    for a, b in zip(fast, slow):
+        np.testing.assert_array_equal(a, b)
+    assert np.isnan(fast[1][3000]).any() and np.isfinite(fast[1][2999][~np.isnan(slow[1][2999])]).all()
 
 
 def test_threaded_row_kernels_equal_one_piece_over_many_tasks(monkeypatch):

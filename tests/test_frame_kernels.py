@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+import armocap.compiled
 from armocap import transforms as tf
 from armocap import frame_kernels as kernels
 from armocap.skeleton import FrameFK, forward_kinematics
@@ -110,7 +111,7 @@ def test_the_live_path_without_numba_gives_the_same_poses(monkeypatch):
     compiled = poses()
     kernels_in_module = [k for k in vars(kernels).values() if isinstance(k, kernels.compiled)]
     assert len(kernels_in_module) >= 8
-    monkeypatch.setattr(kernels, "COMPILED", False)
+    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
     for k in kernels_in_module:
         monkeypatch.setattr(k, "_run", None)  # recompiled on next call: as Python now
     python = poses()

@@ -222,7 +222,17 @@ def test_yardstick_fans_out_with_equal_results():
     one = {i: r for i, r, e in fan_out(score, tasks, jobs=1)}
     two = {i: (r, e) for i, r, e in fan_out(score, tasks, jobs=2)}
     assert all(e is None for _, e in two.values())
-    assert {i: r for i, (r, _) in two.items()} == one
+    # to 1e-12, not to the bit: one capture scored twice in one process differs in the
+    # 16th digit (numpy's vector loops round by the arrays' alignment in memory), so bit
+    # equality held by chance; a task scored on the wrong clip or seed differs in the 1st
+    assert one.keys() == two.keys()
+    for i, (r, _) in two.items():
+        assert r.keys() == one[i].keys() and r.get("hits") == one[i].get("hits")
+        if "harm_mm" in r:
+            assert r["harm_mm"] == pytest.approx(one[i]["harm_mm"], rel=1e-12)
+            continue
+        for method, values in r["metrics"].items():
+            assert values == pytest.approx(one[i]["metrics"][method], rel=1e-12), method
     assert one[0]["metrics"]["armocap clean"][0] < one[0]["metrics"]["raw capture"][0]
     assert one[4]["harm_mm"] < 5.0
 

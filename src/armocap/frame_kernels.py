@@ -15,36 +15,13 @@ the tests require the numpy kernels' results within 1e-12), written over rows:
 
 from __future__ import annotations
 
-import functools
-import importlib.util
 import math
 
 import numpy as np
 
+from .compiled import COMPILED as COMPILED  # re-exported: whether the kernels are compiled
+from .compiled import compiled
 from .transforms import QuatOps
-
-# whether numba is there to compile the kernels (looked up, not imported: importing it
-# costs 0.3 s, paid only by the first kernel a process calls)
-COMPILED = importlib.util.find_spec("numba") is not None
-
-
-class compiled:
-    """A kernel: the Python function, compiled by numba on its first call (cached on
-    disk), or run as it is without numba. ``py_func`` is the Python function."""
-
-    def __init__(self, f):
-        self.py_func = f
-        self._run = None
-        functools.update_wrapper(self, f)
-
-    def __call__(self, *args):
-        if self._run is None:
-            self._run = self.py_func
-            if COMPILED:
-                from numba import njit
-
-                self._run = njit(cache=True, nogil=True)(self.py_func)
-        return self._run(*args)
 
 
 def _rows(x: np.ndarray, width: int) -> np.ndarray:

@@ -13,8 +13,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import compiled as _compiled
+from .compiled import compiled
 from .errors import ArmocapError
-from .machine import cores
+from .machine import cores, map_blocks
 from .transforms import quat_apply, quat_multiply
 
 _FK_CHUNK = 2048  # frames a thread takes at once: the temporaries stay in cache
@@ -146,6 +148,16 @@ def forward_kinematics(
         world_q[:, ~need] = np.nan
         world_p[:, ~need] = np.nan
 
+    if _compiled.COMPILED and n_frames > 1:
+        # one compiled loop over frames and joints, the frames split over the cores: the
+        # numpy path's products and sums in the same order, so the same bits
+        order = np.concatenate(levels).astype(np.int64)
+        rot = np.ascontiguousarray(rotations, dtype=np.float64)
+        tr = np.ascontiguousarray(translations, dtype=np.float64)
+        par = parents.astype(np.int64)
+        map_blocks(lambda f: _fk_frames(rot[f], tr[f], par, order, world_q[f], world_p[f]), n_frames)
+        return world_q, world_p
+
     def run(f0: int) -> None:
         rows = slice(f0, f0 + _FK_CHUNK)
         wq, wp, rot, tr = world_q[rows], world_p[rows], rotations[rows], translations[rows]
@@ -164,6 +176,33 @@ def forward_kinematics(
         for f0 in starts:
             run(f0)
     return world_q, world_p
+
+
+@compiled
+def _fk_frames(rot, tr, parents, order, wq, wp):
+    """World rotations ``wq`` (F, J, 4) and positions ``wp`` (F, J, 3) of the joints in
+    ``order`` (parents first) from local ``rot`` (F, J, 4) and ``tr`` (F, J, 3): the
+    formulas of transforms.quat_apply and quat_multiply, term by term."""
+    for f in range(rot.shape[0]):
+        for j in order:
+            p = parents[j]
+            if p < 0:
+                for c in range(4):
+                    wq[f, j, c] = rot[f, j, c]
+                for c in range(3):
+                    wp[f, j, c] = tr[f, j, c]
+                continue
+            ax, ay, az, aw = wq[f, p, 0], wq[f, p, 1], wq[f, p, 2], wq[f, p, 3]
+            vx, vy, vz = tr[f, j, 0], tr[f, j, 1], tr[f, j, 2]
+            tx, ty, tz = 2.0 * (ay * vz - az * vy), 2.0 * (az * vx - ax * vz), 2.0 * (ax * vy - ay * vx)
+            wp[f, j, 0] = wp[f, p, 0] + (vx + aw * tx + (ay * tz - az * ty))
+            wp[f, j, 1] = wp[f, p, 1] + (vy + aw * ty + (az * tx - ax * tz))
+            wp[f, j, 2] = wp[f, p, 2] + (vz + aw * tz + (ax * ty - ay * tx))
+            bx, by, bz, bw = rot[f, j, 0], rot[f, j, 1], rot[f, j, 2], rot[f, j, 3]
+            wq[f, j, 0] = aw * bx + ax * bw + ay * bz - az * by
+            wq[f, j, 1] = aw * by - ax * bz + ay * bw + az * bx
+            wq[f, j, 2] = aw * bz + ax * by - ay * bx + az * bw
+            wq[f, j, 3] = aw * bw - ax * bx - ay * by - az * bz
 
 
 def with_ancestors(parents: np.ndarray, joints) -> np.ndarray:

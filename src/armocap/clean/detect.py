@@ -19,14 +19,12 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
-from scipy.ndimage import median_filter
 
 from .. import arkit
 from ..errors import check_ranges
-from ..machine import cores
 from ..motion import Motion
 from ..skeleton import forward_kinematics
+from ..windows import windowed_median
 from ..transforms import (
     IDENTITY,
     quat_angle,
@@ -161,54 +159,25 @@ def _other_tests(motion: Motion, q: np.ndarray, half: int, p: DetectParams) -> d
     spike[:-1] = fast[:-1] & fast[1:]
     reasons["speed"] = spike
     root = motion.translations[:, 0]
-    root_dev = np.linalg.norm(root - _windowed_median(root[:, None], half, p.chunk)[:, 0], axis=-1)
+    root_dev = np.linalg.norm(root - windowed_median(root[:, None], half, p.chunk)[:, 0], axis=-1)
     reasons["root"] = np.zeros((n_frames, n_joints), bool)
     reasons["root"][:, 0] = _hampel(root_dev[:, None], half, p.k, p.root_floor_m)[:, 0]
     reasons["limits"] = _hinge_violations(motion, q, np.radians(p.hinge_off_axis_deg))
     return reasons
 
 
-def _windowed_median(x: np.ndarray, half: int, chunk: int) -> np.ndarray:
-    """(F, J, C) -> (F, J, C) component-wise median over frames t-half .. t+half,
-    computed in chunks of frames. The ends are extended by point reflection
-    (2 x[0] - x[k]), which continues a trend, so motion at the ends is no outlier."""
-    if len(x) > half + 1:
-        head = 2 * x[:1] - x[half:0:-1]
-        tail = 2 * x[-1:] - x[-2 : -half - 2 : -1]
-        pad = np.concatenate([head, x, tail])
-    else:
-        pad = np.pad(x, ((half, half), (0, 0), (0, 0)), mode="edge")
-    out = np.empty_like(x)
-    size = (2 * half + 1,) + (1,) * (x.ndim - 1)
-    finite = bool(np.isfinite(pad).all())
-
-    def run(f0: int) -> None:
-        seg = pad[f0 : f0 + chunk + 2 * half]
-        if finite:
-            # scipy's sorted-window median (C, GIL released), the same numbers as
-            # np.median over the windows; the chunk's context rows are cropped, so its
-            # own rows never see the filter's edge mode
-            out[f0 : f0 + chunk] = median_filter(seg, size=size, mode="nearest")[half : len(seg) - half]
-        else:  # scipy's filter orders NaN arbitrarily; np.median propagates it
-            out[f0 : f0 + chunk] = np.median(sliding_window_view(seg, 2 * half + 1, axis=0), axis=-1)
-
-    with ThreadPoolExecutor(max_workers=cores()) as pool:
-        list(pool.map(run, range(0, len(x), chunk)))
-    return out
-
-
 def _deviation_from_median(q: np.ndarray, half: int, chunk: int) -> np.ndarray:
     """(F, J) geodesic angle between each rotation and its window's median rotation
     (the normalized component-wise median of sign-continuous quats: robust to the
     outliers it is meant to find)."""
-    med = _windowed_median(q, half, chunk)
+    med = windowed_median(q, half, chunk)
     med /= np.linalg.norm(med, axis=-1, keepdims=True)
     return quat_angle(q, med)
 
 
 def _hampel(dev: np.ndarray, half: int, k: float, floor: float) -> np.ndarray:
     """(F, J) deviations -> (F, J) outliers: above k robust sds of the window and above floor."""
-    mad = _windowed_median(dev[..., None], half, 4096)[..., 0]
+    mad = windowed_median(dev[..., None], half, 4096)[..., 0]
     return dev > np.maximum(k * 1.4826 * mad + np.median(dev, axis=0, keepdims=True), floor)
 
 
@@ -227,7 +196,7 @@ def _jump_segments(q: np.ndarray, fps: float, p: DetectParams) -> tuple[np.ndarr
     thresh = np.maximum(np.radians(p.jump_deg), np.median(steps, axis=0) + p.jump_noise_k * mad)
     # a jump stands out from the steps around it; fast but smooth motion does not
     half = max(2, int(round(0.08 * fps)))
-    around = _windowed_median(steps[..., None], half, p.chunk)[..., 0]
+    around = windowed_median(steps[..., None], half, p.chunk)[..., 0]
     isolated = (steps > thresh[None]) & (steps > 3.0 * around)
     out = np.zeros((n_frames, n_joints), bool)
     segments: list[tuple[int, int, int]] = []
