@@ -94,3 +94,26 @@ def test_split_scale_against_the_polar_decomposition():
     bad[3, 0, 0], bad[30, 1, 1] = np.nan, np.inf
     out, _, _ = split_scale(bad)  # returns (no endless SVD)
     assert np.isnan(out[3, 0, 0]) and np.isinf(out[30, 1, 1])
+
+
+@pytest.mark.parametrize(
+    "shape_a, shape_b",
+    [((9000, 15, 4), (9000, 15, 4)), ((9000, 1, 4), (9000, 15, 4)), ((15, 4), (900, 15, 4)), ((4,), (20000, 4))],
+)
+def test_compiled_quat_multiply_gives_numpys_bits(monkeypatch, shape_a, shape_b):
+    """Large products run compiled over blocks of rows: numpy's broadcast shape and bits,
+    with NaN where numpy has it."""
+    import armocap.compiled
+    from armocap import transforms
+
+    if not armocap.compiled.COMPILED:
+        pytest.skip("numba is not installed: quat_multiply runs as numpy only")
+    monkeypatch.setattr(transforms, "COMPILED_MIN_ROWS", 1000)
+    rng = np.random.default_rng(3)
+    a, b = rng.normal(size=shape_a), rng.normal(size=shape_b)
+    b.reshape(-1, 4)[7, 2] = np.nan
+    fast = transforms.quat_multiply(a, b)
+    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    slow = transforms.quat_multiply(a, b)
+    assert fast.shape == slow.shape == np.broadcast_shapes(shape_a, shape_b)
+    np.testing.assert_array_equal(fast, slow)

@@ -246,7 +246,8 @@ def _rigid(m, tolerance):
     for n in range(m.shape[0]):
         for r in range(3):
             for c in range(r, 3):
-                dot = m[n, r, 0] * m[n, c, 0] + m[n, r, 1] * m[n, c, 1] + m[n, r, 2] * m[n, c, 2]
+                a0, a1, a2 = float(m[n, r, 0]), float(m[n, r, 1]), float(m[n, r, 2])  # float32 read as float64
+                dot = a0 * float(m[n, c, 0]) + a1 * float(m[n, c, 1]) + a2 * float(m[n, c, 2])
                 want = 1.0 if r == c else 0.0
                 if not abs(dot - want) < tolerance:  # NaN is not rigid either
                     return False
@@ -256,7 +257,10 @@ def _rigid(m, tolerance):
 def all_rigid(m: np.ndarray, tolerance: float) -> bool:
     """Whether every (..., 4, 4) matrix's 3x3 basis is orthonormal within ``tolerance``
     (of its rows' dot products; transforms.split_scale leaves such matrices as they are)."""
-    return bool(_rigid(np.ascontiguousarray(m, dtype=np.float64).reshape(-1, 4, 4), tolerance))
+    m = np.asarray(m)
+    if m.dtype not in (np.float32, np.float64):
+        m = m.astype(np.float64)
+    return bool(_rigid(np.ascontiguousarray(m).reshape(-1, 4, 4), tolerance))  # float32 as it is: no copy
 
 
 # the quaternion operations the conversion and the rig take (transforms.QuatOps), per frame

@@ -141,22 +141,21 @@ def forward_kinematics(
     world_q = np.empty((n_frames, n_joints, 4))
     world_p = np.empty((n_frames, n_joints, 3))
     levels = depth_levels(parents)
-    if targets is not None:
-        need = with_ancestors(parents, targets)
-        levels = [level[need[level]] for level in levels]
-        levels = [level for level in levels if len(level)]
-        world_q[:, ~need] = np.nan
-        world_p[:, ~need] = np.nan
-
+    need = np.ones(n_joints, bool) if targets is None else with_ancestors(parents, targets)
+    levels = [level[need[level]] for level in levels]
+    levels = [level for level in levels if len(level)]
     if _compiled.COMPILED and n_frames > 1:
         # one compiled loop over frames and joints, the frames split over the cores: the
         # numpy path's products and sums in the same order, so the same bits
         order = np.concatenate(levels).astype(np.int64)
+        unused = np.flatnonzero(~need).astype(np.int64)
         rot = np.ascontiguousarray(rotations, dtype=np.float64)
         tr = np.ascontiguousarray(translations, dtype=np.float64)
         par = parents.astype(np.int64)
-        map_blocks(lambda f: _fk_frames(rot[f], tr[f], par, order, world_q[f], world_p[f]), n_frames)
+        map_blocks(lambda f: _fk_frames(rot[f], tr[f], par, order, unused, world_q[f], world_p[f]), n_frames)
         return world_q, world_p
+    world_q[:, ~need] = np.nan
+    world_p[:, ~need] = np.nan
 
     def run(f0: int) -> None:
         rows = slice(f0, f0 + _FK_CHUNK)
@@ -179,11 +178,17 @@ def forward_kinematics(
 
 
 @compiled
-def _fk_frames(rot, tr, parents, order, wq, wp):
+def _fk_frames(rot, tr, parents, order, unused, wq, wp):
     """World rotations ``wq`` (F, J, 4) and positions ``wp`` (F, J, 3) of the joints in
     ``order`` (parents first) from local ``rot`` (F, J, 4) and ``tr`` (F, J, 3): the
-    formulas of transforms.quat_apply and quat_multiply, term by term."""
+    formulas of transforms.quat_apply and quat_multiply, term by term; the ``unused``
+    joints' rows NaN."""
     for f in range(rot.shape[0]):
+        for j in unused:
+            for c in range(4):
+                wq[f, j, c] = np.nan
+            for c in range(3):
+                wp[f, j, c] = np.nan
         for j in order:
             p = parents[j]
             if p < 0:

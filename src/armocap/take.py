@@ -15,6 +15,8 @@ from .choices import MAX_FPS
 from .errors import ArmocapError
 from .intervals import true_runs
 from .skeleton import depth_levels, validate_tree
+from . import compiled as _compiled
+from .frame_kernels import all_rigid
 from .transforms import DISTORTION_WARN, quat_angle, rigid_inverse, SCALE_TOLERANCE, split_scale
 
 
@@ -350,9 +352,16 @@ def rigid_bases(take: Take, with_neutral: bool = True) -> tuple[Take, dict | Non
     Returns (the take, rigid: a new Take, or the same one when it has no scale; the
     scale found, {"anchor", "joints", "neutral"}: (min, max), or None when none; how
     many matrices had shear or non-uniform scale)."""
+    neutral_rigid = not with_neutral or (split_scale(take.neutral_local)[1] == 1).all()
+    if neutral_rigid and _compiled.COMPILED:
+        # every row dot product within a third of the tolerance of the identity's: then
+        # split_scale finds scale 1 and distortion < SCALE_TOLERANCE everywhere (what it would
+        # find, in one compiled pass instead of its six numpy ones)
+        tight = SCALE_TOLERANCE / 3
+        if all_rigid(take.anchors, tight) and all_rigid(take.transforms, tight):
+            return take, None, 0
     anchors, s_anchor, d_anchor = split_scale(take.anchors)
     stored, s_stored, d_stored = split_scale(take.transforms)  # rigid parts compose to rigid models: check these first
-    neutral_rigid = not with_neutral or (split_scale(take.neutral_local)[1] == 1).all()
     if (s_anchor == 1).all() and (s_stored == 1).all() and neutral_rigid:
         return take, None, 0
     model_in = take.model_transforms()
