@@ -117,3 +117,26 @@ def test_compiled_quat_multiply_gives_numpys_bits(monkeypatch, shape_a, shape_b)
     slow = transforms.quat_multiply(a, b)
     assert fast.shape == slow.shape == np.broadcast_shapes(shape_a, shape_b)
     np.testing.assert_array_equal(fast, slow)
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_compiled_quat_from_matrix_gives_numpys_bits(monkeypatch, dtype):
+    """Many matrices convert as one compiled loop over blocks on the cores: numpy's bits
+    for every Shepperd branch (random rotations, and ones near 180 degrees about each
+    axis, where a diagonal term dominates), float32 input, and NaN where numpy has it."""
+    import armocap.compiled
+    from armocap import transforms
+
+    if not armocap.compiled.COMPILED:
+        pytest.skip("numba is not installed: quat_from_matrix runs as numpy only")
+    monkeypatch.setattr(transforms, "COMPILED_MIN_ROWS", 1000)
+    m = Rotation.random(3000, random_state=4).as_matrix()
+    m[:300] = Rotation.from_rotvec(np.repeat(np.eye(3), 100, axis=0) * 3.1).as_matrix()
+    m[400] = np.nan
+    m = m.astype(dtype).reshape(30, 100, 3, 3)
+    fast = transforms.quat_from_matrix(m)
+    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    slow = transforms.quat_from_matrix(m)
+    assert fast.shape == slow.shape == (30, 100, 4)
+    np.testing.assert_array_equal(fast, slow)
+    assert np.isnan(fast.reshape(-1, 4)[400]).all()

@@ -186,6 +186,13 @@ def quat_from_matrix(rot: np.ndarray) -> np.ndarray:
     m = np.asarray(rot, dtype=np.float64)
     shape = m.shape[:-2]
     m = m.reshape(-1, 3, 3)
+    if _compiled.COMPILED and len(m) >= COMPILED_MIN_ROWS:
+        from .frame_kernels import _from_matrix  # the same steps as one loop, on the cores
+
+        m = np.ascontiguousarray(m)
+        q = np.empty((len(m), 4))
+        map_blocks(lambda r: _from_matrix(m[r], q[r]), len(m))
+        return q.reshape(shape + (4,))
     diag = np.stack([m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], axis=-1)
     trace = diag.sum(axis=-1)
     pick = np.argmax(np.concatenate([diag, trace[:, None]], axis=-1), axis=-1)
@@ -208,7 +215,9 @@ def quat_from_matrix(rot: np.ndarray) -> np.ndarray:
         q[sel, 0] = (r[:, 2, 1] - r[:, 1, 2]) / (2.0 * s)
         q[sel, 1] = (r[:, 0, 2] - r[:, 2, 0]) / (2.0 * s)
         q[sel, 2] = (r[:, 1, 0] - r[:, 0, 1]) / (2.0 * s)
-    q /= np.sqrt(np.einsum("ij,ij->i", q, q))[:, None]
+    # the squares summed in order, as the compiled loop sums them (einsum pairs them by
+    # the machine's vector width): the same bits either way, on any machine
+    q /= np.sqrt(((q[:, 0] * q[:, 0] + q[:, 1] * q[:, 1]) + q[:, 2] * q[:, 2]) + q[:, 3] * q[:, 3])[:, None]
     q *= np.where(q[:, 3:4] < 0, -1.0, 1.0)
     return q.reshape(shape + (4,))
 
