@@ -140,3 +140,29 @@ def test_compiled_quat_from_matrix_gives_numpys_bits(monkeypatch, dtype):
     assert fast.shape == slow.shape == (30, 100, 4)
     np.testing.assert_array_equal(fast, slow)
     assert np.isnan(fast.reshape(-1, 4)[400]).all()
+
+
+def test_compiled_rotation_vectors_within_an_ulp_of_numpys(monkeypatch):
+    """Many rotation vectors convert as the compiled loops (libm's transcendental functions
+    against numpy's vectorised ones): within a few ulps, shapes as numpy's, tiny angles and
+    the identity included."""
+    import armocap.compiled
+    from armocap import transforms
+
+    if not armocap.compiled.COMPILED:
+        pytest.skip("numba is not installed: the rotation vectors run as numpy only")
+    monkeypatch.setattr(transforms, "COMPILED_MIN_ROWS", 1000)
+    rng = np.random.default_rng(6)
+    q = rng.normal(size=(40, 100, 4))
+    q /= np.linalg.norm(q, axis=-1, keepdims=True)
+    q[0] = [0.0, 0.0, 0.0, 1.0]
+    q[1, :, :3] *= 1e-13
+    v = rng.normal(size=(40, 100, 3)) * 2.0
+    v[0] *= 1e-10
+    v[1] = 0.0
+    fast = transforms.quat_to_rotvec(q), transforms.quat_from_rotvec(v)
+    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    slow = transforms.quat_to_rotvec(q), transforms.quat_from_rotvec(v)
+    for a, b in zip(fast, slow):
+        assert a.shape == b.shape
+        np.testing.assert_allclose(a, b, rtol=0, atol=4e-15)

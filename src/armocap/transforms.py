@@ -129,7 +129,19 @@ def _gram_chunk(f: np.ndarray, s2: np.ndarray, dev: np.ndarray) -> None:
     s2[:], dev[:] = mean, d / mean
 
 
-COMPILED_MIN_ROWS = 8192  # from this many products on, the compiled loop (smaller: numpy's call costs less)
+COMPILED_MIN_ROWS = 8192  # from this many rows on, the compiled loops (smaller: numpy's calls cost less)
+
+
+def _compiled_rows(n: int) -> bool:
+    return _compiled.COMPILED and n >= COMPILED_MIN_ROWS
+
+
+def _on_cores(kernel, width: int, *rows: np.ndarray) -> np.ndarray:
+    """(n, width) ``kernel(*rows, out)`` over blocks of the (n, ...) ``rows`` on the cores
+    (the kernels release the GIL)."""
+    out = np.empty((len(rows[0]), width))
+    map_blocks(lambda r: kernel(*(x[r] for x in rows), out[r]), len(out))
+    return out
 
 
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -141,12 +153,10 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
     shape = np.broadcast_shapes(a.shape, b.shape)
-    if _compiled.COMPILED and len(shape) > 1 and int(np.prod(shape[:-1])) >= COMPILED_MIN_ROWS:
+    if len(shape) > 1 and _compiled_rows(int(np.prod(shape[:-1]))):
         rows_a = np.ascontiguousarray(np.broadcast_to(a, shape)).reshape(-1, 4)
         rows_b = np.ascontiguousarray(np.broadcast_to(b, shape)).reshape(-1, 4)
-        out = np.empty((len(rows_a), 4))
-        map_blocks(lambda r: _quat_multiply_rows(rows_a[r], rows_b[r], out[r]), len(out))
-        return out.reshape(shape)
+        return _on_cores(_quat_multiply_rows, 4, rows_a, rows_b).reshape(shape)
     ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
     return np.stack(
@@ -186,13 +196,10 @@ def quat_from_matrix(rot: np.ndarray) -> np.ndarray:
     m = np.asarray(rot, dtype=np.float64)
     shape = m.shape[:-2]
     m = m.reshape(-1, 3, 3)
-    if _compiled.COMPILED and len(m) >= COMPILED_MIN_ROWS:
-        from .frame_kernels import _from_matrix  # the same steps as one loop, on the cores
+    if _compiled_rows(len(m)):
+        from .frame_kernels import _from_matrix  # the same steps as one loop
 
-        m = np.ascontiguousarray(m)
-        q = np.empty((len(m), 4))
-        map_blocks(lambda r: _from_matrix(m[r], q[r]), len(m))
-        return q.reshape(shape + (4,))
+        return _on_cores(_from_matrix, 4, np.ascontiguousarray(m)).reshape(shape + (4,))
     diag = np.stack([m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], axis=-1)
     trace = diag.sum(axis=-1)
     pick = np.argmax(np.concatenate([diag, trace[:, None]], axis=-1), axis=-1)
@@ -315,8 +322,14 @@ def quat_slerp(a: np.ndarray, b: np.ndarray, alpha: np.ndarray) -> np.ndarray:
 
 
 def quat_from_rotvec(v: np.ndarray) -> np.ndarray:
-    """(..., 3) rotation vectors (axis * angle, radians) -> (..., 4) unit quats."""
+    """(..., 3) rotation vectors (axis * angle, radians) -> (..., 4) unit quats. Many
+    run as the compiled loop (frame_kernels; libm's sin and cos, within an ulp of
+    numpy's vectorised ones)."""
     v = np.asarray(v, dtype=np.float64)
+    if v.ndim > 1 and _compiled_rows(v.size // 3):
+        from .frame_kernels import _from_rotvec
+
+        return _on_cores(_from_rotvec, 4, np.ascontiguousarray(v).reshape(-1, 3)).reshape(v.shape[:-1] + (4,))
     angle = np.linalg.norm(v, axis=-1, keepdims=True)
     half = 0.5 * angle
     # sin(half)/angle -> 1/2 as angle -> 0 (series keeps small angles exact)
@@ -325,8 +338,13 @@ def quat_from_rotvec(v: np.ndarray) -> np.ndarray:
 
 
 def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
-    """(..., 4) unit quats -> (..., 3) rotation vectors (angle in [0, pi])."""
+    """(..., 4) unit quats -> (..., 3) rotation vectors (angle in [0, pi]). Many run as
+    the compiled loop (frame_kernels; libm's atan2, within an ulp of numpy's)."""
     q = np.asarray(q, dtype=np.float64)
+    if q.ndim > 1 and _compiled_rows(q.size // 4):
+        from .frame_kernels import _to_rotvec
+
+        return _on_cores(_to_rotvec, 3, np.ascontiguousarray(q).reshape(-1, 4)).reshape(q.shape[:-1] + (3,))
     q = np.where(q[..., 3:4] < 0, -q, q)
     s = np.linalg.norm(q[..., :3], axis=-1, keepdims=True)
     angle = 2.0 * np.arctan2(s, q[..., 3:4])
