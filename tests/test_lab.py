@@ -283,3 +283,45 @@ def test_simulate_cli_handheld(truth, tmp_path):
     assert r.returncode == 0, r.stderr
     cap = load(out)
     assert cap.camera is not None and np.ptp(cap.camera[:, :3, 3], axis=0).max() > 0.1
+
+
+def test_each_failure_alone_and_all_of_them_together():
+    """simulate.only(kind) switches exactly its failure on, at the default strength: every
+    FLAWLESS field belongs to one failure, all of them together are the defaults, and an
+    unknown kind is one clear error."""
+    from dataclasses import asdict
+
+    from armocap.errors import ArmocapError
+    from armocap.lab.simulate import FAILURES, FLAWLESS, only
+
+    fields = [f for group in FAILURES.values() for f in group]
+    assert sorted(fields) == sorted(FLAWLESS) and len(set(fields)) == len(fields)
+    defaults, flawless = asdict(SimParams()), asdict(SimParams(**FLAWLESS))
+    assert asdict(only("none")) == flawless
+    for kind, group in FAILURES.items():
+        changed = {k for k, v in asdict(only(kind)).items() if v != flawless[k]}
+        assert changed == set(group), kind
+        assert all(asdict(only(kind))[k] == defaults[k] for k in group)
+    together = dict(flawless)
+    for kind in FAILURES:
+        together.update({k: asdict(only(kind))[k] for k in FAILURES[kind]})
+    assert together == defaults
+    with pytest.raises(ArmocapError, match="unknown failure 'wobble'"):
+        only("wobble")
+
+
+def test_failure_breakdown_scores_a_flawless_capture():
+    """bench/live_breakdown.py's unit: a flawless capture's raw error is nil (it is the
+    truth), and each cleaner's is its harm; jitter ratios are the truth's or below."""
+    from conftest import MOCAP
+
+    from armocap.lab.yardstick import BREAKDOWN, FailureTask, score_failure
+
+    clip = MOCAP / "bandai1_bow_normal_001.bvh"
+    if not clip.exists():
+        pytest.skip(f"shared mocap clip not found at {clip}")
+    out = score_failure(FailureTask(str(clip), "none"))
+    assert list(out) == list(BREAKDOWN)
+    assert out["raw capture"][0] < 0.01 and out["raw capture"][1] == pytest.approx(1.0, abs=1e-6)
+    assert 0 < out["offline clean"][0] < 5.0
+    assert all(0 < mpjpe < 30 and jitter <= 1.01 for mpjpe, jitter in out.values() if mpjpe > 0.01)

@@ -70,6 +70,24 @@ FLAWLESS: dict[str, Any] = dict(
 )
 
 
+# each failure by itself: the SimParams fields that switch it on (at their default
+# strength, the rest as FLAWLESS); ``only(kind)`` builds the parameters
+FAILURES: dict[str, tuple[str, ...]] = {
+    "bias": ("bias_deg",),
+    "jitter": ("jitter_deg", "root_jitter_m"),
+    "depth": ("depth_prob",),
+    "occlusion": ("occlusion_prob",),
+    "heading_flip": ("heading_flip_rate",),
+    "body_jump": ("body_jump_rate",),
+    "root_drift": ("root_drift_m",),
+    "root_jump": ("root_jump_rate",),
+    "lost": ("lost_rate",),
+    "lag": ("lag_speed",),
+    "frozen": ("freeze",),
+    "time_jitter": ("time_jitter_s",),
+}
+
+
 @dataclass
 class SimParams:
     """Failure strengths. Angles in degrees, distances in metres, rates per minute,
@@ -171,6 +189,15 @@ class SimParams:
         d["depth_prob"] = min(d["depth_prob"], 1.0)
         d["occlusion_prob"] = min(d["occlusion_prob"], 1.0)
         return SimParams(**d)
+
+
+def only(kind: str) -> SimParams:
+    """The parameters of a capture with failure ``kind`` (a FAILURES key) alone, at its
+    default strength; ``"none"`` for the flawless capture."""
+    if kind != "none" and kind not in FAILURES:
+        raise ArmocapError(f"unknown failure {kind!r}: one of none, {', '.join(FAILURES)}")
+    defaults = asdict(SimParams())
+    return SimParams(**{**FLAWLESS, **{k: defaults[k] for k in FAILURES.get(kind, ())}})
 
 
 @dataclass

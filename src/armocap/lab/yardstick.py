@@ -94,3 +94,41 @@ def score(task: Task) -> dict:
         "metrics": metrics,
         "hits": [int((found & want).sum()), int((found & ~want).sum()), int((~found & want).sum())],
     }
+
+
+@dataclass(frozen=True)
+class FailureTask:
+    """One capture with one failure alone (simulate.FAILURES key, ``"none"`` or
+    ``"all"``), scored for the raw capture, the live cleaner without and with
+    ``delay_frames`` of look-ahead, and the offline cleaner: where each cleaner's error
+    comes from (``bench/live_breakdown.py``)."""
+
+    clip: str
+    kind: str
+    seed: int = 1
+    delay_frames: int = 4
+
+
+BREAKDOWN = ("raw capture", "live, no look-ahead", "live, delayed", "offline clean")
+
+
+def score_failure(task: FailureTask) -> dict:
+    """``{method: (MPJPE mm, jitter x the truth's)}`` for the BREAKDOWN methods."""
+    from ..clean.pipeline import CleanOptions, clean_take
+    from ..convert import ConvertOptions, take_to_motion
+    from .evaluate import evaluate
+    from .simulate import SimParams, only, simulate
+
+    truth = _truth(task.clip)
+    capture, _ = simulate(truth, SimParams() if task.kind == "all" else only(task.kind), seed=task.seed)
+    motions = (
+        take_to_motion(capture, ConvertOptions.as_captured()),
+        clean_take(capture, CleanOptions(preset="live")),
+        clean_take(capture, CleanOptions(preset="live", delay_frames=task.delay_frames)),
+        clean_take(capture),
+    )
+    out = {}
+    for name, motion in zip(BREAKDOWN, motions):
+        v = evaluate(motion, truth).values
+        out[name] = (float(v["mpjpe_mm"]), float(v["jitter"] / max(v["jitter_reference"], 1e-9)))
+    return out
