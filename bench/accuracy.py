@@ -15,18 +15,17 @@ yardstick.score per capture): all cores by default, or a Dask cluster.
 from __future__ import annotations
 
 import argparse
-import fnmatch
-import os
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from lab_clips import lab_clips
+
 from armocap.batch.engines import default_jobs, fan_out
 from armocap.lab.yardstick import METHODS, METRICS, TRIPOD, Task, score
 
-SHARED = Path(os.environ.get("ARMOCAP_SHARED", Path(__file__).resolve().parents[1].parent / "shared"))
 COLUMNS = list(zip(("MPJPE mm", "PA-MPJPE mm", "MPJAE deg", "limbs deg", "jitter x truth", "foot skate mm"), METRICS))
 
 
@@ -55,11 +54,9 @@ def main() -> int:
     ap.add_argument("--jobs", type=int, default=None, help="processes [default: the cores]")
     ap.add_argument("--scheduler", default=None, help="a Dask scheduler address, or 'local' (see docs/batch.md)")
     args = ap.parse_args()
-    folder = SHARED / "mocap"
-    if not folder.is_dir():
-        print(f"skipped: shared mocap folder not found at {folder}")
+    clips = lab_clips(args.clips)
+    if clips is None:
         return 0
-    clips = [p for p in sorted(folder.glob("*.bvh")) if fnmatch.fnmatch(p.name, args.clips) and "bvhio" not in p.name]
     azimuths = [float(a) for a in args.azimuths.split(",")]
     tasks = [
         Task(str(clip), seed, az, args.preset, args.delay_frames, handheld=args.handheld, tripod_too=args.tripod_too)

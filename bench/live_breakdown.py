@@ -12,18 +12,16 @@ cleaner does to a flawless capture (the live filters' lag). Fans out over the co
 from __future__ import annotations
 
 import argparse
-import fnmatch
-import os
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from lab_clips import lab_clips
+
 from armocap.batch.engines import fan_out
 from armocap.lab.simulate import FAILURES
 from armocap.lab.yardstick import BREAKDOWN, FailureTask, score_failure
-
-SHARED = Path(os.environ.get("ARMOCAP_SHARED", Path(__file__).resolve().parents[1].parent / "shared"))
 
 
 def main() -> int:
@@ -34,11 +32,9 @@ def main() -> int:
     ap.add_argument("--kinds", default=",".join(["none", *FAILURES, "all"]))
     ap.add_argument("--jobs", type=int, default=None)
     args = ap.parse_args()
-    folder = SHARED / "mocap"
-    if not folder.is_dir():
-        print(f"skipped: shared mocap folder not found at {folder}")
+    clips = lab_clips(args.clips)
+    if clips is None:
         return 0
-    clips = [p for p in sorted(folder.glob("*.bvh")) if fnmatch.fnmatch(p.name, args.clips) and "bvhio" not in p.name]
     kinds = args.kinds.split(",")
     seeds = range(1, args.seeds + 1)
     tasks = [FailureTask(str(c), k, s, args.delay_frames) for k in kinds for c in clips for s in seeds]

@@ -14,7 +14,6 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import compiled as _compiled
-from .compiled import compiled
 from .machine import map_blocks
 
 
@@ -156,7 +155,9 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     if len(shape) > 1 and _compiled_rows(int(np.prod(shape[:-1]))):
         rows_a = np.ascontiguousarray(np.broadcast_to(a, shape)).reshape(-1, 4)
         rows_b = np.ascontiguousarray(np.broadcast_to(b, shape)).reshape(-1, 4)
-        return _on_cores(_quat_multiply_rows, 4, rows_a, rows_b).reshape(shape)
+        from .frame_kernels import _qmul  # the same sums, term by term
+
+        return _on_cores(_qmul, 4, rows_a, rows_b).reshape(shape)
     ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
     return np.stack(
@@ -168,18 +169,6 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         ],
         axis=-1,
     )
-
-
-@compiled
-def _quat_multiply_rows(a, b, out):
-    """out = a * b over (n, 4) rows: quat_multiply's sums, term by term."""
-    for n in range(out.shape[0]):
-        ax, ay, az, aw = a[n, 0], a[n, 1], a[n, 2], a[n, 3]
-        bx, by, bz, bw = b[n, 0], b[n, 1], b[n, 2], b[n, 3]
-        out[n, 0] = aw * bx + ax * bw + ay * bz - az * by
-        out[n, 1] = aw * by - ax * bz + ay * bw + az * bx
-        out[n, 2] = aw * bz + ax * by - ay * bx + az * bw
-        out[n, 3] = aw * bw - ax * bx - ay * by - az * bz
 
 
 def quat_inverse(q: np.ndarray) -> np.ndarray:
