@@ -42,6 +42,12 @@ def _child(target: str, libfuzzer_args: list[str], mem_mb: int) -> None:
         from armocap import frame_kernels
 
         frame_kernels.warm_up()
+    # every other kernel runs as its numpy path: compiling one under the memory limit is a
+    # crash, and each array type (float32, read-only) would be one more compile; the tests
+    # check the compiled paths against the numpy ones
+    import armocap.compiled
+
+    armocap.compiled.COMPILED = False
     with atheris.instrument_imports(include=["armocap"]):
         import armocap.api  # noqa: F401
         import armocap.clean.pipeline  # noqa: F401

@@ -278,3 +278,4 @@ def warm_up() -> None:
     quat_apply_rows(q, np.zeros((1, 3)))
     frame_fk(q, np.array([0]), np.array([-1]), np.zeros((1, 3)), np.zeros(3), 1)
     all_rigid(np.eye(4)[None], 1e-4)
+    all_rigid(np.eye(4, dtype=np.float32)[None], 1e-4)  # a take's matrices as read
