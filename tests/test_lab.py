@@ -222,9 +222,9 @@ def test_yardstick_fans_out_with_equal_results():
     one = {i: r for i, r, e in fan_out(score, tasks, jobs=1)}
     two = {i: (r, e) for i, r, e in fan_out(score, tasks, jobs=2)}
     assert all(e is None for _, e in two.values())
-    # to 1e-12, not to the bit: one capture scored twice in one process differs in the
-    # 16th digit (numpy's vector loops round by the arrays' alignment in memory), so bit
-    # equality held by chance; a task scored on the wrong clip or seed differs in the 1st
+    # to 1e-12, not to the bit: one capture scored twice can differ in the 16th digit (a
+    # known, open bug, at b3daf19 too: see test_results_equal_convert_file_by_file), so
+    # bit equality held by chance; a task scored on the wrong clip or seed differs in the 1st
     assert one.keys() == two.keys()
     for i, (r, _) in two.items():
         assert r.keys() == one[i].keys() and r.get("hits") == one[i].get("hits")

@@ -151,8 +151,8 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
-    shape = np.broadcast_shapes(a.shape, b.shape)
-    if len(shape) > 1 and _compiled_rows(int(np.prod(shape[:-1]))):
+    shape = np.broadcast_shapes(a.shape, b.shape) if max(a.size, b.size) >= 4 * COMPILED_MIN_ROWS else ()
+    if len(shape) > 1 and _compiled_rows(int(np.prod(shape[:-1]))):  # small products skip the shape's 4 us
         rows_a = np.ascontiguousarray(np.broadcast_to(a, shape)).reshape(-1, 4)
         rows_b = np.ascontiguousarray(np.broadcast_to(b, shape)).reshape(-1, 4)
         from .frame_kernels import _qmul  # the same sums, term by term
