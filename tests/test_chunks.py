@@ -260,3 +260,71 @@ def test_clean_on_every_core_equals_clean_on_one(monkeypatch):
     assert np.array_equal(many.rotations, one.rotations)
     assert np.array_equal(many.translations, one.translations)
     assert many.info["cleaning"]["glitch_frames"] == one.info["cleaning"]["glitch_frames"]
+
+
+def test_compiled_conversion_gives_numpys_bits(monkeypatch):
+    """Whole chunks of frames convert as one compiled loop (frame_kernels._model_rotations):
+    the numpy steps' bits, on a take many chunks long with lost frames and an untracked
+    joint inside chunks (those chunks take the numpy path's held rows)."""
+    import armocap.compiled
+
+    if not armocap.compiled.COMPILED:
+        pytest.skip("numba is not installed: the conversion runs its numpy steps only")
+    take, _ = random_take(10, n_joints=12, n_frames=5000)
+    take.tracked[1500:1520] = False
+    take.joint_tracked = np.ones((5000, 12), bool)
+    take.joint_tracked[3100:3300, 7] = False
+    fast = take_to_motion(take)
+    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    slow = take_to_motion(take)
+    np.testing.assert_array_equal(fast.rotations, slow.rotations)
+    np.testing.assert_array_equal(fast.translations, slow.translations)
+    assert fast.info["bone_length_spread_m"] == slow.info["bone_length_spread_m"]
+    assert np.array_equal(fast.rotations[1510], fast.rotations[1499])  # lost frames hold the last good one
+
+
+def test_splits_inside_a_worker_run_in_that_worker(monkeypatch):
+    """machine.map_blocks and map_rows split over the cores from the main thread, and run
+    in the calling thread inside a worker_pool's worker (work already split over the
+    cores is not split again), with the same results."""
+    import threading
+
+    import armocap.machine as machine
+
+    monkeypatch.setattr(machine, "cores", lambda: 2)
+    monkeypatch.setattr(machine, "ROWS_PER_TASK", 10)
+
+    def threads_of(split) -> set:
+        seen: set = set()
+
+        def kernel(x):
+            seen.add(threading.get_ident())
+            return x
+
+        split(kernel)
+        return seen
+
+    def blocks(k):
+        machine.map_blocks(lambda b: k(b), 100)
+
+    def rows(k):
+        out = machine.map_rows(lambda x: k(x) * 2.0, np.arange(100.0), np.empty(100), min_rows=1)
+        assert out.tolist() == (np.arange(100.0) * 2).tolist()
+
+    for split in (blocks, rows):
+        outside = threads_of(split)
+        assert threading.get_ident() not in outside  # on the pool's threads
+        with machine.worker_pool() as pool:
+            inside, worker = pool.submit(lambda s=split: (threads_of(s), threading.get_ident())).result()
+        assert inside == {worker}
+
+
+def test_selected_joints_keep_frames_outermost():
+    """select_joints' matrices are frame-major in memory (``[:, keep]`` would put the
+    joints outermost, and every later pass over frames would stride across the take)."""
+    from armocap.take import select_joints
+
+    take, _ = random_take(11, n_joints=12, n_frames=50)
+    part = select_joints(take, np.array([0, 1, 2, 3]))
+    assert part.transforms.flags.c_contiguous
+    np.testing.assert_array_equal(part.transforms, take.transforms[:, :4])

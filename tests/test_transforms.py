@@ -166,3 +166,30 @@ def test_compiled_rotation_vectors_within_an_ulp_of_numpys(monkeypatch):
     for a, b in zip(fast, slow):
         assert a.shape == b.shape
         np.testing.assert_allclose(a, b, rtol=0, atol=4e-15)
+
+
+@pytest.mark.parametrize("alpha_shape", [(60, 1), (60, 100), ()])
+def test_compiled_slerp_within_an_ulp_of_numpys(monkeypatch, alpha_shape):
+    """Many interpolations run as the compiled loop (libm's acos and sin against numpy's):
+    within a few ulps, numpy's broadcast shape, the short way round, equal rotations
+    (the linear blend) and the ends of the interval included."""
+    import armocap.compiled
+    from armocap import transforms
+
+    if not armocap.compiled.COMPILED:
+        pytest.skip("numba is not installed: slerp runs as numpy only")
+    monkeypatch.setattr(transforms, "COMPILED_MIN_ROWS", 1000)
+    a = Rotation.random(6000, random_state=7).as_quat().reshape(60, 100, 4)
+    b = Rotation.random(6000, random_state=8).as_quat().reshape(60, 100, 4)
+    b[0] = a[0]  # equal: the linear blend
+    b[1] = -a[1]  # the same rotations, the other sign
+    b[2, :, :3] = a[2, :, :3] + 1e-12
+    alpha = np.random.default_rng(9).uniform(0, 1, alpha_shape)
+    if alpha.ndim == 2:
+        alpha[3] = 0.0
+        alpha[4] = 1.0
+    fast = transforms.quat_slerp(a, b, alpha)
+    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    slow = transforms.quat_slerp(a, b, alpha)
+    assert fast.shape == slow.shape == (60, 100, 4)
+    np.testing.assert_allclose(fast, slow, rtol=0, atol=4e-15)

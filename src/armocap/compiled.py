@@ -5,6 +5,9 @@ A kernel is a Python function over numpy arrays written as explicit loops, wrapp
 load it in milliseconds) with the GIL released, so threads can run it side by side.
 Without numba the same function runs as Python - right, but slow - so callers whose
 inputs are whole takes check ``COMPILED`` and keep a numpy path for that case.
+
+A ``helper`` is a function kernels call (one home for a formula several kernels use):
+numba compiles it into each kernel that calls it; without numba it is called as it is.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from __future__ import annotations
 import functools
 import importlib.util
 import threading
+import types
 
 # whether numba is there to compile the kernels (looked up, not imported: importing it
 # costs 0.3 s, paid only by the first kernel a process calls)
@@ -38,7 +42,7 @@ class compiled:
                     if COMPILED:
                         from numba import njit
 
-                        run = njit(cache=True, nogil=True)(self.py_func)
+                        run = njit(cache=True, nogil=True)(_with_helpers(self.py_func))
                     else:
                         run = self.py_func
                     result = run(*args)  # compiled, or loaded from the cache, here
@@ -46,3 +50,39 @@ class compiled:
                     return result
                 run = self._run
         return run(*args)
+
+
+class helper:
+    """A function kernels call: compiled by numba into the kernels that call it (see
+    ``_with_helpers``), or called as it is without numba."""
+
+    def __init__(self, f):
+        self.py_func = f
+        self._jitted = None
+        functools.update_wrapper(self, f)
+
+    def __call__(self, *args):
+        return self.py_func(*args)
+
+    def jitted(self):
+        """numba's version (made by a kernel's first call, under the kernels' lock)."""
+        if self._jitted is None:
+            from numba import njit
+
+            # inlined by numba: a fused kernel ran 1.7x as fast as with calls
+            self._jitted = njit(nogil=True, inline="always")(_with_helpers(self.py_func))
+        return self._jitted
+
+
+def _with_helpers(f):
+    """``f`` seeing numba's versions of the helpers it calls: a copy of the function
+    with its own globals (the module keeps the Python helpers, which Python callers and
+    the kernels run without numba use)."""
+    found = {name: g for name in f.__code__.co_names if isinstance(g := f.__globals__.get(name), helper)}
+    if not found:
+        return f
+    own = dict(f.__globals__)
+    own.update({name: h.jitted() for name, h in found.items()})
+    g = types.FunctionType(f.__code__, own, f.__name__, f.__defaults__, f.__closure__)
+    g.__qualname__, g.__module__ = f.__qualname__, f.__module__
+    return g

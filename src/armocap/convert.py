@@ -16,7 +16,6 @@ l_j, the captured position. Zero rotations give G = I: the neutral T-pose.
 from __future__ import annotations
 
 from collections import deque
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -24,14 +23,14 @@ import numpy as np
 from . import arkit
 from .choices import FLOOR_MODES, JOINT_SETS, ROOT_MODES
 from .errors import ArmocapError
-from .machine import cores
+from .machine import cores, worker_pool
 from .motion import Motion
 from .io.take_chunks import TakeChunks
 from .resample import resample_arrays
 from .skeleton import Skeleton, with_ancestors
 from .choices import MAX_FPS
 from .take import UNTRACKED_TOLERANCE_RAD, Take, lost_gaps, select_joints
-from .transforms import NUMPY_OPS, QuatOps, quat_apply, quat_from_matrix
+from .transforms import NUMPY_OPS, QuatOps, compiled_rows, quat_apply, quat_from_matrix
 
 _CHUNK = 1024  # frames per chunk
 
@@ -301,7 +300,7 @@ def _convert_frames(
         return moved, lengths.min(axis=0), lengths.max(axis=0), bones
 
     parts = []
-    with ThreadPoolExecutor(max_workers=cores()) as pool:
+    with worker_pool() as pool:
         pending: deque = deque()
         for first, piece in chunks.chunks(_CHUNK, frames=n_frames):  # a recording may have grown since
             n = piece.n_frames
@@ -421,6 +420,14 @@ def rows_to_rotations(
         q[:, 1:] = mul(mul(q_neutral[kp_local][None], q_local[:, 1:]), q_n_inv[:, 1:])
         q[:, 0] = mul(q_anchor, mul(q_local[:, 0], q_n_inv[:, 0]))
         return q, rows[:, 0, :3, 3], np.linalg.norm(rows[:, 1:, :3, 3], axis=-1)
+    if parent is None and ops is NUMPY_OPS and compiled_rows(rows.shape[0] * rows.shape[1]):
+        # whole frames of a take: the steps below as one compiled loop, the same bits
+        from .frame_kernels import _model_rotations
+
+        n, k = rows.shape[:2]
+        q, lengths = np.empty((n, k, 4)), np.empty((n, k - 1))
+        _model_rotations(rows, kp_local, q_n_inv[0], q_anchor, q, lengths, np.empty((k, 4)))
+        return q, rows[:, 0, :3, 3], lengths
     g = mul(from_matrix(rows[..., :3, :3]), q_n_inv)  # M_j N_j^-1
     if parent is None:  # whole frames: each model matrix converted once
         g_parent, parent = g[:, kp_local], rows[:, kp_local]
@@ -430,7 +437,8 @@ def rows_to_rotations(
     q[:, 1:] = mul(inverse(g_parent), g[:, 1:])
     q[:, 0] = mul(q_anchor, g[:, 0])
     bone = rows[:, 1:, :3, 3] - parent[..., :3, 3]
-    return q, rows[:, 0, :3, 3], np.sqrt(np.einsum("fji,fji->fj", bone, bone))
+    b0, b1, b2 = bone[..., 0], bone[..., 1], bone[..., 2]
+    return q, rows[:, 0, :3, 3], np.sqrt((b0 * b0 + b1 * b1) + b2 * b2)  # summed in order, as the loop does
 
 
 def captured_bones(take: Take, keep: np.ndarray, hold: np.ndarray) -> np.ndarray:

@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from .compiled import COMPILED as COMPILED  # re-exported: whether the kernels are compiled
-from .compiled import compiled
+from .compiled import compiled, helper
 from .transforms import QuatOps
 
 
@@ -47,18 +47,26 @@ def _pair(a: np.ndarray, b: np.ndarray, width_a: int, width_b: int) -> tuple[np.
 # -- quaternions (x, y, z, w), rows (n, 4); a side of one row is broadcast --------------------
 
 
+@helper
+def _hamilton(ax, ay, az, aw, bx, by, bz, bw):
+    """The Hamilton product a * b, as transforms.quat_multiply sums it, term by term."""
+    return (
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    )
+
+
 @compiled
 def _qmul(a, b, out):
     n = out.shape[0]
     for j in range(n):
         i = j if a.shape[0] > 1 else 0
         k = j if b.shape[0] > 1 else 0
-        ax, ay, az, aw = a[i, 0], a[i, 1], a[i, 2], a[i, 3]
-        bx, by, bz, bw = b[k, 0], b[k, 1], b[k, 2], b[k, 3]
-        out[j, 0] = aw * bx + ax * bw + ay * bz - az * by
-        out[j, 1] = aw * by - ax * bz + ay * bw + az * bx
-        out[j, 2] = aw * bz + ax * by - ay * bx + az * bw
-        out[j, 3] = aw * bw - ax * bx - ay * by - az * bz
+        out[j, 0], out[j, 1], out[j, 2], out[j, 3] = _hamilton(
+            a[i, 0], a[i, 1], a[i, 2], a[i, 3], b[k, 0], b[k, 1], b[k, 2], b[k, 3]
+        )
     return out
 
 
@@ -93,38 +101,73 @@ def quat_inverse_rows(q: np.ndarray) -> np.ndarray:
     return q * np.array([-1.0, -1.0, -1.0, 1.0])
 
 
+@helper
+def _shepperd(m):
+    """The unit quat (x, y, z, w), w >= 0, of the rotation ``m`` (3x3, or the basis of a
+    4x4): Shepperd's method in transforms.quat_from_matrix's steps."""
+    d0, d1, d2 = m[0, 0], m[1, 1], m[2, 2]
+    trace = d0 + d1 + d2
+    # numpy's argmax over (d0, d1, d2, trace): the first of the largest
+    best, case = d0, 0
+    if d1 > best:
+        best, case = d1, 1
+    if d2 > best:
+        best, case = d2, 2
+    if trace > best:
+        case = 3
+    if case == 3:
+        s = math.sqrt(max(1.0 + trace, 1e-300))
+        w, x = 0.5 * s, (m[2, 1] - m[1, 2]) / (2.0 * s)
+        y, z = (m[0, 2] - m[2, 0]) / (2.0 * s), (m[1, 0] - m[0, 1]) / (2.0 * s)
+    elif case == 0:  # (i, j, k) = (0, 1, 2)
+        s = math.sqrt(max(1.0 + 2.0 * d0 - trace, 1e-300))
+        x, y = 0.5 * s, (m[0, 1] + m[1, 0]) / (2.0 * s)
+        z, w = (m[0, 2] + m[2, 0]) / (2.0 * s), (m[2, 1] - m[1, 2]) / (2.0 * s)
+    elif case == 1:  # (1, 2, 0)
+        s = math.sqrt(max(1.0 + 2.0 * d1 - trace, 1e-300))
+        y, z = 0.5 * s, (m[1, 2] + m[2, 1]) / (2.0 * s)
+        x, w = (m[1, 0] + m[0, 1]) / (2.0 * s), (m[0, 2] - m[2, 0]) / (2.0 * s)
+    else:  # (2, 0, 1)
+        s = math.sqrt(max(1.0 + 2.0 * d2 - trace, 1e-300))
+        z, x = 0.5 * s, (m[2, 0] + m[0, 2]) / (2.0 * s)
+        y, w = (m[2, 1] + m[1, 2]) / (2.0 * s), (m[1, 0] - m[0, 1]) / (2.0 * s)
+    norm = math.sqrt(((x * x + y * y) + z * z) + w * w)
+    sign = -1.0 if w / norm < 0 else 1.0
+    return x / norm * sign, y / norm * sign, z / norm * sign, w / norm * sign
+
+
 @compiled
 def _from_matrix(m, out):
     for n in range(m.shape[0]):
-        d0, d1, d2 = m[n, 0, 0], m[n, 1, 1], m[n, 2, 2]
-        trace = d0 + d1 + d2
-        # numpy's argmax over (d0, d1, d2, trace): the first of the largest
-        best, case = d0, 0
-        if d1 > best:
-            best, case = d1, 1
-        if d2 > best:
-            best, case = d2, 2
-        if trace > best:
-            case = 3
-        if case == 3:
-            s = math.sqrt(max(1.0 + trace, 1e-300))
-            w, x = 0.5 * s, (m[n, 2, 1] - m[n, 1, 2]) / (2.0 * s)
-            y, z = (m[n, 0, 2] - m[n, 2, 0]) / (2.0 * s), (m[n, 1, 0] - m[n, 0, 1]) / (2.0 * s)
-            q = (x, y, z, w)
-        else:
-            i, j, k = (0, 1, 2) if case == 0 else (1, 2, 0) if case == 1 else (2, 0, 1)
-            s = math.sqrt(max(1.0 + 2.0 * m[n, i, i] - trace, 1e-300))
-            comp = [0.0, 0.0, 0.0, 0.0]
-            comp[i] = 0.5 * s
-            comp[j] = (m[n, i, j] + m[n, j, i]) / (2.0 * s)
-            comp[k] = (m[n, i, k] + m[n, k, i]) / (2.0 * s)
-            comp[3] = (m[n, k, j] - m[n, j, k]) / (2.0 * s)
-            q = (comp[0], comp[1], comp[2], comp[3])
-        norm = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-        sign = -1.0 if q[3] / norm < 0 else 1.0
-        for c in range(4):
-            out[n, c] = q[c] / norm * sign
+        out[n, 0], out[n, 1], out[n, 2], out[n, 3] = _shepperd(m[n])
     return out
+
+
+@compiled
+def _model_rotations(rows, kp, qn_inv, q_anchor, q, length, g):
+    """convert.rows_to_rotations for model transforms, whole frames, as one loop:
+    ``rows`` (n, K, 4, 4), ``kp`` (K-1,) each joint's parent among them, ``qn_inv``
+    (K, 4), ``q_anchor`` (n, 4); fills ``q`` (n, K, 4), ``length`` (n, K-1), with ``g``
+    (K, 4) room for one frame's M_j N_j^-1."""
+    for f in range(rows.shape[0]):
+        for j in range(rows.shape[1]):
+            x, y, z, w = _shepperd(rows[f, j])
+            n = qn_inv[j]
+            g[j, 0], g[j, 1], g[j, 2], g[j, 3] = _hamilton(x, y, z, w, n[0], n[1], n[2], n[3])
+        a = q_anchor[f]
+        q[f, 0, 0], q[f, 0, 1], q[f, 0, 2], q[f, 0, 3] = _hamilton(
+            a[0], a[1], a[2], a[3], g[0, 0], g[0, 1], g[0, 2], g[0, 3]
+        )
+        for j in range(1, rows.shape[1]):
+            p = kp[j - 1]
+            q[f, j, 0], q[f, j, 1], q[f, j, 2], q[f, j, 3] = _hamilton(
+                -g[p, 0], -g[p, 1], -g[p, 2], g[p, 3], g[j, 0], g[j, 1], g[j, 2], g[j, 3]
+            )
+            b0 = rows[f, j, 0, 3] - rows[f, p, 0, 3]
+            b1 = rows[f, j, 1, 3] - rows[f, p, 1, 3]
+            b2 = rows[f, j, 2, 3] - rows[f, p, 2, 3]
+            length[f, j - 1] = math.sqrt((b0 * b0 + b1 * b1) + b2 * b2)
+    return q, length
 
 
 def quat_from_matrix_rows(rot: np.ndarray) -> np.ndarray:
@@ -191,6 +234,29 @@ def quat_angle_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     transforms.quat_angle (see _pair: rows one to one, or one)."""
     a2, b2, shape = _pair(a, b, 4, 4)
     return _angle(a2, b2, np.empty(max(len(a2), len(b2)))).reshape(shape)
+
+
+@compiled
+def _slerp(a, b, t, out):
+    """transforms.quat_slerp over rows: (n, 4), (n, 4), (n,) -> out (n, 4); libm's
+    acos and sin (within an ulp of numpy's)."""
+    for n in range(out.shape[0]):
+        dot = a[n, 0] * b[n, 0] + a[n, 1] * b[n, 1] + a[n, 2] * b[n, 2] + a[n, 3] * b[n, 3]
+        sign = -1.0 if dot < 0 else 1.0
+        dot = abs(dot)
+        theta = math.acos(min(max(dot, -1.0), 1.0))
+        sin_t = math.sin(theta)
+        alpha = t[n]
+        if sin_t < 1e-9:  # (nearly) the same rotation: a linear blend
+            wa, wb = 1.0 - alpha, alpha
+        else:
+            wa, wb = math.sin((1.0 - alpha) * theta) / sin_t, math.sin(alpha * theta) / sin_t
+        wb *= sign
+        x, y = wa * a[n, 0] + wb * b[n, 0], wa * a[n, 1] + wb * b[n, 1]
+        z, w = wa * a[n, 2] + wb * b[n, 2], wa * a[n, 3] + wb * b[n, 3]
+        norm = math.sqrt(x * x + y * y + z * z + w * w)
+        out[n, 0], out[n, 1], out[n, 2], out[n, 3] = x / norm, y / norm, z / norm, w / norm
+    return out
 
 
 # -- one frame's forward kinematics ---------------------------------------------------------

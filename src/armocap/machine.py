@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import os
+import threading
+from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 
 import numpy as np
@@ -17,6 +19,26 @@ def cores() -> int:
         return max(1, len(os.sched_getaffinity(0)))
     except AttributeError:  # not Linux
         return max(1, os.cpu_count() or 1)
+
+
+_WORKER = threading.local()  # set in the threads of worker_pool's pools
+
+
+def _mark_worker() -> None:
+    _WORKER.busy = True
+
+
+def worker_pool(workers: int | None = None) -> ThreadPoolExecutor:
+    """A thread pool (default: one thread a core) whose threads run the splits of
+    ``map_rows`` and ``map_blocks`` in themselves: work split over the cores inside work
+    already split over them would put more threads than cores on the numbers, and
+    pay a pool per call."""
+    return ThreadPoolExecutor(max_workers=workers or cores(), initializer=_mark_worker)
+
+
+def in_worker() -> bool:
+    """Whether this thread is one of a worker_pool's (its work is already on a core)."""
+    return getattr(_WORKER, "busy", False)
 
 
 ROWS_PER_TASK = 1 << 15  # rows a thread takes at once: fits the caches, amortises the pool
@@ -34,15 +56,14 @@ def map_rows(kernel, inputs: np.ndarray, out: np.ndarray, min_rows: int | None =
     [0.0, 1.0, 1.4142135623730951]
     """
     n = len(inputs)
-    if n < (4 * ROWS_PER_TASK if min_rows is None else min_rows) or cores() == 1:
+    if n < (4 * ROWS_PER_TASK if min_rows is None else min_rows) or cores() == 1 or in_worker():
         out[...] = kernel(inputs)
         return out
-    from concurrent.futures import ThreadPoolExecutor
 
     def run(a: int) -> None:
         out[a : a + ROWS_PER_TASK] = kernel(inputs[a : a + ROWS_PER_TASK])
 
-    with ThreadPoolExecutor(max_workers=cores()) as pool:
+    with worker_pool() as pool:
         list(pool.map(run, range(0, n, ROWS_PER_TASK)))
     return out
 
@@ -58,13 +79,11 @@ def map_blocks(kernel, n: int) -> None:
     >>> map_blocks(double, 6); x.tolist()
     [0.0, 2.0, 4.0, 6.0, 8.0, 10.0]
     """
-    parts = max(1, min(cores(), n))
+    parts = 1 if in_worker() else max(1, min(cores(), n))
     edges = [round(k * n / parts) for k in range(parts + 1)]
     blocks = [slice(a, b) for a, b in zip(edges[:-1], edges[1:])]
     if parts == 1:
         kernel(blocks[0])
         return
-    from concurrent.futures import ThreadPoolExecutor
-
-    with ThreadPoolExecutor(max_workers=parts) as pool:
+    with worker_pool(parts) as pool:
         list(pool.map(kernel, blocks))

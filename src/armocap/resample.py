@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 
-from .machine import cores
+from .machine import worker_pool
 from .motion import Motion
 from .transforms import quat_slerp
 
@@ -65,6 +64,6 @@ def resample_arrays(
         pos_out[rows] = positions[a] + w[:, None, None] * (positions[b] - positions[a])
 
     # chunks keep temporaries in cache, and run on both cores (numpy releases the GIL)
-    with ThreadPoolExecutor(max_workers=cores()) as pool:
+    with worker_pool() as pool:
         list(pool.map(resample_chunk, range(0, len(out_t), _CHUNK)))
     return rot_out, pos_out

@@ -8,7 +8,6 @@ order: every parent comes before its children.
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,7 +15,7 @@ import numpy as np
 from . import compiled as _compiled
 from .compiled import compiled
 from .errors import ArmocapError
-from .machine import cores, map_blocks
+from .machine import cores, map_blocks, worker_pool
 from .transforms import quat_apply, quat_multiply
 
 _FK_CHUNK = 2048  # frames a thread takes at once: the temporaries stay in cache
@@ -169,7 +168,7 @@ def forward_kinematics(
 
     starts = range(0, n_frames, _FK_CHUNK)
     if len(starts) > 1 and cores() > 1:  # frames are independent: chunks on every core
-        with ThreadPoolExecutor(max_workers=cores()) as pool:
+        with worker_pool() as pool:
             list(pool.map(run, starts))
     else:
         for f0 in starts:

@@ -176,8 +176,10 @@ def select_joints(take: Take, keep: np.ndarray) -> Take:
         names=[take.names[k] for k in keep],
         parents=parents,
         neutral_local=take.neutral_local[keep],
-        transforms=take.transforms[:, keep],
-        joint_tracked=None if take.joint_tracked is None else take.joint_tracked[:, keep],
+        # np.take keeps the frames outermost in memory (``[:, keep]`` puts the joints
+        # outermost: every later pass over frames then strides across the whole take)
+        transforms=np.take(take.transforms, keep, axis=1),
+        joint_tracked=None if take.joint_tracked is None else np.take(take.joint_tracked, keep, axis=1),
     )
 
 

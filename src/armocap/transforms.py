@@ -131,7 +131,9 @@ def _gram_chunk(f: np.ndarray, s2: np.ndarray, dev: np.ndarray) -> None:
 COMPILED_MIN_ROWS = 8192  # from this many rows on, the compiled loops (smaller: numpy's calls cost less)
 
 
-def _compiled_rows(n: int) -> bool:
+def compiled_rows(n: int) -> bool:
+    """Whether an operation over ``n`` rows runs as a compiled loop (numba is there, and
+    the rows are enough to repay a call)."""
     return _compiled.COMPILED and n >= COMPILED_MIN_ROWS
 
 
@@ -152,7 +154,7 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
     shape = np.broadcast_shapes(a.shape, b.shape) if max(a.size, b.size) >= 4 * COMPILED_MIN_ROWS else ()
-    if len(shape) > 1 and _compiled_rows(int(np.prod(shape[:-1]))):  # small products skip the shape's 4 us
+    if len(shape) > 1 and compiled_rows(int(np.prod(shape[:-1]))):  # small products skip the shape's 4 us
         rows_a = np.ascontiguousarray(np.broadcast_to(a, shape)).reshape(-1, 4)
         rows_b = np.ascontiguousarray(np.broadcast_to(b, shape)).reshape(-1, 4)
         from .frame_kernels import _qmul  # the same sums, term by term
@@ -185,10 +187,10 @@ def quat_from_matrix(rot: np.ndarray) -> np.ndarray:
     m = np.asarray(rot, dtype=np.float64)
     shape = m.shape[:-2]
     m = m.reshape(-1, 3, 3)
-    if _compiled_rows(len(m)):
+    if compiled_rows(len(m)):
         from .frame_kernels import _from_matrix  # the same steps as one loop
 
-        return _on_cores(_from_matrix, 4, np.ascontiguousarray(m)).reshape(shape + (4,))
+        return _on_cores(_from_matrix, 4, m).reshape(shape + (4,))  # strided rows as they are: no copy
     diag = np.stack([m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], axis=-1)
     trace = diag.sum(axis=-1)
     pick = np.argmax(np.concatenate([diag, trace[:, None]], axis=-1), axis=-1)
@@ -293,10 +295,21 @@ def quat_step_angles(q: np.ndarray) -> np.ndarray:
 def quat_slerp(a: np.ndarray, b: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     """Spherical linear interpolation between (..., 4) unit quats, alpha (...) in [0, 1],
     the short way round; batched over any leading shape (scipy's ``Slerp`` takes one
-    key sequence at a time)."""
+    key sequence at a time). Many run as the compiled loop (frame_kernels; libm's acos
+    and sin, within an ulp of numpy's)."""
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
-    alpha = np.asarray(alpha, dtype=np.float64)[..., None]
+    alpha = np.asarray(alpha, dtype=np.float64)
+    if max(a.size, b.size) >= 4 * COMPILED_MIN_ROWS:  # many: one compiled loop on the cores
+        shape = np.broadcast_shapes(a.shape, b.shape, alpha.shape + (4,))
+        if len(shape) > 1:
+            from .frame_kernels import _slerp
+
+            rows = [np.ascontiguousarray(np.broadcast_to(x, shape)).reshape(-1, 4) for x in (a, b)]
+            t = np.ascontiguousarray(np.broadcast_to(alpha, shape[:-1])).reshape(-1)
+            if compiled_rows(len(t)):
+                return _on_cores(_slerp, 4, *rows, t).reshape(shape)
+    alpha = alpha[..., None]
     dot = np.sum(a * b, axis=-1, keepdims=True)
     b = np.where(dot < 0, -b, b)
     dot = np.abs(dot)
@@ -315,7 +328,7 @@ def quat_from_rotvec(v: np.ndarray) -> np.ndarray:
     run as the compiled loop (frame_kernels; libm's sin and cos, within an ulp of
     numpy's vectorised ones)."""
     v = np.asarray(v, dtype=np.float64)
-    if v.ndim > 1 and _compiled_rows(v.size // 3):
+    if v.ndim > 1 and compiled_rows(v.size // 3):
         from .frame_kernels import _from_rotvec
 
         return _on_cores(_from_rotvec, 4, np.ascontiguousarray(v).reshape(-1, 3)).reshape(v.shape[:-1] + (4,))
@@ -330,7 +343,7 @@ def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
     """(..., 4) unit quats -> (..., 3) rotation vectors (angle in [0, pi]). Many run as
     the compiled loop (frame_kernels; libm's atan2, within an ulp of numpy's)."""
     q = np.asarray(q, dtype=np.float64)
-    if q.ndim > 1 and _compiled_rows(q.size // 4):
+    if q.ndim > 1 and compiled_rows(q.size // 4):
         from .frame_kernels import _to_rotvec
 
         return _on_cores(_to_rotvec, 3, np.ascontiguousarray(q).reshape(-1, 4)).reshape(q.shape[:-1] + (3,))

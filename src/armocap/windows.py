@@ -10,14 +10,13 @@ give the same numbers (and ``np.median``'s, which a window holding NaN falls bac
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 
 from . import compiled as _compiled
 from .compiled import compiled
-from .machine import cores, map_blocks
+from .machine import map_blocks, worker_pool
 
 
 def windowed_median(x: np.ndarray, half: int, chunk: int = 4096) -> np.ndarray:
@@ -51,7 +50,7 @@ def windowed_median(x: np.ndarray, half: int, chunk: int = 4096) -> np.ndarray:
         else:  # scipy's filter orders NaN arbitrarily; np.median propagates it
             out[f0 : f0 + chunk] = np.median(sliding_window_view(seg, 2 * half + 1, axis=0), axis=-1)
 
-    with ThreadPoolExecutor(max_workers=cores()) as pool:
+    with worker_pool() as pool:
         list(pool.map(run, range(0, len(x), chunk)))
     return out
 

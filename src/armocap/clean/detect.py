@@ -15,7 +15,6 @@ Lost tracking (from the take) counts as untrusted too.
 
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -25,7 +24,7 @@ from ..errors import check_ranges
 from ..motion import Motion
 from .. import compiled as _compiled
 from ..frame_kernels import quat_angle_rows
-from ..machine import map_blocks
+from ..machine import map_blocks, worker_pool
 from ..skeleton import forward_kinematics
 from ..windows import windowed_median
 from ..transforms import (
@@ -124,7 +123,7 @@ def detect(
     reasons = {}
     # the tests are independent: the slower ones run beside this thread's (numpy
     # releases the GIL in its loops)
-    with ThreadPoolExecutor(max_workers=3) as pool:
+    with worker_pool(3) as pool:
         dev_job = pool.submit(_deviation_from_median, q, half, p.chunk)  # (F, J) radians
         jump_job = pool.submit(_jump_segments, q, motion.fps, p)
         swap_job = pool.submit(_swaps, motion)

@@ -21,7 +21,6 @@ import os
 import re
 import warnings
 from collections import deque
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Callable
 
@@ -29,7 +28,7 @@ import numpy as np
 
 from ..errors import ArmocapError
 from ..euler import ROTATION_ORDERS, euler_chunks
-from ..machine import cores
+from ..machine import worker_pool
 from ..motion import EulerChannels, Motion
 from ..skeleton import MAX_JOINTS, Skeleton
 from ..take import MAX_FPS
@@ -511,7 +510,7 @@ def write_bvh(
         raise ArmocapError(f"unknown unit {units!r}; use one of {', '.join(UNITS)}")
     scale = 1.0 / UNITS[units]
     header, joint_order = bvh_text_header(motion, order, scale)
-    with atomic_write(path) as f, ThreadPoolExecutor(max_workers=cores()) as pool:
+    with atomic_write(path) as f, worker_pool() as pool:
         f.write(header.encode())
         # numpy releases the GIL in the formatter's kernels: the pool formats chunks on
         # both cores while this thread makes the next chunk's angles and writes in order
