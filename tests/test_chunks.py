@@ -284,9 +284,9 @@ def test_compiled_conversion_gives_numpys_bits(monkeypatch):
 
 
 def test_splits_inside_a_worker_run_in_that_worker(monkeypatch):
-    """machine.map_blocks and map_rows split over the cores from the main thread, and run
-    in the calling thread inside a worker_pool's worker (work already split over the
-    cores is not split again), with the same results."""
+    """machine.map_blocks and map_rows split over the cores from the main thread (itself
+    one of the threads), and run in the calling thread inside a worker_pool's worker
+    (work already split over the cores is not split again), with the same results."""
     import threading
 
     import armocap.machine as machine
@@ -313,7 +313,7 @@ def test_splits_inside_a_worker_run_in_that_worker(monkeypatch):
 
     for split in (blocks, rows):
         outside = threads_of(split)
-        assert threading.get_ident() not in outside  # on the pool's threads
+        assert len(outside) >= 2  # this thread and the pool's
         with machine.worker_pool() as pool:
             inside, worker = pool.submit(lambda s=split: (threads_of(s), threading.get_ident())).result()
         assert inside == {worker}
@@ -328,3 +328,32 @@ def test_selected_joints_keep_frames_outermost():
     part = select_joints(take, np.array([0, 1, 2, 3]))
     assert part.transforms.flags.c_contiguous
     np.testing.assert_array_equal(part.transforms, take.transforms[:, :4])
+
+
+def test_a_failed_split_waits_for_its_other_blocks_and_raises(monkeypatch):
+    """A block that raises: the error reaches the caller after every other block has
+    finished (none is left writing into the arrays), and the shared pool serves the
+    next split."""
+    import time
+
+    import armocap.machine as machine
+
+    monkeypatch.setattr(machine, "cores", lambda: 2)
+    done = []
+
+    def kernel(block):
+        if block.start == 0:
+            raise ValueError("block 0")
+        time.sleep(0.2)
+        done.append(block.start)
+
+    with pytest.raises(ValueError, match="block 0"):
+        machine.map_blocks(kernel, 10)
+    assert done == [5]
+    x = np.zeros(10)
+
+    def fill(block):
+        x[block] = 1.0
+
+    machine.map_blocks(fill, 10)
+    assert x.tolist() == [1.0] * 10

@@ -193,3 +193,29 @@ def test_compiled_slerp_within_an_ulp_of_numpys(monkeypatch, alpha_shape):
     slow = transforms.quat_slerp(a, b, alpha)
     assert fast.shape == slow.shape == (60, 100, 4)
     np.testing.assert_allclose(fast, slow, rtol=0, atol=4e-15)
+
+
+@pytest.mark.parametrize("axis", [0, 1])
+def test_compiled_quat_continuous_gives_numpys_bits(monkeypatch, axis):
+    """Many quats are made continuous as one compiled loop: numpy's bits along either
+    axis, for a strided view, with NaN rows (which flip nothing) and the sign of zero."""
+    import armocap.compiled
+    from armocap import transforms
+
+    if not armocap.compiled.COMPILED:
+        pytest.skip("numba is not installed: quat_continuous runs as numpy only")
+    monkeypatch.setattr(transforms, "COMPILED_MIN_ROWS", 1000)
+    rng = np.random.default_rng(10)
+    q = rng.normal(size=(3000, 10, 4))[:, ::2]  # strided: every other joint
+    q[5, 1] = np.nan
+    q[9, 2] = [0.0, 0.0, 0.0, -1.0]
+    if axis == 1:
+        q = q.swapaxes(0, 1)
+    fast = transforms.quat_continuous(q, axis=axis)
+    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    slow = transforms.quat_continuous(q, axis=axis)
+    assert fast.shape == slow.shape == q.shape
+    np.testing.assert_array_equal(fast, slow)
+    assert np.signbit(fast).tolist() == np.signbit(slow).tolist()
+    dots = np.sum(np.moveaxis(fast, axis, 0)[1:] * np.moveaxis(fast, axis, 0)[:-1], axis=-1)
+    assert (dots[np.isfinite(dots)] >= 0).all()

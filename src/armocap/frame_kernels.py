@@ -259,6 +259,24 @@ def _slerp(a, b, t, out):
     return out
 
 
+@compiled
+def _continuous(q, out):
+    """transforms.quat_continuous along the first axis of (F, R, 4) quats: q[t] flipped
+    when the unflipped q[t] and q[t - 1] have a negative dot product an odd number of
+    times up to t."""
+    flip = np.zeros(q.shape[1], np.bool_)
+    for t in range(q.shape[0]):
+        for r in range(q.shape[1]):
+            if t > 0:
+                dot = q[t, r, 0] * q[t - 1, r, 0] + q[t, r, 1] * q[t - 1, r, 1]
+                dot = (dot + q[t, r, 2] * q[t - 1, r, 2]) + q[t, r, 3] * q[t - 1, r, 3]
+                if dot < 0:
+                    flip[r] = not flip[r]
+            for c in range(4):
+                out[t, r, c] = -q[t, r, c] if flip[r] else q[t, r, c]
+    return out
+
+
 # -- one frame's forward kinematics ---------------------------------------------------------
 
 

@@ -41,6 +41,44 @@ def in_worker() -> bool:
     return getattr(_WORKER, "busy", False)
 
 
+_SHARED: list[ThreadPoolExecutor] = []  # map_rows' and map_blocks' pool, made on first use
+_SHARED_LOCK = threading.Lock()
+
+
+def _shared_pool() -> ThreadPoolExecutor:
+    """One pool of worker_pool's kind for the splits, kept for the process: starting a
+    pool's threads cost 1-2 ms a call here, and cleaning a take makes hundreds of
+    splits. Its tasks never wait on it (splits inside a worker run in the worker)."""
+    with _SHARED_LOCK:
+        if not _SHARED:
+            _SHARED.append(worker_pool())
+        return _SHARED[0]
+
+
+def _forget_shared_pool() -> None:
+    _SHARED.clear()  # a forked child has none of its parent's threads: it makes its own
+
+
+os.register_at_fork(after_in_child=_forget_shared_pool)
+
+
+def _split(kernel, items: list) -> None:
+    """``kernel(item)`` for every item: the first in this thread (counted as a worker
+    meanwhile, so its own splits stay in it), the others on the shared pool."""
+    from concurrent.futures import wait
+
+    futures = [_shared_pool().submit(kernel, item) for item in items[1:]]
+    was = in_worker()
+    _WORKER.busy = True
+    try:
+        kernel(items[0])
+    finally:
+        _WORKER.busy = was
+        wait(futures)  # the others use the same arrays: never leave them running
+    for f in futures:
+        f.result()
+
+
 ROWS_PER_TASK = 1 << 15  # rows a thread takes at once: fits the caches, amortises the pool
 
 
@@ -63,8 +101,7 @@ def map_rows(kernel, inputs: np.ndarray, out: np.ndarray, min_rows: int | None =
     def run(a: int) -> None:
         out[a : a + ROWS_PER_TASK] = kernel(inputs[a : a + ROWS_PER_TASK])
 
-    with worker_pool() as pool:
-        list(pool.map(run, range(0, n, ROWS_PER_TASK)))
+    _split(run, list(range(0, n, ROWS_PER_TASK)))
     return out
 
 
@@ -85,5 +122,4 @@ def map_blocks(kernel, n: int) -> None:
     if parts == 1:
         kernel(blocks[0])
         return
-    with worker_pool(parts) as pool:
-        list(pool.map(kernel, blocks))
+    _split(kernel, blocks)

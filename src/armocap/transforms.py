@@ -254,7 +254,14 @@ def quat_apply(q: ArrayLike, v: ArrayLike) -> np.ndarray:
 
 def quat_continuous(q: np.ndarray, axis: int = 0) -> np.ndarray:
     """Flip signs of (..., 4) quats so consecutive ones along ``axis`` lie in the same
-    hemisphere (q and -q are the same rotation; filters and SLERP need one of them)."""
+    hemisphere (q and -q are the same rotation; filters and SLERP need one of them).
+    Many run as one compiled loop (frame_kernels), with numpy's bits."""
+    if compiled_rows(np.size(q) // 4) and np.ndim(q) > 1:
+        from .frame_kernels import _continuous
+
+        moved = np.moveaxis(np.asarray(q, dtype=np.float64), axis, 0)
+        rows = moved.reshape(len(moved), -1, 4)  # a view where the axes allow, else a copy
+        return np.moveaxis(_continuous(rows, np.empty(rows.shape)).reshape(moved.shape), 0, axis)
     q = np.moveaxis(np.array(q, dtype=np.float64, copy=True), axis, 0)
     dots = np.sum(q[1:] * q[:-1], axis=-1)
     flips = np.cumsum(dots < 0, axis=0) % 2
