@@ -249,3 +249,22 @@ def test_clean_take_applies_root_and_floor():
     assert out.translations[0, 0, [0, 2]] == pytest.approx([0, 0], abs=1e-6)
     feet = [out.skeleton.names.index(n) for n in ("left_toes_joint", "right_toes_joint")]
     assert abs(np.percentile(out.positions()[:, feet, 1], 5)) < 0.03
+
+
+def test_zero_phase_filters_never_leave_subnormal_numbers():
+    """A signal that falls to exactly zero (the feet's IK corrections between contacts)
+    left the IIR filter's state decaying through subnormal numbers, which this CPU
+    computes some 10x slower (lock_feet's smoothing took 0.26 s instead of 0.03 s on
+    a 10-minute take). The filtered signal holds none, and keeps its values."""
+    from armocap.clean.smooth import smooth_positions_zero_phase, smooth_tangent
+
+    x = np.zeros((6000, 2, 3))
+    x[1000:1100] = 1e-3
+    x[4000:4050, 1] = -2e-3
+    tiny = np.finfo(float).tiny
+    y = smooth_positions_zero_phase(x, 60.0, 3.0)
+    assert not ((y != 0) & (np.abs(y) < tiny)).any()
+    assert abs(y[1050, 0, 0] - 1e-3) < 2e-4 and np.abs(y[:500]).max() < 1e-12  # still the low-pass
+    base = np.broadcast_to([0.0, 0.0, 0.0, 1.0], (6000, 2, 4))
+    q = smooth_tangent(base, x, 60.0, 3.0)
+    assert not ((q != 0) & (np.abs(q) < tiny)).any()

@@ -182,9 +182,10 @@ def _smooth_corrections(q: np.ndarray, before: np.ndarray, joints: list[int], fp
     """In place: the IK's corrections of ``joints`` (from ``before`` to ``q``) smoothed
     zero-phase at ``hz``. The IK follows every tremor of the hips; smoothed, planted
     legs do not jitter, and the feet still hold to within millimetres."""
-    corr = quat_to_rotvec(quat_multiply(quat_inverse(before[:, joints]), q[:, joints]))
+    old = np.take(before, joints, axis=1)  # frames outermost, as the kernels read them
+    corr = quat_to_rotvec(quat_multiply(quat_inverse(old), np.take(q, joints, axis=1)))
     corr = smooth_positions_zero_phase(corr, fps, hz)
-    q[:, joints] = quat_multiply(before[:, joints], quat_from_rotvec(corr))
+    q[:, joints] = quat_multiply(old, quat_from_rotvec(corr))
 
 
 def _fk(motion, q, tr, legs):

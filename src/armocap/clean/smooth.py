@@ -20,6 +20,19 @@ from ..motion import Motion
 from ..transforms import quat_continuous, quat_from_rotvec, quat_inverse, quat_multiply, quat_slerp, quat_to_rotvec
 
 
+# The low-passes pass a constant unchanged. A signal that falls to exactly zero (the
+# feet's corrections between contacts) leaves the filter's state decaying through
+# subnormal numbers, which CPUs compute 10x slower or worse; this constant, added before
+# and taken off after, keeps them normal, far below the last digit of any value above
+# 1e-190 (those come out bit for bit as without it).
+_DC_GUARD = 1e-200
+
+
+def _zero_phase(sos: np.ndarray, x: np.ndarray, padlen: int) -> np.ndarray:
+    """``sosfiltfilt`` along axis 0 of (F, ...) ``x``, odd padding, without subnormals."""
+    return sosfiltfilt(sos, x + _DC_GUARD, axis=0, padtype="odd", padlen=padlen) - _DC_GUARD
+
+
 def _with(motion: Motion, rotations: np.ndarray, root: np.ndarray) -> Motion:
     translations = motion.translations.copy()
     translations[:, 0] = root
@@ -59,9 +72,7 @@ def smooth_tangent(
     for c in np.unique(cut):  # one filter per cut-off
         cols = np.flatnonzero(cut == c)
         sos = butter(order, min(c / (fps / 2), 0.99), output="sos")
-        out[:, cols] = sosfiltfilt(
-            sos, residual[:, cols], axis=0, padtype="odd", padlen=min(3 * 2 * (order + 1), n - 1)
-        )
+        out[:, cols] = _zero_phase(sos, residual[:, cols], min(3 * 2 * (order + 1), n - 1))
     return quat_multiply(base, quat_from_rotvec(out))
 
 
@@ -89,7 +100,7 @@ def smooth_positions_zero_phase(x: np.ndarray, fps: float, cutoff_hz: float, ord
     if len(x) < 3 * (order + 1) * 2:
         return x.copy()
     sos = butter(order, min(cutoff_hz / (fps / 2), 0.99), output="sos")
-    return sosfiltfilt(sos, x, axis=0, padtype="odd", padlen=min(3 * 2 * (order + 1), len(x) - 1))
+    return _zero_phase(sos, x, min(3 * 2 * (order + 1), len(x) - 1))
 
 
 def butterworth(motion: Motion, cutoff_hz: float = 6.0, order: int = 2) -> Motion:
