@@ -135,3 +135,42 @@ def test_shapes_as_numpy_broadcasts_them_and_misuse_refused(rows):
     assert kernels.quat_to_rotvec_rows(a[None, :5]).shape == (1, 5, 3)
     with pytest.raises(ValueError, match="one to one"):
         kernels.quat_multiply_rows(np.tile(a[:3], (2, 1, 1)), b[:3])  # (2, 3, 4) with (3, 4)
+
+
+def test_compiled_two_bone_ik_matches_numpys(monkeypatch):
+    """The feet's two-bone IK as one compiled loop gives the numpy steps' rotations
+    within 1e-12: over a take many thousand frames long, with straight legs (the knee's
+    plane from the fallback axis) and targets out of reach (the clamped distance); and
+    its quat_between (the helper) agrees with transforms' for opposite directions."""
+    import armocap.compiled
+    from armocap import ConvertOptions, sample_take, take_to_motion
+    from armocap.clean import feet
+
+    if not kernels.COMPILED:
+        pytest.skip("numba is not installed: the IK runs as numpy only")
+    motion = take_to_motion(sample_take(seconds=160.0), ConvertOptions.as_captured("body"))
+    legs = {s: feet.leg_joints(motion.skeleton.names, s) for s in ("left", "right")}
+    hip, knee, ankle, _ = legs["left"]
+    q0 = motion.rotations.copy()
+    q0[:200, knee] = [0.0, 0.0, 0.0, 1.0]  # straight legs
+    world_q, pos = feet._fk(motion, q0, motion.translations, legs)
+    rng = np.random.default_rng(12)
+    target = pos[:, ankle] + rng.normal(0, 0.05, (motion.n_frames, 3))
+    target[300:400] += [0.0, -2.0, 0.0]  # beyond reach
+    rows = np.arange(0, motion.n_frames)
+    foot = world_q[:, ankle]
+
+    def solve():
+        q = q0.copy()
+        feet._two_bone_ik(q, world_q, pos, motion.skeleton.parents, rows, hip, knee, ankle, target, foot)
+        return q
+
+    fast = solve()
+    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    slow = solve()
+    assert len(rows) >= tf.COMPILED_MIN_ROWS and not np.array_equal(fast, q0)
+    np.testing.assert_allclose(fast, slow, rtol=0, atol=1e-12)
+    u = np.array([[0.3, -0.2, 0.9], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
+    for a in u:
+        np.testing.assert_allclose(kernels._between(*a, *(-a)), tf.quat_between(a, -a), atol=1e-12)
+        np.testing.assert_allclose(kernels._between(*a, *(a + 0.1)), tf.quat_between(a, a + 0.1), atol=1e-12)

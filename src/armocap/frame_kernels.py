@@ -277,6 +277,86 @@ def _continuous(q, out):
     return out
 
 
+# -- two-bone IK over the frames of a take (clean.feet) ------------------------------------
+# (here, beside the helpers it uses: numba's cache of a kernel checks its own file only)
+
+
+@helper
+def _rotate(x, y, z, w, vx, vy, vz):
+    """The vector v rotated by the unit quat (x, y, z, w): transforms.quat_apply."""
+    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
+    return vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz), vz + w * tz + (x * ty - y * tx)
+
+
+@helper
+def _between(ux, uy, uz, vx, vy, vz):
+    """The smallest rotation taking direction u onto v: transforms.quat_between."""
+    nu = math.sqrt(ux * ux + uy * uy + uz * uz)
+    nv = math.sqrt(vx * vx + vy * vy + vz * vz)
+    ux, uy, uz, vx, vy, vz = ux / nu, uy / nu, uz / nu, vx / nv, vy / nv, vz / nv
+    c = ux * vx + uy * vy + uz * vz
+    if c < -1 + 1e-9:  # opposite: half a turn about an axis perpendicular to u
+        px, py, pz = -uz, 0.0, ux  # u x (0, 1, 0)
+        if math.sqrt(px * px + py * py + pz * pz) < 1e-6:
+            px, py, pz = 0.0, uz, -uy  # u x (1, 0, 0)
+        n = math.sqrt(px * px + py * py + pz * pz)
+        return px / n, py / n, pz / n, 0.0
+    x, y, z, w = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx, 1.0 + c
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    return x / n, y / n, z / n, w / n
+
+
+@compiled
+def _two_bone(q, world_q, pos, rows, hip, knee, ankle, hip_parent, target, foot_world):
+    """clean.feet._two_bone_ik's steps, a row at a time (see there), in place on q."""
+    for i in range(len(rows)):
+        f = rows[i]
+        hx, hy, hz = pos[f, hip, 0], pos[f, hip, 1], pos[f, hip, 2]
+        kx, ky, kz = pos[f, knee, 0] - hx, pos[f, knee, 1] - hy, pos[f, knee, 2] - hz  # knee - hip
+        sx, sy, sz = (
+            pos[f, ankle, 0] - pos[f, knee, 0],
+            pos[f, ankle, 1] - pos[f, knee, 1],
+            pos[f, ankle, 2] - pos[f, knee, 2],
+        )
+        l1 = math.sqrt(kx * kx + ky * ky + kz * kz)
+        l2 = math.sqrt(sx * sx + sy * sy + sz * sz)
+        tx, ty, tz = target[i, 0] - hx, target[i, 1] - hy, target[i, 2] - hz
+        nt = math.sqrt(tx * tx + ty * ty + tz * tz)
+        d = min(max(nt, abs(l1 - l2) + 1e-6), l1 + l2 - 1e-6)
+        ux, uy, uz = tx / nt, ty / nt, tz / nt
+        along = kx * ux + ky * uy + kz * uz
+        px, py, pz = kx - along * ux, ky - along * uy, kz - along * uz
+        pn = math.sqrt(px * px + py * py + pz * pz)
+        if pn > 1e-6:
+            px, py, pz = px / max(pn, 1e-12), py / max(pn, 1e-12), pz / max(pn, 1e-12)
+        else:  # u x (1, 0, 0)
+            fn = math.sqrt(uz * uz + uy * uy) + 1e-12
+            px, py, pz = 0.0, uz / fn, -uy / fn
+        cos_a = min(max((l1 * l1 + d * d - l2 * l2) / (2 * l1 * d), -1.0), 1.0)
+        sin_a = math.sqrt(1 - cos_a * cos_a)
+        nkx, nky, nkz = l1 * (cos_a * ux + sin_a * px), l1 * (cos_a * uy + sin_a * py), l1 * (cos_a * uz + sin_a * pz)
+        # hip: turn the thigh onto the new knee, in the world
+        d1 = _between(kx, ky, kz, nkx, nky, nkz)
+        gp = world_q[f, hip_parent]
+        t = _hamilton(d1[0], d1[1], d1[2], d1[3], gp[0], gp[1], gp[2], gp[3])
+        t = _hamilton(-gp[0], -gp[1], -gp[2], gp[3], t[0], t[1], t[2], t[3])
+        qh = _hamilton(t[0], t[1], t[2], t[3], q[f, hip, 0], q[f, hip, 1], q[f, hip, 2], q[f, hip, 3])
+        q[f, hip, 0], q[f, hip, 1], q[f, hip, 2], q[f, hip, 3] = qh
+        g_hip = _hamilton(gp[0], gp[1], gp[2], gp[3], qh[0], qh[1], qh[2], qh[3])
+        # knee: turn the (moved) shin onto the new ankle (a_new - k_new = u d - (k_new - h))
+        shin = _rotate(d1[0], d1[1], d1[2], d1[3], sx, sy, sz)
+        d2 = _between(shin[0], shin[1], shin[2], ux * d - nkx, uy * d - nky, uz * d - nkz)
+        g_old = _hamilton(
+            g_hip[0], g_hip[1], g_hip[2], g_hip[3], q[f, knee, 0], q[f, knee, 1], q[f, knee, 2], q[f, knee, 3]
+        )
+        g_knee = _hamilton(d2[0], d2[1], d2[2], d2[3], g_old[0], g_old[1], g_old[2], g_old[3])
+        qk = _hamilton(-g_hip[0], -g_hip[1], -g_hip[2], g_hip[3], g_knee[0], g_knee[1], g_knee[2], g_knee[3])
+        q[f, knee, 0], q[f, knee, 1], q[f, knee, 2], q[f, knee, 3] = qk
+        fw = foot_world[i]
+        qa = _hamilton(-g_knee[0], -g_knee[1], -g_knee[2], g_knee[3], fw[0], fw[1], fw[2], fw[3])
+        q[f, ankle, 0], q[f, ankle, 1], q[f, ankle, 2], q[f, ankle, 3] = qa
+
+
 # -- one frame's forward kinematics ---------------------------------------------------------
 
 

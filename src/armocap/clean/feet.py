@@ -16,6 +16,7 @@ from ..errors import check_ranges
 from ..intervals import true_runs
 from ..motion import Motion
 from ..transforms import (
+    compiled_rows,
     quat_apply,
     quat_between,
     quat_from_rotvec,
@@ -197,7 +198,14 @@ def _fk(motion, q, tr, legs):
 
 def _two_bone_ik(q, world_q, pos, parents, rows, hip, knee, ankle, target, foot_world) -> None:
     """Solve hip and knee rotations on ``rows`` so the ankle reaches ``target`` (n, 3),
-    in place; the foot takes the world orientation ``foot_world`` (n, 4)."""
+    in place; the foot takes the world orientation ``foot_world`` (n, 4). Many rows run
+    as one compiled loop (frame_kernels._two_bone: these steps, within 1e-12)."""
+    if compiled_rows(len(rows)):
+        from ..frame_kernels import _two_bone
+
+        args = (np.asarray(rows, np.int64), hip, knee, ankle, int(parents[hip]))
+        _two_bone(q, world_q, pos, *args, np.ascontiguousarray(target), np.ascontiguousarray(foot_world))
+        return
     h, k, a = pos[rows, hip], pos[rows, knee], pos[rows, ankle]
     l1 = np.linalg.norm(k - h, axis=-1)
     l2 = np.linalg.norm(a - k, axis=-1)
