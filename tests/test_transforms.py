@@ -219,3 +219,28 @@ def test_compiled_quat_continuous_gives_numpys_bits(monkeypatch, axis):
     assert np.signbit(fast).tolist() == np.signbit(slow).tolist()
     dots = np.sum(np.moveaxis(fast, axis, 0)[1:] * np.moveaxis(fast, axis, 0)[:-1], axis=-1)
     assert (dots[np.isfinite(dots)] >= 0).all()
+
+
+def test_compiled_quat_angle_within_an_ulp_of_numpys(monkeypatch):
+    """Many angles run as the compiled loop (libm's atan2 against numpy's): within a few
+    ulps, either sign of either quat, equal and tiny-angle pairs, NaN where numpy has
+    it; operands of other shapes take numpy's broadcast."""
+    import armocap.compiled
+    from armocap import transforms
+
+    if not armocap.compiled.COMPILED:
+        pytest.skip("numba is not installed: quat_angle runs as numpy only")
+    monkeypatch.setattr(transforms, "COMPILED_MIN_ROWS", 1000)
+    a = Rotation.random(4000, random_state=13).as_quat().reshape(40, 100, 4)
+    b = Rotation.random(4000, random_state=14).as_quat().reshape(40, 100, 4)
+    b[0] = a[0]
+    b[1] = -a[1]
+    b[2] = (Rotation.from_quat(a[2].reshape(-1, 4)) * Rotation.from_rotvec([1e-9, 0, 0])).as_quat()
+    b[3, 5] = np.nan
+    fast = transforms.quat_angle(a, b), transforms.quat_angle(a, b[0, 0])
+    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    slow = transforms.quat_angle(a, b), transforms.quat_angle(a, b[0, 0])
+    for x, y in zip(fast, slow):
+        assert x.shape == y.shape == (40, 100)
+        np.testing.assert_allclose(x, y, rtol=0, atol=4e-15)
+    assert np.isnan(fast[0][3, 5]) and np.isnan(slow[0][3, 5])

@@ -137,10 +137,10 @@ def compiled_rows(n: int) -> bool:
     return _compiled.COMPILED and n >= COMPILED_MIN_ROWS
 
 
-def _on_cores(kernel, width: int, *rows: np.ndarray) -> np.ndarray:
-    """(n, width) ``kernel(*rows, out)`` over blocks of the (n, ...) ``rows`` on the cores
-    (the kernels release the GIL)."""
-    out = np.empty((len(rows[0]), width))
+def _on_cores(kernel, width: int | None, *rows: np.ndarray) -> np.ndarray:
+    """(n, width) - or (n,) for width None - ``kernel(*rows, out)`` over blocks of the
+    (n, ...) ``rows`` on the cores (the kernels release the GIL)."""
+    out = np.empty((len(rows[0]),) if width is None else (len(rows[0]), width))
     map_blocks(lambda r: kernel(*(x[r] for x in rows), out[r]), len(out))
     return out
 
@@ -279,6 +279,11 @@ def quat_angle(a: ArrayLike, b: ArrayLike) -> np.ndarray:
     """
     a = np.asarray(a, dtype=np.float64)
     b = np.asarray(b, dtype=np.float64)
+    if a.shape == b.shape and a.ndim > 1 and compiled_rows(a.size // 4):
+        from .frame_kernels import _angle  # the formula as one loop (libm's atan2: within an ulp)
+
+        rows = [np.ascontiguousarray(x).reshape(-1, 4) for x in (a, b)]
+        return _on_cores(_angle, None, *rows).reshape(a.shape[:-1])
     b = np.where(np.sum(a * b, axis=-1, keepdims=True) < 0, -b, b)
     return 4.0 * np.arctan2(np.linalg.norm(a - b, axis=-1), np.linalg.norm(a + b, axis=-1))
 

@@ -22,9 +22,7 @@ import numpy as np
 from .. import arkit
 from ..errors import check_ranges
 from ..motion import Motion
-from .. import compiled as _compiled
-from ..frame_kernels import quat_angle_rows
-from ..machine import map_blocks, worker_pool
+from ..machine import worker_pool
 from ..skeleton import forward_kinematics
 from ..windows import windowed_median
 from ..transforms import (
@@ -125,11 +123,12 @@ def detect(
     # releases the GIL in its loops)
     with worker_pool(3) as pool:
         dev_job = pool.submit(_deviation_from_median, q, half, p.chunk)  # (F, J) radians
-        jump_job = pool.submit(_jump_segments, q, motion.fps, p)
         swap_job = pool.submit(_swaps, motion)
+        steps = quat_step_angles(q)  # (F, J) radians: two tests read them
+        jump_job = pool.submit(_jump_segments, q, steps, motion.fps, p)
+        reasons.update(_other_tests(motion, q, steps, half, p))
         dev = dev_job.result()
         hampel_job = pool.submit(_hampel, dev, half, p.k, np.radians(p.floor_deg))
-        reasons.update(_other_tests(motion, q, half, p))
         reasons["hampel"] = hampel_job.result()
         reasons["jump"], segments = jump_job.result()
         reasons["swap"] = swap_job.result()
@@ -149,12 +148,12 @@ def detect(
     return Detection(confidence, glitch, reasons, segments, root_segments)
 
 
-def _other_tests(motion: Motion, q: np.ndarray, half: int, p: DetectParams) -> dict[str, np.ndarray]:
-    """The quick tests: one-frame speed spikes, the root's outliers, hinges bent off
-    their axis."""
+def _other_tests(motion: Motion, q: np.ndarray, steps: np.ndarray, half: int, p: DetectParams) -> dict[str, np.ndarray]:
+    """The quick tests: one-frame speed spikes (from ``steps``, quat_step_angles of
+    ``q``), the root's outliers, hinges bent off their axis."""
     n_frames, n_joints = q.shape[:2]
     reasons = {}
-    fast = quat_step_angles(q) * motion.fps > p.max_speed
+    fast = steps * motion.fps > p.max_speed
     # a one-frame spike is fast going in and coming out; longer stretches are the
     # jump test's
     spike = np.zeros_like(fast)
@@ -174,13 +173,7 @@ def _deviation_from_median(q: np.ndarray, half: int, chunk: int) -> np.ndarray:
     outliers it is meant to find)."""
     med = windowed_median(q, half, chunk)
     med /= np.linalg.norm(med, axis=-1, keepdims=True)
-    if not _compiled.COMPILED:
-        return quat_angle(q, med)
-    # transforms.quat_angle's formula as one compiled loop (5x; the same to 1e-15) in
-    # blocks of frames on the cores
-    out = np.empty(q.shape[:2])
-    map_blocks(lambda f: out.__setitem__(f, quat_angle_rows(q[f], med[f])), len(q))
-    return out
+    return quat_angle(q, med)
 
 
 def _hampel(dev: np.ndarray, half: int, k: float, floor: float) -> np.ndarray:
@@ -189,16 +182,18 @@ def _hampel(dev: np.ndarray, half: int, k: float, floor: float) -> np.ndarray:
     return dev > np.maximum(k * 1.4826 * mad + np.median(dev, axis=0, keepdims=True), floor)
 
 
-def _jump_segments(q: np.ndarray, fps: float, p: DetectParams) -> tuple[np.ndarray, list[tuple[int, int, int]]]:
+def _jump_segments(
+    q: np.ndarray, steps: np.ndarray, fps: float, p: DetectParams
+) -> tuple[np.ndarray, list[tuple[int, int, int]]]:
     """(F, J) frames between a jump away and a jump back (a misdetection that lasted a
     while: a mirrored limb, a wrong pose behind the torso, a flipped heading), and the
-    segments found: (joint, first frame, end frame exclusive).
+    segments found: (joint, first frame, end frame exclusive). ``steps``: (F, J)
+    quat_step_angles of ``q``.
 
     A jump is a step between frames larger than ``jump_deg`` and than ``jump_noise_k``
     robust deviations of the joint's steps. It is a glitch when, within
     ``max_glitch_s``, a later jump lands the joint back near where it was before:
     closer than ``return_ratio`` of the first jump's size."""
-    steps = quat_step_angles(q)
     n_frames, n_joints = steps.shape
     mad = np.median(np.abs(steps - np.median(steps, axis=0)), axis=0) * 1.4826
     thresh = np.maximum(np.radians(p.jump_deg), np.median(steps, axis=0) + p.jump_noise_k * mad)
