@@ -174,3 +174,31 @@ def test_compiled_two_bone_ik_matches_numpys(monkeypatch):
     for a in u:
         np.testing.assert_allclose(kernels._between(*a, *(-a)), tf.quat_between(a, -a), atol=1e-12)
         np.testing.assert_allclose(kernels._between(*a, *(a + 0.1)), tf.quat_between(a, a + 0.1), atol=1e-12)
+
+
+def test_compiled_tangent_space_smoothing_matches_numpys(monkeypatch):
+    """The smoothing's tangent-space steps as compiled loops (the log map after the
+    mean, the exp map after the filter) give the numpy steps' residuals and rotations
+    within 1e-12, per-joint cut-offs in groups included."""
+    import armocap.compiled
+    from armocap.clean import smooth
+
+    if not kernels.COMPILED:
+        pytest.skip("numba is not installed: the smoothing runs as numpy only")
+    rng = np.random.default_rng(15)
+    q = Rotation.from_rotvec(np.cumsum(rng.normal(0, 0.05, (3000, 6, 3)), axis=0).reshape(-1, 3)).as_quat()
+    q = q.reshape(3000, 6, 4)
+    q[::7] *= -1.0  # signs as captured
+    cut = np.array([3.0, 3.0, 4.5, 4.5, 6.0, 3.0])
+
+    def run():
+        base, residual = smooth.tangent_residual(q, 60.0)
+        return base, residual, smooth.smooth_tangent(base, residual, 60.0, cut)
+
+    assert q.size // 4 >= tf.COMPILED_MIN_ROWS
+    fast = run()
+    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    slow = run()
+    for a, b in zip(fast, slow):
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
+    assert tf.quat_angle(fast[2], q).max() < 0.2  # a low-pass of the same motion

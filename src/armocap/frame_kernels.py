@@ -177,15 +177,19 @@ def quat_from_matrix_rows(rot: np.ndarray) -> np.ndarray:
     return _from_matrix(m, np.empty((len(m), 4))).reshape(np.shape(rot)[:-2] + (4,))
 
 
+@helper
+def _exp(vx, vy, vz):
+    """The unit quat of the rotation vector v (axis * angle): transforms.quat_from_rotvec."""
+    angle = math.sqrt(vx * vx + vy * vy + vz * vz)
+    half = 0.5 * angle
+    scale = math.sin(half) / angle if angle > 1e-8 else 0.5 - angle**2 / 48.0
+    return vx * scale, vy * scale, vz * scale, math.cos(half)
+
+
 @compiled
 def _from_rotvec(v, out):
     for n in range(v.shape[0]):
-        angle = math.sqrt(v[n, 0] * v[n, 0] + v[n, 1] * v[n, 1] + v[n, 2] * v[n, 2])
-        half = 0.5 * angle
-        scale = math.sin(half) / angle if angle > 1e-8 else 0.5 - angle**2 / 48.0
-        for c in range(3):
-            out[n, c] = v[n, c] * scale
-        out[n, 3] = math.cos(half)
+        out[n, 0], out[n, 1], out[n, 2], out[n, 3] = _exp(v[n, 0], v[n, 1], v[n, 2])
     return out
 
 
@@ -195,15 +199,21 @@ def quat_from_rotvec_rows(v: np.ndarray) -> np.ndarray:
     return _from_rotvec(v2, np.empty((len(v2), 4))).reshape(np.shape(v)[:-1] + (4,))
 
 
+@helper
+def _log(x, y, z, w):
+    """The rotation vector (angle in [0, pi]) of the unit quat: transforms.quat_to_rotvec."""
+    sign = -1.0 if w < 0 else 1.0
+    x, y, z, w = x * sign, y * sign, z * sign, w * sign
+    s = math.sqrt(x * x + y * y + z * z)
+    angle = 2.0 * math.atan2(s, w)
+    scale = angle / s if s > 1e-12 else 2.0
+    return x * scale, y * scale, z * scale
+
+
 @compiled
 def _to_rotvec(q, out):
     for n in range(q.shape[0]):
-        sign = -1.0 if q[n, 3] < 0 else 1.0
-        x, y, z, w = q[n, 0] * sign, q[n, 1] * sign, q[n, 2] * sign, q[n, 3] * sign
-        s = math.sqrt(x * x + y * y + z * z)
-        angle = 2.0 * math.atan2(s, w)
-        scale = angle / s if s > 1e-12 else 2.0
-        out[n, 0], out[n, 1], out[n, 2] = x * scale, y * scale, z * scale
+        out[n, 0], out[n, 1], out[n, 2] = _log(q[n, 0], q[n, 1], q[n, 2], q[n, 3])
     return out
 
 
@@ -275,6 +285,33 @@ def _continuous(q, out):
             for c in range(4):
                 out[t, r, c] = -q[t, r, c] if flip[r] else q[t, r, c]
     return out
+
+
+# -- the tangent space of a slowly moving base (clean.smooth) -------------------------------
+
+
+@compiled
+def _tangent_log(base, q, res):
+    """Rows (n, 4) of ``base`` normalized in place, and res (n, 3) = log(base^-1 q):
+    clean.smooth.tangent_residual's steps after its mean."""
+    for n in range(base.shape[0]):
+        bx, by, bz, bw = base[n, 0], base[n, 1], base[n, 2], base[n, 3]
+        norm = math.sqrt(((bx * bx + by * by) + bz * bz) + bw * bw)
+        bx, by, bz, bw = bx / norm, by / norm, bz / norm, bw / norm
+        base[n, 0], base[n, 1], base[n, 2], base[n, 3] = bx, by, bz, bw
+        r = _hamilton(-bx, -by, -bz, bw, q[n, 0], q[n, 1], q[n, 2], q[n, 3])
+        res[n, 0], res[n, 1], res[n, 2] = _log(r[0], r[1], r[2], r[3])
+
+
+@compiled
+def _tangent_exp(base, res, out):
+    """out (n, 4) = base exp(res): rows of unit quats ``base`` (n, 4) and rotation
+    vectors ``res`` (n, 3), clean.smooth.smooth_tangent's last step."""
+    for n in range(base.shape[0]):
+        e = _exp(res[n, 0], res[n, 1], res[n, 2])
+        out[n, 0], out[n, 1], out[n, 2], out[n, 3] = _hamilton(
+            base[n, 0], base[n, 1], base[n, 2], base[n, 3], e[0], e[1], e[2], e[3]
+        )
 
 
 # -- two-bone IK over the frames of a take (clean.feet) ------------------------------------

@@ -17,7 +17,15 @@ from scipy.ndimage import uniform_filter1d
 from scipy.signal import butter, sosfiltfilt
 
 from ..motion import Motion
-from ..transforms import quat_continuous, quat_from_rotvec, quat_inverse, quat_multiply, quat_slerp, quat_to_rotvec
+from ..transforms import (
+    compiled_rows,
+    quat_continuous,
+    quat_from_rotvec,
+    quat_inverse,
+    quat_multiply,
+    quat_slerp,
+    quat_to_rotvec,
+)
 
 
 # The low-passes pass a constant unchanged. A signal that falls to exactly zero (the
@@ -30,7 +38,9 @@ _DC_GUARD = 1e-200
 
 def _zero_phase(sos: np.ndarray, x: np.ndarray, padlen: int) -> np.ndarray:
     """``sosfiltfilt`` along axis 0 of (F, ...) ``x``, odd padding, without subnormals."""
-    return sosfiltfilt(sos, x + _DC_GUARD, axis=0, padtype="odd", padlen=padlen) - _DC_GUARD
+    y = sosfiltfilt(sos, x + _DC_GUARD, axis=0, padtype="odd", padlen=padlen)
+    y -= _DC_GUARD  # in place: the filter's output is a new array
+    return y
 
 
 def _with(motion: Motion, rotations: np.ndarray, root: np.ndarray) -> Motion:
@@ -55,6 +65,12 @@ def tangent_residual(q: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]
     through the log map; q = base * exp(residual)."""
     q = quat_continuous(q, axis=0)
     base = uniform_filter1d(q, max(3, int(fps)), axis=0, mode="nearest")
+    if compiled_rows(q.size // 4):  # the steps below as one compiled loop
+        from ..frame_kernels import _tangent_log
+
+        residual = np.empty(q.shape[:-1] + (3,))
+        _tangent_log(base.reshape(-1, 4), q.reshape(-1, 4), residual.reshape(-1, 3))
+        return base, residual
     base /= np.linalg.norm(base, axis=-1, keepdims=True)
     return base, quat_to_rotvec(quat_multiply(quat_inverse(base), q))
 
@@ -66,14 +82,31 @@ def smooth_tangent(
     ``cutoff_hz`` (a number, or (J,) per joint) by a zero-phase Butterworth filter."""
     n = len(residual)
     if n < 3 * (order + 1) * 2:
-        return quat_multiply(base, quat_from_rotvec(residual))
+        return _exp_map(base, residual)
     cut = np.broadcast_to(np.asarray(cutoff_hz, dtype=np.float64), (residual.shape[1],))
     out = np.empty_like(residual)
-    for c in np.unique(cut):  # one filter per cut-off
-        cols = np.flatnonzero(cut == c)
+    padlen = min(3 * 2 * (order + 1), n - 1)
+    groups = np.unique(cut)
+    for c in groups:  # one filter per cut-off
         sos = butter(order, min(c / (fps / 2), 0.99), output="sos")
-        out[:, cols] = _zero_phase(sos, residual[:, cols], min(3 * 2 * (order + 1), n - 1))
-    return quat_multiply(base, quat_from_rotvec(out))
+        if len(groups) == 1:  # every joint: no copies of the columns
+            out = _zero_phase(sos, residual, padlen)
+            break
+        cols = np.flatnonzero(cut == c)
+        out[:, cols] = _zero_phase(sos, np.take(residual, cols, axis=1), padlen)  # frames outermost
+    return _exp_map(base, out)
+
+
+def _exp_map(base: np.ndarray, residual: np.ndarray) -> np.ndarray:
+    """(F, J, 4) base * exp(residual) for unit quats ``base`` and (F, J, 3) ``residual``."""
+    if compiled_rows(residual.size // 3):
+        from ..frame_kernels import _tangent_exp
+
+        out = np.empty(residual.shape[:-1] + (4,))
+        rows = np.ascontiguousarray(base).reshape(-1, 4), np.ascontiguousarray(residual).reshape(-1, 3)
+        _tangent_exp(*rows, out.reshape(-1, 4))
+        return out
+    return quat_multiply(base, quat_from_rotvec(residual))
 
 
 def smooth_rotations_zero_phase(q: np.ndarray, fps: float, cutoff_hz: np.ndarray | float, order: int = 2) -> np.ndarray:
