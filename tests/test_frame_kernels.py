@@ -202,3 +202,28 @@ def test_compiled_tangent_space_smoothing_matches_numpys(monkeypatch):
     for a, b in zip(fast, slow):
         np.testing.assert_allclose(a, b, rtol=0, atol=1e-12)
     assert tf.quat_angle(fast[2], q).max() < 0.2  # a low-pass of the same motion
+
+
+def test_compiled_depth_hypotheses_match_numpys(monkeypatch):
+    """The depth stage's per-frame hypotheses (the bone now and reflected about the
+    camera's ray) and the hinge's vectors in the parent's frame as compiled loops: the
+    same reflections found, rotations within 1e-12 of the numpy steps, on a capture
+    many thousand frames long with the simulator's depth reflections."""
+    import armocap.compiled
+    from armocap import ConvertOptions, sample_take, take_to_motion
+    from armocap.clean.depth import resolve_depth
+    from armocap.lab.simulate import only, simulate
+
+    if not kernels.COMPILED:
+        pytest.skip("numba is not installed: the depth stage runs as numpy only")
+    take, _ = simulate(sample_take(seconds=150.0), only("depth"), seed=3)
+    motion = take_to_motion(take, ConvertOptions.as_captured("body"))
+    cameras = take.camera_positions()
+    camera = np.zeros(3) if cameras is None else cameras[: motion.n_frames]
+    assert motion.n_frames >= tf.COMPILED_MIN_ROWS
+    fast, fast_mask = resolve_depth(motion, camera)
+    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    slow, slow_mask = resolve_depth(motion, camera)
+    assert fast_mask.sum() > 100
+    np.testing.assert_array_equal(fast_mask, slow_mask)
+    np.testing.assert_allclose(fast.rotations, slow.rotations, rtol=0, atol=1e-12)

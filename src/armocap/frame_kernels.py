@@ -314,6 +314,52 @@ def _tangent_exp(base, res, out):
         )
 
 
+# -- limbs along the camera's ray (clean.depth) ----------------------------------------------
+
+
+@helper
+def _unit3(x, y, z):
+    """The vector scaled to length 1 (zero stays zero): transforms.unit."""
+    n = math.sqrt(x * x + y * y + z * z)
+    if n > 0:
+        return x / n, y / n, z / n
+    return x, y, z
+
+
+@compiled
+def _limb_rays(now_pos, pos0, camera, j, tip, near_cos, current, back, near):
+    """clean.depth.resolve_depth's hypotheses for bone j -> tip on every frame: the
+    bone's direction now (``current`` (F, 3)), the captured one reflected in depth about
+    the camera's ray (``back``), and whether the bone is within acos(near_cos) of the
+    ray (``near`` (F,)). ``camera`` (F, 3), or (1, 3) for a phone that stood still."""
+    for f in range(now_pos.shape[0]):
+        c = f if camera.shape[0] > 1 else 0
+        cx, cy, cz = _unit3(
+            now_pos[f, tip, 0] - now_pos[f, j, 0],
+            now_pos[f, tip, 1] - now_pos[f, j, 1],
+            now_pos[f, tip, 2] - now_pos[f, j, 2],
+        )
+        dx, dy, dz = _unit3(
+            pos0[f, tip, 0] - pos0[f, j, 0], pos0[f, tip, 1] - pos0[f, j, 1], pos0[f, tip, 2] - pos0[f, j, 2]
+        )
+        vx, vy, vz = _unit3(pos0[f, j, 0] - camera[c, 0], pos0[f, j, 1] - camera[c, 1], pos0[f, j, 2] - camera[c, 2])
+        along = dx * vx + dy * vy + dz * vz
+        current[f, 0], current[f, 1], current[f, 2] = cx, cy, cz
+        back[f, 0], back[f, 1], back[f, 2] = dx - 2 * along * vx, dy - 2 * along * vy, dz - 2 * along * vz
+        near[f] = abs(along) > near_cos
+
+
+@compiled
+def _in_parent_frame(parent_q, vectors, out):
+    """out (F, K, 3): vectors (F, K, 3) rotated by the inverses of parent_q (F, 4)."""
+    for f in range(vectors.shape[0]):
+        x, y, z, w = -parent_q[f, 0], -parent_q[f, 1], -parent_q[f, 2], parent_q[f, 3]
+        for k in range(vectors.shape[1]):
+            out[f, k, 0], out[f, k, 1], out[f, k, 2] = _rotate(
+                x, y, z, w, vectors[f, k, 0], vectors[f, k, 1], vectors[f, k, 2]
+            )
+
+
 # -- two-bone IK over the frames of a take (clean.feet) ------------------------------------
 # (here, beside the helpers it uses: numba's cache of a kernel checks its own file only)
 

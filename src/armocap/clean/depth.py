@@ -20,7 +20,7 @@ from .. import arkit
 from ..intervals import true_runs
 from ..motion import Motion
 from ..skeleton import forward_kinematics
-from ..transforms import quat_apply, quat_between, quat_inverse, turn_in_world, unit
+from ..transforms import compiled_rows, quat_apply, quat_between, quat_inverse, turn_in_world, unit
 
 HINGE_MARGIN = np.radians(15.0)  # backwards bending up to this is noise, not a wrong pose
 ATYPICAL_SD = np.radians(20.0)
@@ -49,19 +49,12 @@ def resolve_depth(
     # the limbs, the ends of their bones, and the joints above them: all this stage reads
     targets = limbs + [int(k) for j in limbs for k in np.flatnonzero(parents == j)[:1]]
     world0, pos0 = forward_kinematics(parents, q, motion.translations, targets)
-    now_q, now_pos = world0.copy(), pos0.copy()
+    now_q, now_pos = world0, pos0  # copied when a reflection first changes them
     for j in sorted(limbs, key=lambda k: depth[k]):
         kids = np.flatnonzero(parents == j)
         if not len(kids):
             continue
-        tip = kids[0]
-        current = unit(now_pos[:, tip] - now_pos[:, j])
-        # the reflection of the bone as captured (a reflected bone's true direction)
-        d0 = unit(pos0[:, tip] - pos0[:, j])
-        v = unit(pos0[:, j] - camera)
-        along = np.sum(d0 * v, axis=-1)
-        back = d0 - 2 * along[:, None] * v
-        near = np.abs(along) > near_cos
+        current, back, near = _rays(now_pos, pos0, camera, j, kids[0], near_cos)
         hyps = np.stack([current, back], axis=1)  # (F, 2, 3)
         unary = np.zeros((len(current), 2))
         unary[:, 1] = prior
@@ -78,10 +71,46 @@ def resolve_depth(
         gp = now_q[rows, parents[j]]
         q[rows, j] = turn_in_world(q[rows, j], delta, gp)
         mask[rows, j] = True
+        if now_pos is pos0:
+            now_q, now_pos = world0.copy(), pos0.copy()
         # the subtree moved on those rows: refresh its pose there for the limbs below
         now_q[rows], now_pos[rows] = forward_kinematics(parents, q[rows], motion.translations[rows], targets)
     out = motion.replace(q)
     return out, mask
+
+
+def _rays(
+    now_pos: np.ndarray, pos0: np.ndarray, camera: np.ndarray, j: int, tip: int, near_cos: float
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Bone j -> tip's two hypotheses on every frame: its direction now (F, 3), the
+    captured one reflected in depth about the camera's ray (F, 3) (a reflected bone's
+    true direction), and (F,) whether the captured bone is within acos(near_cos) of the
+    ray. ``now_pos``, ``pos0``: (F, J, 3) world positions now and as captured, metres;
+    ``camera``: (3,) or (F, 3). Many frames run as one compiled loop (the same steps)."""
+    if compiled_rows(len(now_pos)):
+        from ..frame_kernels import _limb_rays
+
+        n = len(now_pos)
+        current, back, near = np.empty((n, 3)), np.empty((n, 3)), np.empty(n, bool)
+        cam = np.ascontiguousarray(np.asarray(camera, np.float64).reshape(-1, 3))
+        _limb_rays(now_pos, pos0, cam, j, tip, near_cos, current, back, near)
+        return current, back, near
+    current = unit(now_pos[:, tip] - now_pos[:, j])
+    d0 = unit(pos0[:, tip] - pos0[:, j])
+    v = unit(pos0[:, j] - camera)
+    along = np.sum(d0 * v, axis=-1)
+    return current, d0 - 2 * along[:, None] * v, np.abs(along) > near_cos
+
+
+def _in_parent(parent_q: np.ndarray, vectors: np.ndarray) -> np.ndarray:
+    """(F, K, 3) world vectors (F, K, 3) in the frame of the (F, 4) world rotations."""
+    if compiled_rows(vectors.size // 3):
+        from ..frame_kernels import _in_parent_frame
+
+        out = np.empty(vectors.shape)
+        _in_parent_frame(np.ascontiguousarray(parent_q), np.ascontiguousarray(vectors), out)
+        return out
+    return quat_apply(quat_inverse(parent_q)[:, None], vectors)
 
 
 def _hyperextension(upper: np.ndarray, parent_q: np.ndarray, hyps: np.ndarray, trusted: np.ndarray) -> np.ndarray:
@@ -90,10 +119,9 @@ def _hyperextension(upper: np.ndarray, parent_q: np.ndarray, hyps: np.ndarray, t
     rotation; ``hyps`` (F, 2, 3) the bone's two directions; ``trusted`` (F,) frames off
     the camera ray, from which the hinge's axis (in the parent's frame) and its
     forward sense are fitted."""
-    inv = quat_inverse(parent_q)
-    up_l = quat_apply(inv, upper)
-    cur_l = quat_apply(inv, hyps[:, 0])
-    bend = np.cross(up_l, cur_l)  # (F, 3): along the hinge axis, length sin(flexion)
+    local = _in_parent(parent_q, np.concatenate([upper[:, None], hyps], axis=1))  # (F, 3, 3)
+    up_l = local[:, 0]
+    bend = np.cross(up_l, local[:, 1])  # (F, 3): along the hinge axis, length sin(flexion)
     use = trusted & (np.linalg.norm(bend, axis=-1) > np.sin(np.radians(20)))
     if use.sum() < 10:
         return np.zeros(hyps.shape[:2])
@@ -103,7 +131,7 @@ def _hyperextension(upper: np.ndarray, parent_q: np.ndarray, hyps: np.ndarray, t
         axis = -axis
     out = np.zeros(hyps.shape[:2])
     for k in range(2):
-        h_l = quat_apply(inv, hyps[:, k])
+        h_l = local[:, 1 + k]
         flex = np.arctan2(np.cross(up_l, h_l) @ axis, np.sum(up_l * h_l, axis=-1))
         out[:, k] = np.maximum(0.0, -flex - HINGE_MARGIN)
     return out
