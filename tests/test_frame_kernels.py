@@ -227,3 +227,22 @@ def test_compiled_depth_hypotheses_match_numpys(monkeypatch):
     assert fast_mask.sum() > 100
     np.testing.assert_array_equal(fast_mask, slow_mask)
     np.testing.assert_allclose(fast.rotations, slow.rotations, rtol=0, atol=1e-12)
+
+
+def test_compiled_deviation_from_the_window_median_matches_numpys(monkeypatch):
+    """The detection's deviation of each rotation from its window's median rotation
+    (normalized and compared in one compiled loop) within a few ulps of the numpy steps."""
+    import armocap.compiled
+    from armocap.clean import detect
+
+    if not kernels.COMPILED:
+        pytest.skip("numba is not installed: the detection runs as numpy only")
+    rng = np.random.default_rng(17)
+    q = Rotation.from_rotvec(np.cumsum(rng.normal(0, 0.05, (3000, 6, 3)), axis=0).reshape(-1, 3)).as_quat()
+    q = tf.quat_continuous(q.reshape(3000, 6, 4), axis=0)
+    q[1000, 2] = [1.0, 0.0, 0.0, 0.0]  # an outlier
+    fast = detect._deviation_from_median(q, 9, 512)
+    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    slow = detect._deviation_from_median(q, 9, 512)
+    np.testing.assert_allclose(fast, slow, rtol=0, atol=4e-15)
+    assert fast[1000, 2] > 1.0 and np.median(fast) < 0.1

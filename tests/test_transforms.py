@@ -244,3 +244,27 @@ def test_compiled_quat_angle_within_an_ulp_of_numpys(monkeypatch):
         assert x.shape == y.shape == (40, 100)
         np.testing.assert_allclose(x, y, rtol=0, atol=4e-15)
     assert np.isnan(fast[0][3, 5]) and np.isnan(slow[0][3, 5])
+
+
+def test_compiled_step_angles_within_an_ulp_of_numpys(monkeypatch):
+    """Many step angles run as the compiled loop (libm's acos against numpy's; the dot
+    products summed in numpy's order, so acos's steep end sees the same arguments):
+    within a few ulps, shapes as numpy's, the first frame zero, NaN where numpy has it."""
+    import armocap.compiled
+    from armocap import transforms
+
+    if not armocap.compiled.COMPILED:
+        pytest.skip("numba is not installed: the step angles run as numpy only")
+    monkeypatch.setattr(transforms, "COMPILED_MIN_ROWS", 1000)
+    q = Rotation.from_rotvec(np.cumsum(np.random.default_rng(16).normal(0, 0.1, (2000, 3, 3)), axis=0).reshape(-1, 3))
+    q = q.as_quat().reshape(2000, 3, 4)
+    q[100:110, 1] = q[99, 1]  # no turn
+    q[500, 2] = np.nan
+    for x in (q, q[:, 0]):
+        fast = transforms.quat_step_angles(x)
+        monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+        slow = transforms.quat_step_angles(x)
+        monkeypatch.setattr(armocap.compiled, "COMPILED", True)
+        assert fast.shape == slow.shape == x.shape[:-1]
+        np.testing.assert_allclose(fast, slow, rtol=0, atol=4e-15)
+        assert (fast[0] == 0).all() and np.isnan(fast[500:502]).any() == np.isnan(slow[500:502]).any()

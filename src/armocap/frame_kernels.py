@@ -223,19 +223,47 @@ def quat_to_rotvec_rows(q: np.ndarray) -> np.ndarray:
     return _to_rotvec(q2, np.empty((len(q2), 3))).reshape(np.shape(q)[:-1] + (3,))
 
 
+@helper
+def _geodesic(ax, ay, az, aw, bx, by, bz, bw):
+    """The angle (radians) between unit quats a and b, either sign: transforms.quat_angle."""
+    dot = ax * bx + ay * by + az * bz + aw * bw
+    sign = -1.0 if dot < 0 else 1.0
+    d = (ax - sign * bx) ** 2 + (ay - sign * by) ** 2 + (az - sign * bz) ** 2 + (aw - sign * bw) ** 2
+    s = (ax + sign * bx) ** 2 + (ay + sign * by) ** 2 + (az + sign * bz) ** 2 + (aw + sign * bw) ** 2
+    return 4.0 * math.atan2(math.sqrt(d), math.sqrt(s))
+
+
 @compiled
 def _angle(a, b, out):
     for n in range(out.shape[0]):
         i = n if a.shape[0] > 1 else 0
         k = n if b.shape[0] > 1 else 0
-        dot = a[i, 0] * b[k, 0] + a[i, 1] * b[k, 1] + a[i, 2] * b[k, 2] + a[i, 3] * b[k, 3]
-        sign = -1.0 if dot < 0 else 1.0
-        d = 0.0
-        s = 0.0
-        for c in range(4):
-            d += (a[i, c] - sign * b[k, c]) ** 2
-            s += (a[i, c] + sign * b[k, c]) ** 2
-        out[n] = 4.0 * math.atan2(math.sqrt(d), math.sqrt(s))
+        out[n] = _geodesic(a[i, 0], a[i, 1], a[i, 2], a[i, 3], b[k, 0], b[k, 1], b[k, 2], b[k, 3])
+    return out
+
+
+@compiled
+def _angle_to_direction(a, b, out):
+    """out (n,): the angles between unit quats a (n, 4) and b (n, 4) scaled to length 1
+    (the detection's window medians)."""
+    for n in range(out.shape[0]):
+        bx, by, bz, bw = b[n, 0], b[n, 1], b[n, 2], b[n, 3]
+        norm = math.sqrt(((bx * bx + by * by) + bz * bz) + bw * bw)
+        out[n] = _geodesic(a[n, 0], a[n, 1], a[n, 2], a[n, 3], bx / norm, by / norm, bz / norm, bw / norm)
+    return out
+
+
+@compiled
+def _step_angles(q, out):
+    """transforms.quat_step_angles over (F, R, 4) -> out (F, R): the angle each rotation
+    turns from the frame before (0 on the first)."""
+    for r in range(q.shape[1]):
+        out[0, r] = 0.0
+    for t in range(1, q.shape[0]):
+        for r in range(q.shape[1]):
+            dot = q[t, r, 0] * q[t - 1, r, 0] + q[t, r, 1] * q[t - 1, r, 1]
+            dot = abs((dot + q[t, r, 2] * q[t - 1, r, 2]) + q[t, r, 3] * q[t - 1, r, 3])
+            out[t, r] = 2 * math.acos(min(max(dot, 0.0), 1.0))
     return out
 
 

@@ -123,3 +123,11 @@ def map_blocks(kernel, n: int) -> None:
         kernel(blocks[0])
         return
     _split(kernel, blocks)
+
+
+def rows_on_cores(kernel, width: int | None, *rows: np.ndarray) -> np.ndarray:
+    """(n, width) - or (n,) for width None - ``kernel(*rows, out)`` over blocks of the
+    (n, ...) ``rows`` on the cores: for compiled row kernels, which release the GIL."""
+    out = np.empty((len(rows[0]),) if width is None else (len(rows[0]), width))
+    map_blocks(lambda r: kernel(*(x[r] for x in rows), out[r]), len(out))
+    return out

@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import compiled as _compiled
-from .machine import map_blocks
+from .machine import rows_on_cores
 
 
 def from_column_major(values: np.ndarray) -> np.ndarray:
@@ -137,14 +137,6 @@ def compiled_rows(n: int) -> bool:
     return _compiled.COMPILED and n >= COMPILED_MIN_ROWS
 
 
-def _on_cores(kernel, width: int | None, *rows: np.ndarray) -> np.ndarray:
-    """(n, width) - or (n,) for width None - ``kernel(*rows, out)`` over blocks of the
-    (n, ...) ``rows`` on the cores (the kernels release the GIL)."""
-    out = np.empty((len(rows[0]),) if width is None else (len(rows[0]), width))
-    map_blocks(lambda r: kernel(*(x[r] for x in rows), out[r]), len(out))
-    return out
-
-
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product a * b of broadcastable (..., 4) quats (rotation b first, then a).
 
@@ -159,7 +151,7 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         rows_b = np.ascontiguousarray(np.broadcast_to(b, shape)).reshape(-1, 4)
         from .frame_kernels import _qmul  # the same sums, term by term
 
-        return _on_cores(_qmul, 4, rows_a, rows_b).reshape(shape)
+        return rows_on_cores(_qmul, 4, rows_a, rows_b).reshape(shape)
     ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
     return np.stack(
@@ -190,7 +182,7 @@ def quat_from_matrix(rot: np.ndarray) -> np.ndarray:
     if compiled_rows(len(m)):
         from .frame_kernels import _from_matrix  # the same steps as one loop
 
-        return _on_cores(_from_matrix, 4, m).reshape(shape + (4,))  # strided rows as they are: no copy
+        return rows_on_cores(_from_matrix, 4, m).reshape(shape + (4,))  # strided rows as they are: no copy
     diag = np.stack([m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]], axis=-1)
     trace = diag.sum(axis=-1)
     pick = np.argmax(np.concatenate([diag, trace[:, None]], axis=-1), axis=-1)
@@ -283,7 +275,7 @@ def quat_angle(a: ArrayLike, b: ArrayLike) -> np.ndarray:
         from .frame_kernels import _angle  # the formula as one loop (libm's atan2: within an ulp)
 
         rows = [np.ascontiguousarray(x).reshape(-1, 4) for x in (a, b)]
-        return _on_cores(_angle, None, *rows).reshape(a.shape[:-1])
+        return rows_on_cores(_angle, None, *rows).reshape(a.shape[:-1])
     b = np.where(np.sum(a * b, axis=-1, keepdims=True) < 0, -b, b)
     return 4.0 * np.arctan2(np.linalg.norm(a - b, axis=-1), np.linalg.norm(a + b, axis=-1))
 
@@ -298,6 +290,11 @@ def turn_in_world(q_local: np.ndarray, delta: np.ndarray, parent_world: np.ndarr
 def quat_step_angles(q: np.ndarray) -> np.ndarray:
     """(F, ...) angle in radians each rotation of (F, ..., 4) quats turns from the frame
     before (0 for the first frame)."""
+    if q.ndim > 1 and compiled_rows(q.size // 4):  # one compiled loop (libm's acos: within an ulp)
+        from .frame_kernels import _step_angles
+
+        rows = np.ascontiguousarray(q, dtype=np.float64).reshape(len(q), -1, 4)
+        return _step_angles(rows, np.empty(rows.shape[:2])).reshape(q.shape[:-1])
     out = np.zeros(q.shape[:-1])
     d = np.abs(np.sum(q[1:] * q[:-1], axis=-1))
     out[1:] = 2 * np.arccos(np.clip(d, 0, 1))
@@ -320,7 +317,7 @@ def quat_slerp(a: np.ndarray, b: np.ndarray, alpha: np.ndarray) -> np.ndarray:
             rows = [np.ascontiguousarray(np.broadcast_to(x, shape)).reshape(-1, 4) for x in (a, b)]
             t = np.ascontiguousarray(np.broadcast_to(alpha, shape[:-1])).reshape(-1)
             if compiled_rows(len(t)):
-                return _on_cores(_slerp, 4, *rows, t).reshape(shape)
+                return rows_on_cores(_slerp, 4, *rows, t).reshape(shape)
     alpha = alpha[..., None]
     dot = np.sum(a * b, axis=-1, keepdims=True)
     b = np.where(dot < 0, -b, b)
@@ -343,7 +340,7 @@ def quat_from_rotvec(v: np.ndarray) -> np.ndarray:
     if v.ndim > 1 and compiled_rows(v.size // 3):
         from .frame_kernels import _from_rotvec
 
-        return _on_cores(_from_rotvec, 4, np.ascontiguousarray(v).reshape(-1, 3)).reshape(v.shape[:-1] + (4,))
+        return rows_on_cores(_from_rotvec, 4, np.ascontiguousarray(v).reshape(-1, 3)).reshape(v.shape[:-1] + (4,))
     angle = np.linalg.norm(v, axis=-1, keepdims=True)
     half = 0.5 * angle
     # sin(half)/angle -> 1/2 as angle -> 0 (series keeps small angles exact)
@@ -358,7 +355,7 @@ def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
     if q.ndim > 1 and compiled_rows(q.size // 4):
         from .frame_kernels import _to_rotvec
 
-        return _on_cores(_to_rotvec, 3, np.ascontiguousarray(q).reshape(-1, 4)).reshape(q.shape[:-1] + (3,))
+        return rows_on_cores(_to_rotvec, 3, np.ascontiguousarray(q).reshape(-1, 4)).reshape(q.shape[:-1] + (3,))
     q = np.where(q[..., 3:4] < 0, -q, q)
     s = np.linalg.norm(q[..., :3], axis=-1, keepdims=True)
     angle = 2.0 * np.arctan2(s, q[..., 3:4])

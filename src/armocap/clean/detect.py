@@ -22,11 +22,12 @@ import numpy as np
 from .. import arkit
 from ..errors import check_ranges
 from ..motion import Motion
-from ..machine import worker_pool
+from ..machine import rows_on_cores, worker_pool
 from ..skeleton import forward_kinematics
 from ..windows import windowed_median
 from ..transforms import (
     IDENTITY,
+    compiled_rows,
     quat_angle,
     quat_apply,
     quat_continuous,
@@ -172,6 +173,11 @@ def _deviation_from_median(q: np.ndarray, half: int, chunk: int) -> np.ndarray:
     (the normalized component-wise median of sign-continuous quats: robust to the
     outliers it is meant to find)."""
     med = windowed_median(q, half, chunk)
+    if compiled_rows(med.size // 4):  # the two steps below as one compiled loop
+        from ..frame_kernels import _angle_to_direction
+
+        rows = [np.ascontiguousarray(x).reshape(-1, 4) for x in (q, med)]
+        return rows_on_cores(_angle_to_direction, None, *rows).reshape(q.shape[:-1])
     med /= np.linalg.norm(med, axis=-1, keepdims=True)
     return quat_angle(q, med)
 
