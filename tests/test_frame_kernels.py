@@ -246,3 +246,26 @@ def test_compiled_deviation_from_the_window_median_matches_numpys(monkeypatch):
     slow = detect._deviation_from_median(q, 9, 512)
     np.testing.assert_allclose(fast, slow, rtol=0, atol=4e-15)
     assert fast[1000, 2] > 1.0 and np.median(fast) < 0.1
+
+
+def test_compiled_resampling_matches_numpys(monkeypatch):
+    """Resampling irregular frames to a constant rate as one compiled loop (the SLERP
+    reading the frames in place) within a few ulps of the numpy steps, over many of
+    its chunks, with the positions as they were."""
+    import armocap.compiled
+    import armocap.resample as resample
+
+    if not kernels.COMPILED:
+        pytest.skip("numba is not installed: resampling runs as numpy only")
+    rng = np.random.default_rng(18)
+    q = Rotation.from_rotvec(np.cumsum(rng.normal(0, 0.05, (5000, 4, 3)), axis=0).reshape(-1, 3)).as_quat()
+    q = tf.quat_continuous(q.reshape(5000, 4, 4), axis=0)
+    p = rng.normal(size=(5000, 1, 3))
+    times = np.arange(5000) / 60.0 + rng.uniform(-0.004, 0.004, 5000)
+    monkeypatch.setattr(resample, "_CHUNK", 97)
+    fast = resample.resample_arrays(times, 60.0, q, p)
+    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    slow = resample.resample_arrays(times, 60.0, q, p)
+    assert fast[0].shape == slow[0].shape and len(fast[0]) > 4900
+    np.testing.assert_allclose(fast[0], slow[0], rtol=0, atol=4e-15)
+    np.testing.assert_array_equal(fast[1], slow[1])

@@ -30,7 +30,7 @@ from .resample import resample_arrays
 from .skeleton import Skeleton, with_ancestors
 from .choices import MAX_FPS
 from .take import UNTRACKED_TOLERANCE_RAD, Take, lost_gaps, select_joints
-from .transforms import NUMPY_OPS, QuatOps, compiled_rows, quat_apply, quat_from_matrix
+from .transforms import NUMPY_OPS, QuatOps, compiled_rows, quat_apply, quat_from_matrix, quat_inverse
 
 _CHUNK = 1024  # frames per chunk
 
@@ -280,6 +280,13 @@ def _convert_frames(
         model_space, carry_model[None], carry_parent[None] if model_space else None, kp_local, q_neutral, anchor_first
     )
     cos_tol = np.cos(UNTRACKED_TOLERANCE_RAD / 2)
+    from .frame_kernels import _model_rotations  # (numba itself loads on its first call)
+
+    q_n_inv = quat_inverse(q_neutral)
+
+    def g_room() -> np.ndarray:
+        return np.empty((n_keep, 4))  # a thread's own
+
     # ARKit's bones are rigid to micrometres: a sample of frames suffices
     sample = np.arange(0, n_frames, max(1, n_frames // 4096))
     all_kept = len(keep) == head.n_joints
@@ -287,11 +294,17 @@ def _convert_frames(
     def convert_chunk(
         rows: slice, model: np.ndarray, parent: np.ndarray | None, anchors: np.ndarray, picks: np.ndarray
     ):
-        q, root_t, lengths = rows_to_rotations(model_space, model, parent, kp_local, q_neutral, anchors)
-        rotations[rows] = q
+        if model_space and parent is None and compiled_rows(model.shape[0] * n_keep):
+            # whole frames: the steps below as one compiled loop, the same bits
+            q, lengths, moved = rotations[rows], np.empty((len(model), n_keep - 1)), np.zeros(n_keep, bool)
+            _model_rotations(model, kp_local, q_n_inv, anchors, q_ref[0], cos_tol, q, lengths, moved, g_room())
+            root_t = model[:, 0, :3, 3]
+        else:
+            q, root_t, lengths = rows_to_rotations(model_space, model, parent, kp_local, q_neutral, anchors)
+            rotations[rows] = q
+            # Q_j is the local rotation conjugated by a constant: it moves exactly when L_j does
+            moved = (np.abs(np.sum(q * q_ref, axis=-1)) < cos_tol).any(axis=0)
         root_pos[rows] = anchors[:, :3, 3] + np.einsum("fij,fj->fi", anchors[:, :3, :3], root_t)
-        # Q_j is the local rotation conjugated by a constant: it moves exactly when L_j does
-        moved = (np.abs(np.sum(q * q_ref, axis=-1)) < cos_tol).any(axis=0)
         bones = None
         if n_keep > 1 and len(picks):
             bones = rows_to_bones(model_space, model[picks], None if parent is None else parent[picks], kp_local)
@@ -420,14 +433,6 @@ def rows_to_rotations(
         q[:, 1:] = mul(mul(q_neutral[kp_local][None], q_local[:, 1:]), q_n_inv[:, 1:])
         q[:, 0] = mul(q_anchor, mul(q_local[:, 0], q_n_inv[:, 0]))
         return q, rows[:, 0, :3, 3], np.linalg.norm(rows[:, 1:, :3, 3], axis=-1)
-    if parent is None and ops is NUMPY_OPS and compiled_rows(rows.shape[0] * rows.shape[1]):
-        # whole frames of a take: the steps below as one compiled loop, the same bits
-        from .frame_kernels import _model_rotations
-
-        n, k = rows.shape[:2]
-        q, lengths = np.empty((n, k, 4)), np.empty((n, k - 1))
-        _model_rotations(rows, kp_local, q_n_inv[0], q_anchor, q, lengths, np.empty((k, 4)))
-        return q, rows[:, 0, :3, 3], lengths
     g = mul(from_matrix(rows[..., :3, :3]), q_n_inv)  # M_j N_j^-1
     if parent is None:  # whole frames: each model matrix converted once
         g_parent, parent = g[:, kp_local], rows[:, kp_local]

@@ -1,11 +1,18 @@
-"""The live path's per-frame arithmetic as compiled loops: one frame is a few dozen
-joints, where numpy's cost is its per-call overhead (a quaternion product of 30 joints
-is some 40 numpy calls, 39 us here; one compiled loop, under 2 us). Compiled by numba
-when it is installed (cached on disk: the first run compiles them in a few seconds);
-without it the same functions run as plain Python, slower, with the same results.
+"""Quaternion and vector arithmetic as compiled loops (armocap.compiled), for two uses:
 
-The formulas are those of ``armocap.transforms`` (the same products in the same order:
-the tests require the numpy kernels' results within 1e-12), written over rows:
+- the live path, a frame at a time: one frame is a few dozen joints, where numpy's
+  cost is its per-call overhead (a quaternion product of 30 joints is some 40 numpy
+  calls, 39 us here; one compiled loop, under 2 us);
+- whole takes: where a stage chains many numpy calls over millions of rows, each call
+  a pass through memory with its temporaries, one loop does the chain in one pass
+  (the conversion, the smoothing's tangent space, the depth and feet stages). Their
+  callers dispatch to them from ``transforms.COMPILED_MIN_ROWS`` rows on.
+
+Compiled by numba when it is installed (cached on disk: the first run compiles them in a
+few seconds); without it the same functions run as plain Python, slower, with the same
+results. The formulas are those of ``armocap.transforms`` and the stages (the same
+products in the same order: numpy's bits, or within an ulp where libm's transcendental
+functions stand in for numpy's), written over rows, with the shared ones as helpers:
 
 >>> import numpy as np
 >>> q = np.array([[0.0, 0.0, np.sin(0.25), np.cos(0.25)]])
@@ -58,6 +65,13 @@ def _hamilton(ax, ay, az, aw, bx, by, bz, bw):
     )
 
 
+@helper
+def _rotate(x, y, z, w, vx, vy, vz):
+    """The vector v rotated by the unit quat (x, y, z, w): transforms.quat_apply."""
+    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
+    return vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz), vz + w * tz + (x * ty - y * tx)
+
+
 @compiled
 def _qmul(a, b, out):
     n = out.shape[0]
@@ -81,12 +95,7 @@ def _apply(q, v, out):
     for n in range(out.shape[0]):
         i = n if q.shape[0] > 1 else 0
         k = n if v.shape[0] > 1 else 0
-        x, y, z, w = q[i, 0], q[i, 1], q[i, 2], q[i, 3]
-        vx, vy, vz = v[k, 0], v[k, 1], v[k, 2]
-        tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
-        out[n, 0] = vx + w * tx + (y * tz - z * ty)
-        out[n, 1] = vy + w * ty + (z * tx - x * tz)
-        out[n, 2] = vz + w * tz + (x * ty - y * tx)
+        out[n, 0], out[n, 1], out[n, 2] = _rotate(q[i, 0], q[i, 1], q[i, 2], q[i, 3], v[k, 0], v[k, 1], v[k, 2])
     return out
 
 
@@ -144,17 +153,19 @@ def _from_matrix(m, out):
 
 
 @compiled
-def _model_rotations(rows, kp, qn_inv, q_anchor, q, length, g):
-    """convert.rows_to_rotations for model transforms, whole frames, as one loop:
+def _model_rotations(rows, kp, qn_inv, anchors, q_ref, cos_tol, q, length, moved, g):
+    """A chunk of convert._convert_frames' work on whole frames of model transforms as
+    one loop: convert.rows_to_rotations' rotations and bones, and which joints moved.
     ``rows`` (n, K, 4, 4), ``kp`` (K-1,) each joint's parent among them, ``qn_inv``
-    (K, 4), ``q_anchor`` (n, 4); fills ``q`` (n, K, 4), ``length`` (n, K-1), with ``g``
-    (K, 4) room for one frame's M_j N_j^-1."""
+    (K, 4), ``anchors`` (n, 4, 4); fills ``q`` (n, K, 4), ``length`` (n, K-1) and sets
+    ``moved[j]`` (K,) where |q . q_ref[j]| < cos_tol, with ``g`` (K, 4) room for one
+    frame's M_j N_j^-1."""
     for f in range(rows.shape[0]):
         for j in range(rows.shape[1]):
             x, y, z, w = _shepperd(rows[f, j])
             n = qn_inv[j]
             g[j, 0], g[j, 1], g[j, 2], g[j, 3] = _hamilton(x, y, z, w, n[0], n[1], n[2], n[3])
-        a = q_anchor[f]
+        a = _shepperd(anchors[f])
         q[f, 0, 0], q[f, 0, 1], q[f, 0, 2], q[f, 0, 3] = _hamilton(
             a[0], a[1], a[2], a[3], g[0, 0], g[0, 1], g[0, 2], g[0, 3]
         )
@@ -167,7 +178,12 @@ def _model_rotations(rows, kp, qn_inv, q_anchor, q, length, g):
             b1 = rows[f, j, 1, 3] - rows[f, p, 1, 3]
             b2 = rows[f, j, 2, 3] - rows[f, p, 2, 3]
             length[f, j - 1] = math.sqrt((b0 * b0 + b1 * b1) + b2 * b2)
-    return q, length
+        for j in range(rows.shape[1]):
+            dot = ((q[f, j, 0] * q_ref[j, 0] + q[f, j, 1] * q_ref[j, 1]) + q[f, j, 2] * q_ref[j, 2]) + q[
+                f, j, 3
+            ] * q_ref[j, 3]
+            if abs(dot) < cos_tol:
+                moved[j] = True
 
 
 def quat_from_matrix_rows(rot: np.ndarray) -> np.ndarray:
@@ -274,27 +290,45 @@ def quat_angle_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return _angle(a2, b2, np.empty(max(len(a2), len(b2)))).reshape(shape)
 
 
+@helper
+def _slerp4(ax, ay, az, aw, bx, by, bz, bw, alpha):
+    """transforms.quat_slerp of two unit quats at alpha in [0, 1] (libm's acos and sin,
+    within an ulp of numpy's)."""
+    dot = ax * bx + ay * by + az * bz + aw * bw
+    sign = -1.0 if dot < 0 else 1.0
+    dot = abs(dot)
+    theta = math.acos(min(max(dot, -1.0), 1.0))
+    sin_t = math.sin(theta)
+    if sin_t < 1e-9:  # (nearly) the same rotation: a linear blend
+        wa, wb = 1.0 - alpha, alpha
+    else:
+        wa, wb = math.sin((1.0 - alpha) * theta) / sin_t, math.sin(alpha * theta) / sin_t
+    wb *= sign
+    x, y, z, w = wa * ax + wb * bx, wa * ay + wb * by, wa * az + wb * bz, wa * aw + wb * bw
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    return x / norm, y / norm, z / norm, w / norm
+
+
 @compiled
 def _slerp(a, b, t, out):
-    """transforms.quat_slerp over rows: (n, 4), (n, 4), (n,) -> out (n, 4); libm's
-    acos and sin (within an ulp of numpy's)."""
+    """transforms.quat_slerp over rows: (n, 4), (n, 4), (n,) -> out (n, 4)."""
     for n in range(out.shape[0]):
-        dot = a[n, 0] * b[n, 0] + a[n, 1] * b[n, 1] + a[n, 2] * b[n, 2] + a[n, 3] * b[n, 3]
-        sign = -1.0 if dot < 0 else 1.0
-        dot = abs(dot)
-        theta = math.acos(min(max(dot, -1.0), 1.0))
-        sin_t = math.sin(theta)
-        alpha = t[n]
-        if sin_t < 1e-9:  # (nearly) the same rotation: a linear blend
-            wa, wb = 1.0 - alpha, alpha
-        else:
-            wa, wb = math.sin((1.0 - alpha) * theta) / sin_t, math.sin(alpha * theta) / sin_t
-        wb *= sign
-        x, y = wa * a[n, 0] + wb * b[n, 0], wa * a[n, 1] + wb * b[n, 1]
-        z, w = wa * a[n, 2] + wb * b[n, 2], wa * a[n, 3] + wb * b[n, 3]
-        norm = math.sqrt(x * x + y * y + z * z + w * w)
-        out[n, 0], out[n, 1], out[n, 2], out[n, 3] = x / norm, y / norm, z / norm, w / norm
+        out[n, 0], out[n, 1], out[n, 2], out[n, 3] = _slerp4(
+            a[n, 0], a[n, 1], a[n, 2], a[n, 3], b[n, 0], b[n, 1], b[n, 2], b[n, 3], t[n]
+        )
     return out
+
+
+@compiled
+def _resample_frames(q, i0, i1, alpha, out):
+    """resample.resample_arrays' rotations: out[t, j] = slerp(q[i0[t], j], q[i1[t], j],
+    alpha[t]) for (F, J, 4) ``q`` and (N,) indices and weights, without gathering."""
+    for t in range(out.shape[0]):
+        a, b, w = i0[t], i1[t], alpha[t]
+        for j in range(q.shape[1]):
+            out[t, j, 0], out[t, j, 1], out[t, j, 2], out[t, j, 3] = _slerp4(
+                q[a, j, 0], q[a, j, 1], q[a, j, 2], q[a, j, 3], q[b, j, 0], q[b, j, 1], q[b, j, 2], q[b, j, 3], w
+            )
 
 
 @compiled
@@ -390,13 +424,6 @@ def _in_parent_frame(parent_q, vectors, out):
 
 # -- two-bone IK over the frames of a take (clean.feet) ------------------------------------
 # (here, beside the helpers it uses: numba's cache of a kernel checks its own file only)
-
-
-@helper
-def _rotate(x, y, z, w, vx, vy, vz):
-    """The vector v rotated by the unit quat (x, y, z, w): transforms.quat_apply."""
-    tx, ty, tz = 2.0 * (y * vz - z * vy), 2.0 * (z * vx - x * vz), 2.0 * (x * vy - y * vx)
-    return vx + w * tx + (y * tz - z * ty), vy + w * ty + (z * tx - x * tz), vz + w * tz + (x * ty - y * tx)
 
 
 @helper

@@ -7,7 +7,7 @@ import numpy as np
 
 from .machine import worker_pool
 from .motion import Motion
-from .transforms import quat_slerp
+from .transforms import compiled_rows, quat_slerp
 
 _CHUNK = 2048  # output frames per chunk
 
@@ -57,10 +57,19 @@ def resample_arrays(
     rot_out = np.empty((len(out_t),) + rotations.shape[1:])
     pos_out = np.empty((len(out_t),) + positions.shape[1:])
 
+    fused = compiled_rows(len(out_t) * int(np.prod(rotations.shape[1:-1])))
+    if fused:  # the SLERP below as one compiled loop, reading the frames in place
+        from .frame_kernels import _resample_frames
+
+        rotations = np.ascontiguousarray(rotations, dtype=np.float64)
+
     def resample_chunk(f0: int) -> None:
         rows = slice(f0, f0 + _CHUNK)
         a, b, w = i0[rows], i1[rows], alpha[rows]
-        rot_out[rows] = quat_slerp(rotations[a], rotations[b], w[:, None])
+        if fused:
+            _resample_frames(rotations, a, b, w, rot_out[rows])
+        else:
+            rot_out[rows] = quat_slerp(rotations[a], rotations[b], w[:, None])
         pos_out[rows] = positions[a] + w[:, None, None] * (positions[b] - positions[a])
 
     # chunks keep temporaries in cache, and run on both cores (numpy releases the GIL)
