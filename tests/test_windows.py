@@ -107,3 +107,18 @@ def test_first_calls_from_threads_at_once_make_the_kernel_once(monkeypatch):
     assert results == [float(np.arange(10.0 * (i + 1)).sum()) for i in range(4)]
     if armocap.compiled.COMPILED:
         assert len(made) == 1
+
+
+@pytest.mark.parametrize("n_frames", [20000, 20001])
+def test_frame_median_equals_numpys(path, n_frames):
+    """The median over frames of each series (compiled: a selection per series on the
+    cores) is np.median's to the bit: even and odd lengths (the mean of the two middle
+    values), ties, shapes; a series holding NaN gives NaN as numpy's does."""
+    rng = np.random.default_rng(19)
+    x = rng.normal(size=(n_frames, 3, 2))
+    x[:, 1, 0] = np.round(x[:, 1, 0])  # ties
+    np.testing.assert_array_equal(windows.frame_median(x), np.median(x, axis=0))
+    x[7, 2, 1] = np.nan
+    got = windows.frame_median(x)
+    assert np.isnan(got[2, 1]) and got.shape == (3, 2)
+    np.testing.assert_array_equal(got, np.median(x, axis=0))

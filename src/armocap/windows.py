@@ -55,6 +55,32 @@ def windowed_median(x: np.ndarray, half: int, chunk: int = 4096) -> np.ndarray:
     return out
 
 
+def frame_median(x: np.ndarray) -> np.ndarray:
+    """(F, ...) -> (...) the median over frames of each series: ``np.median(x, axis=0)``.
+    Compiled, each series is copied out and selected in one loop, on the cores (a
+    median is one of its values, or the mean of the two middle ones: the same numbers);
+    a series holding NaN, or numba absent, goes to ``np.median``.
+
+    >>> import numpy as np
+    >>> frame_median(np.array([[1.0, 5.0], [9.0, 6.0], [3.0, 7.0], [4.0, 8.0]])).tolist()
+    [3.5, 6.5]
+    """
+    x = np.asarray(x, dtype=np.float64)
+    if not (_compiled.COMPILED and x.size >= 1 << 16 and x.ndim > 1 and np.isfinite(x).all()):
+        return np.median(x, axis=0)
+    series = np.ascontiguousarray(x.reshape(len(x), -1).T)  # (S, F)
+    out = np.empty(len(series))
+    map_blocks(lambda b: _row_medians(series[b], out[b]), len(series))
+    return out.reshape(x.shape[1:])
+
+
+@compiled
+def _row_medians(x, out):
+    """out[s] = the median of row s of (S, F) x (numba's np.median: a selection)."""
+    for s in range(x.shape[0]):
+        out[s] = np.median(x[s])
+
+
 def _median_filter(seg: np.ndarray, size: tuple) -> np.ndarray:
     from scipy.ndimage import median_filter
 

@@ -24,7 +24,7 @@ from ..errors import check_ranges
 from ..motion import Motion
 from ..machine import rows_on_cores, worker_pool
 from ..skeleton import forward_kinematics
-from ..windows import windowed_median
+from ..windows import frame_median, windowed_median
 from ..transforms import (
     IDENTITY,
     compiled_rows,
@@ -119,19 +119,16 @@ def detect(
     q = quat_continuous(motion.rotations, axis=0)
     n_frames, n_joints = q.shape[:2]
     half = max(2, int(round(p.window_s * motion.fps / 2)))
-    reasons = {}
-    # the tests are independent: the slower ones run beside this thread's (numpy
-    # releases the GIL in its loops)
-    with worker_pool(3) as pool:
-        dev_job = pool.submit(_deviation_from_median, q, half, p.chunk)  # (F, J) radians
+    # the tests are independent: the others run beside this thread's (numpy and the
+    # compiled loops release the GIL), which does the longest chain - the deviation from
+    # the window median, then its outliers - splitting its own work over the cores
+    with worker_pool(2) as pool:
         swap_job = pool.submit(_swaps, motion)
-        steps = quat_step_angles(q)  # (F, J) radians: two tests read them
-        jump_job = pool.submit(_jump_segments, q, steps, motion.fps, p)
-        reasons.update(_other_tests(motion, q, steps, half, p))
-        dev = dev_job.result()
-        hampel_job = pool.submit(_hampel, dev, half, p.k, np.radians(p.floor_deg))
-        reasons["hampel"] = hampel_job.result()
-        reasons["jump"], segments = jump_job.result()
+        side_job = pool.submit(_side_tests, motion, q, half, p)
+        dev = _deviation_from_median(q, half, p.chunk)  # (F, J) radians
+        reasons = {"hampel": _hampel(dev, half, p.k, np.radians(p.floor_deg))}
+        side, segments = side_job.result()
+        reasons.update(side)
         reasons["swap"] = swap_job.result()
     root_jumps, root_segments = _position_jump_segments(motion.translations[:, 0], motion.fps, p)
     reasons["root"][:, 0] |= root_jumps
@@ -147,6 +144,15 @@ def detect(
     scale = np.radians(p.floor_deg)
     confidence = np.exp(-0.5 * (dev / scale) ** 2) * ~glitch
     return Detection(confidence, glitch, reasons, segments, root_segments)
+
+
+def _side_tests(motion: Motion, q: np.ndarray, half: int, p: DetectParams) -> tuple[dict[str, np.ndarray], list]:
+    """The tests that read the step angles (the quick ones and the jumps), and the jump
+    segments found."""
+    steps = quat_step_angles(q)  # (F, J) radians
+    reasons = _other_tests(motion, q, steps, half, p)
+    reasons["jump"], segments = _jump_segments(q, steps, motion.fps, p)
+    return reasons, segments
 
 
 def _other_tests(motion: Motion, q: np.ndarray, steps: np.ndarray, half: int, p: DetectParams) -> dict[str, np.ndarray]:
@@ -185,7 +191,7 @@ def _deviation_from_median(q: np.ndarray, half: int, chunk: int) -> np.ndarray:
 def _hampel(dev: np.ndarray, half: int, k: float, floor: float) -> np.ndarray:
     """(F, J) deviations -> (F, J) outliers: above k robust sds of the window and above floor."""
     mad = windowed_median(dev[..., None], half, 4096)[..., 0]
-    return dev > np.maximum(k * 1.4826 * mad + np.median(dev, axis=0, keepdims=True), floor)
+    return dev > np.maximum(k * 1.4826 * mad + frame_median(dev)[None], floor)
 
 
 def _jump_segments(
@@ -201,8 +207,9 @@ def _jump_segments(
     ``max_glitch_s``, a later jump lands the joint back near where it was before:
     closer than ``return_ratio`` of the first jump's size."""
     n_frames, n_joints = steps.shape
-    mad = np.median(np.abs(steps - np.median(steps, axis=0)), axis=0) * 1.4826
-    thresh = np.maximum(np.radians(p.jump_deg), np.median(steps, axis=0) + p.jump_noise_k * mad)
+    typical = frame_median(steps)
+    mad = frame_median(np.abs(steps - typical)) * 1.4826
+    thresh = np.maximum(np.radians(p.jump_deg), typical + p.jump_noise_k * mad)
     # a jump stands out from the steps around it; fast but smooth motion does not
     half = max(2, int(round(0.08 * fps)))
     around = windowed_median(steps[..., None], half, p.chunk)[..., 0]
