@@ -268,3 +268,25 @@ def test_compiled_step_angles_within_an_ulp_of_numpys(monkeypatch):
         assert fast.shape == slow.shape == x.shape[:-1]
         np.testing.assert_allclose(fast, slow, rtol=0, atol=4e-15)
         assert (fast[0] == 0).all() and np.isnan(fast[500:502]).any() == np.isnan(slow[500:502]).any()
+
+
+def test_compiled_log_between_and_exp_after_within_an_ulp_of_numpys(monkeypatch):
+    """b relative to a as rotation vectors, and a turned by them, as compiled loops:
+    within a few ulps of the numpy steps, equal and opposite-sign pairs included, and
+    each the other's inverse."""
+    import armocap.compiled
+    from armocap import transforms
+
+    if not armocap.compiled.COMPILED:
+        pytest.skip("numba is not installed: these run as numpy only")
+    monkeypatch.setattr(transforms, "COMPILED_MIN_ROWS", 1000)
+    a = Rotation.random(3000, random_state=20).as_quat().reshape(30, 100, 4)
+    b = Rotation.random(3000, random_state=21).as_quat().reshape(30, 100, 4)
+    b[0] = a[0]
+    b[1] = -a[1]
+    fast = transforms.quat_log_between(a, b)
+    back = transforms.quat_exp_after(a, fast)
+    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    np.testing.assert_allclose(fast, transforms.quat_log_between(a, b), rtol=0, atol=4e-15)
+    np.testing.assert_allclose(back, transforms.quat_exp_after(a, fast), rtol=0, atol=4e-15)
+    assert transforms.quat_angle(back, b).max() < 1e-7

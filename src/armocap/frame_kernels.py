@@ -349,30 +349,32 @@ def _continuous(q, out):
     return out
 
 
-# -- the tangent space of a slowly moving base (clean.smooth) -------------------------------
+# -- rotations relative to others, as rotation vectors -----------------------------------------
 
 
 @compiled
-def _tangent_log(base, q, res):
-    """Rows (n, 4) of ``base`` normalized in place, and res (n, 3) = log(base^-1 q):
-    clean.smooth.tangent_residual's steps after its mean."""
-    for n in range(base.shape[0]):
-        bx, by, bz, bw = base[n, 0], base[n, 1], base[n, 2], base[n, 3]
-        norm = math.sqrt(((bx * bx + by * by) + bz * bz) + bw * bw)
-        bx, by, bz, bw = bx / norm, by / norm, bz / norm, bw / norm
-        base[n, 0], base[n, 1], base[n, 2], base[n, 3] = bx, by, bz, bw
-        r = _hamilton(-bx, -by, -bz, bw, q[n, 0], q[n, 1], q[n, 2], q[n, 3])
+def _log_between(a, b, res, normalize):
+    """res (n, 3) = log(a^-1 b) for rows (n, 4) of unit quats (transforms.quat_log_between);
+    with ``normalize``, the rows of ``a`` are first scaled to length 1, in place (the
+    smoothing's base, a mean of quats)."""
+    for n in range(a.shape[0]):
+        ax, ay, az, aw = a[n, 0], a[n, 1], a[n, 2], a[n, 3]
+        if normalize:
+            norm = math.sqrt(((ax * ax + ay * ay) + az * az) + aw * aw)
+            ax, ay, az, aw = ax / norm, ay / norm, az / norm, aw / norm
+            a[n, 0], a[n, 1], a[n, 2], a[n, 3] = ax, ay, az, aw
+        r = _hamilton(-ax, -ay, -az, aw, b[n, 0], b[n, 1], b[n, 2], b[n, 3])
         res[n, 0], res[n, 1], res[n, 2] = _log(r[0], r[1], r[2], r[3])
 
 
 @compiled
-def _tangent_exp(base, res, out):
-    """out (n, 4) = base exp(res): rows of unit quats ``base`` (n, 4) and rotation
-    vectors ``res`` (n, 3), clean.smooth.smooth_tangent's last step."""
-    for n in range(base.shape[0]):
-        e = _exp(res[n, 0], res[n, 1], res[n, 2])
+def _exp_after(a, v, out):
+    """out (n, 4) = a exp(v) for rows (n, 4) of unit quats and (n, 3) rotation vectors
+    (transforms.quat_exp_after)."""
+    for n in range(a.shape[0]):
+        e = _exp(v[n, 0], v[n, 1], v[n, 2])
         out[n, 0], out[n, 1], out[n, 2], out[n, 3] = _hamilton(
-            base[n, 0], base[n, 1], base[n, 2], base[n, 3], e[0], e[1], e[2], e[3]
+            a[n, 0], a[n, 1], a[n, 2], a[n, 3], e[0], e[1], e[2], e[3]
         )
 
 
@@ -420,6 +422,22 @@ def _in_parent_frame(parent_q, vectors, out):
             out[f, k, 0], out[f, k, 1], out[f, k, 2] = _rotate(
                 x, y, z, w, vectors[f, k, 0], vectors[f, k, 1], vectors[f, k, 2]
             )
+
+
+@compiled
+def _hinge_flexion(local, axis, margin, out):
+    """clean.depth._hyperextension's costs: for (F, 3, 3) ``local`` (the upper bone and
+    the bone's two hypotheses in the parent's frame) and the hinge's unit ``axis`` (3,),
+    out[f, k] = max(0, -flexion - margin), flexion the signed angle about the axis from
+    the upper bone to hypothesis k."""
+    ax, ay, az = axis[0], axis[1], axis[2]
+    for f in range(local.shape[0]):
+        ux, uy, uz = local[f, 0, 0], local[f, 0, 1], local[f, 0, 2]
+        for k in range(2):
+            hx, hy, hz = local[f, 1 + k, 0], local[f, 1 + k, 1], local[f, 1 + k, 2]
+            cx, cy, cz = uy * hz - uz * hy, uz * hx - ux * hz, ux * hy - uy * hx
+            flex = math.atan2(cx * ax + cy * ay + cz * az, ux * hx + uy * hy + uz * hz)
+            out[f, k] = max(0.0, -flex - margin)
 
 
 # -- two-bone IK over the frames of a take (clean.feet) ------------------------------------

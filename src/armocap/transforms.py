@@ -348,6 +348,41 @@ def quat_from_rotvec(v: np.ndarray) -> np.ndarray:
     return np.concatenate([v * scale, np.cos(half)], axis=-1)
 
 
+def quat_log_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(..., 3) rotation vectors (radians) of a^-1 b for (..., 4) unit quats of one shape:
+    b relative to a, in a's frame. Many run as one compiled loop (the steps of
+    ``quat_to_rotvec(quat_multiply(quat_inverse(a), b))``, within an ulp).
+
+    >>> quat_log_between(np.array([0, 0, 0, 1.0]), np.array([0, 0, np.sin(0.25), np.cos(0.25)])).round(6).tolist()
+    [0.0, 0.0, 0.5]
+    """
+    a = np.asarray(a, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    if a.shape == b.shape and a.ndim > 1 and compiled_rows(a.size // 4):
+        from .frame_kernels import _log_between
+
+        out = np.empty(a.shape[:-1] + (3,))
+        rows = [np.ascontiguousarray(x).reshape(-1, 4) for x in (a, b)]
+        _log_between(*rows, out.reshape(-1, 3), False)
+        return out
+    return quat_to_rotvec(quat_multiply(quat_inverse(a), b))
+
+
+def quat_exp_after(a: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """(..., 4) a exp(v): unit quats (..., 4) turned by rotation vectors (..., 3) in their
+    own frame (the inverse of quat_log_between). Many run as one compiled loop (the
+    steps of ``quat_multiply(a, quat_from_rotvec(v))``, within an ulp)."""
+    a = np.asarray(a, dtype=np.float64)
+    v = np.asarray(v, dtype=np.float64)
+    if a.shape[:-1] == v.shape[:-1] and a.ndim > 1 and compiled_rows(v.size // 3):
+        from .frame_kernels import _exp_after
+
+        out = np.empty(a.shape)
+        _exp_after(np.ascontiguousarray(a).reshape(-1, 4), np.ascontiguousarray(v).reshape(-1, 3), out.reshape(-1, 4))
+        return out
+    return quat_multiply(a, quat_from_rotvec(v))
+
+
 def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
     """(..., 4) unit quats -> (..., 3) rotation vectors (angle in [0, pi]). Many run as
     the compiled loop (frame_kernels; libm's atan2, within an ulp of numpy's)."""

@@ -130,6 +130,11 @@ def _hyperextension(upper: np.ndarray, parent_q: np.ndarray, hyps: np.ndarray, t
     if np.median(bend[use] @ axis) < 0:
         axis = -axis
     out = np.zeros(hyps.shape[:2])
+    if compiled_rows(len(out)):  # the loop below as one compiled loop (libm's atan2)
+        from ..frame_kernels import _hinge_flexion
+
+        _hinge_flexion(local, np.ascontiguousarray(axis), HINGE_MARGIN, out)
+        return out
     for k in range(2):
         h_l = local[:, 1 + k]
         flex = np.arctan2(np.cross(up_l, h_l) @ axis, np.sum(up_l * h_l, axis=-1))

@@ -19,11 +19,11 @@ from ..transforms import (
     compiled_rows,
     quat_apply,
     quat_between,
-    quat_from_rotvec,
+    quat_exp_after,
     quat_inverse,
+    quat_log_between,
     quat_multiply,
     quat_slerp,
-    quat_to_rotvec,
     turn_in_world,
 )
 from .smooth import smooth_positions_zero_phase
@@ -184,9 +184,8 @@ def _smooth_corrections(q: np.ndarray, before: np.ndarray, joints: list[int], fp
     zero-phase at ``hz``. The IK follows every tremor of the hips; smoothed, planted
     legs do not jitter, and the feet still hold to within millimetres."""
     old = np.take(before, joints, axis=1)  # frames outermost, as the kernels read them
-    corr = quat_to_rotvec(quat_multiply(quat_inverse(old), np.take(q, joints, axis=1)))
-    corr = smooth_positions_zero_phase(corr, fps, hz)
-    q[:, joints] = quat_multiply(old, quat_from_rotvec(corr))
+    corr = smooth_positions_zero_phase(quat_log_between(old, np.take(q, joints, axis=1)), fps, hz)
+    q[:, joints] = quat_exp_after(old, corr)
 
 
 def _fk(motion, q, tr, legs):

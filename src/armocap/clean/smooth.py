@@ -20,8 +20,9 @@ from ..motion import Motion
 from ..transforms import (
     compiled_rows,
     quat_continuous,
-    quat_from_rotvec,
+    quat_exp_after,
     quat_inverse,
+    quat_log_between,
     quat_multiply,
     quat_slerp,
     quat_to_rotvec,
@@ -66,13 +67,13 @@ def tangent_residual(q: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]
     q = quat_continuous(q, axis=0)
     base = uniform_filter1d(q, max(3, int(fps)), axis=0, mode="nearest")
     if compiled_rows(q.size // 4):  # the steps below as one compiled loop
-        from ..frame_kernels import _tangent_log
+        from ..frame_kernels import _log_between
 
         residual = np.empty(q.shape[:-1] + (3,))
-        _tangent_log(base.reshape(-1, 4), q.reshape(-1, 4), residual.reshape(-1, 3))
+        _log_between(base.reshape(-1, 4), q.reshape(-1, 4), residual.reshape(-1, 3), True)
         return base, residual
     base /= np.linalg.norm(base, axis=-1, keepdims=True)
-    return base, quat_to_rotvec(quat_multiply(quat_inverse(base), q))
+    return base, quat_log_between(base, q)
 
 
 def smooth_tangent(
@@ -82,7 +83,7 @@ def smooth_tangent(
     ``cutoff_hz`` (a number, or (J,) per joint) by a zero-phase Butterworth filter."""
     n = len(residual)
     if n < 3 * (order + 1) * 2:
-        return _exp_map(base, residual)
+        return quat_exp_after(base, residual)
     cut = np.broadcast_to(np.asarray(cutoff_hz, dtype=np.float64), (residual.shape[1],))
     out = np.empty_like(residual)
     padlen = min(3 * 2 * (order + 1), n - 1)
@@ -94,19 +95,7 @@ def smooth_tangent(
             break
         cols = np.flatnonzero(cut == c)
         out[:, cols] = _zero_phase(sos, np.take(residual, cols, axis=1), padlen)  # frames outermost
-    return _exp_map(base, out)
-
-
-def _exp_map(base: np.ndarray, residual: np.ndarray) -> np.ndarray:
-    """(F, J, 4) base * exp(residual) for unit quats ``base`` and (F, J, 3) ``residual``."""
-    if compiled_rows(residual.size // 3):
-        from ..frame_kernels import _tangent_exp
-
-        out = np.empty(residual.shape[:-1] + (4,))
-        rows = np.ascontiguousarray(base).reshape(-1, 4), np.ascontiguousarray(residual).reshape(-1, 3)
-        _tangent_exp(*rows, out.reshape(-1, 4))
-        return out
-    return quat_multiply(base, quat_from_rotvec(residual))
+    return quat_exp_after(base, out)
 
 
 def smooth_rotations_zero_phase(q: np.ndarray, fps: float, cutoff_hz: np.ndarray | float, order: int = 2) -> np.ndarray:
