@@ -173,7 +173,9 @@ def test_killed_mid_run_then_rerun_completes(tmp_path, sig):
     journal = out / "armocap-batch.jsonl"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
-        if journal.exists() and len(journal.read_text().splitlines()) >= 4:
+        # stopped early: with cleaning at 0.1-0.3 s a take, a later stop (4 of 18 done) let
+        # a loaded machine's batch finish before the signal arrived
+        if journal.exists() and len(journal.read_text().splitlines()) >= 2:
             break
         time.sleep(0.05)
     if sig == signal.SIGKILL:
@@ -190,7 +192,7 @@ def test_killed_mid_run_then_rerun_completes(tmp_path, sig):
         assert "Traceback" not in err
         recorded = list(_manifest(out))
     n_inputs = len(list(src.rglob("*.take.*"))) + len(list(src.rglob("*.bvh")))
-    assert 4 <= len(recorded) < n_inputs, "the batch ended before it was stopped"
+    assert 2 <= len(recorded) < n_inputs, "the batch ended before it was stopped"
     time.sleep(0.5)
     again = run("batch", src, "-o", out, "--jobs", "2", "--clean")
     assert again.returncode == 0, again.stderr
