@@ -167,32 +167,32 @@ def test_killed_mid_run_then_rerun_completes(tmp_path, sig):
     reference = tmp_path / "reference"
     assert run("batch", src, "-o", reference, "--jobs", "1", "--clean").returncode == 0
     out = tmp_path / "out"
+    # SIGINT as a terminal's Ctrl-C delivers it: a test run started in the background (``pytest &``
+    # without job control) ignores SIGINT, and its children would inherit that
     proc = subprocess.Popen([sys.executable, "-m", "armocap", "batch", str(src), "-o", str(out), "--jobs", "2",
                              "--clean"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     journal = out / "armocap-batch.jsonl"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
-        # stopped early: with cleaning at 0.1-0.3 s a take, a later stop (4 of 18 done) let
-        # a loaded machine's batch finish before the signal arrived
-        if journal.exists() and len(journal.read_text().splitlines()) >= 2:
+        if journal.exists() and len(journal.read_text().splitlines()) >= 4:
             break
         time.sleep(0.05)
     if sig == signal.SIGKILL:
         proc.send_signal(sig)  # the batch process alone: its workers must die with it
     else:
         os.killpg(proc.pid, sig)  # Ctrl-C reaches the whole process group
-    _, err = proc.communicate(timeout=30)
+    out_text, err = proc.communicate(timeout=30)
     manifest = out / ("armocap-batch.jsonl" if sig == signal.SIGKILL else "armocap-batch.json")
     if sig == signal.SIGKILL:
         recorded = [json.loads(line)["input"] for line in manifest.read_text().splitlines() if line.endswith("}")]
     else:
-        assert proc.returncode == 130
+        assert proc.returncode == 130, (out_text, err)
         assert err.strip().splitlines()[-1].startswith("armocap batch: interrupted;"), err
         assert "Traceback" not in err
         recorded = list(_manifest(out))
     n_inputs = len(list(src.rglob("*.take.*"))) + len(list(src.rglob("*.bvh")))
-    assert 2 <= len(recorded) < n_inputs, "the batch ended before it was stopped"
+    assert 4 <= len(recorded) < n_inputs, "the batch ended before it was stopped"
     time.sleep(0.5)
     again = run("batch", src, "-o", out, "--jobs", "2", "--clean")
     assert again.returncode == 0, again.stderr
