@@ -5,12 +5,38 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+import armocap.compiled
+from armocap import transforms
 from armocap.io.numtext import format_rows
 from armocap.transforms import (quat_angle, quat_apply, quat_from_matrix, quat_inverse, quat_multiply,
                                 quat_slerp, quat_to_matrix)
 
 R1 = Rotation.random(5000, random_state=1)
 R2 = Rotation.random(5000, random_state=2)
+
+
+class _Loops:
+    """Switches numba's loops on and off for a test (see the fixture)."""
+
+    def __init__(self, monkeypatch):
+        self._mp = monkeypatch
+
+    def off(self) -> None:
+        self._mp.setattr(armocap.compiled, "COMPILED", False)
+
+    def on(self) -> None:
+        self._mp.setattr(armocap.compiled, "COMPILED", True)
+
+
+@pytest.fixture
+def compiled_loops(monkeypatch):
+    """The compiled loops from 1,000 rows on (the test is skipped without numba);
+    ``.off()`` runs what follows as numpy, for the reference."""
+    if not armocap.compiled.COMPILED:
+        pytest.skip("numba is not installed: these run as numpy only")
+    monkeypatch.setattr(transforms, "COMPILED_MIN_ROWS", 1000)
+    return _Loops(monkeypatch)
+
 
 
 def same_rotation(q, r):
@@ -100,58 +126,40 @@ def test_split_scale_against_the_polar_decomposition():
     "shape_a, shape_b",
     [((9000, 15, 4), (9000, 15, 4)), ((9000, 1, 4), (9000, 15, 4)), ((15, 4), (900, 15, 4)), ((4,), (20000, 4))],
 )
-def test_compiled_quat_multiply_gives_numpys_bits(monkeypatch, shape_a, shape_b):
+def test_compiled_quat_multiply_gives_numpys_bits(compiled_loops, shape_a, shape_b):
     """Large products run compiled over blocks of rows: numpy's broadcast shape and bits,
     with NaN where numpy has it."""
-    import armocap.compiled
-    from armocap import transforms
-
-    if not armocap.compiled.COMPILED:
-        pytest.skip("numba is not installed: quat_multiply runs as numpy only")
-    monkeypatch.setattr(transforms, "COMPILED_MIN_ROWS", 1000)
     rng = np.random.default_rng(3)
     a, b = rng.normal(size=shape_a), rng.normal(size=shape_b)
     b.reshape(-1, 4)[7, 2] = np.nan
     fast = transforms.quat_multiply(a, b)
-    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    compiled_loops.off()
     slow = transforms.quat_multiply(a, b)
     assert fast.shape == slow.shape == np.broadcast_shapes(shape_a, shape_b)
     np.testing.assert_array_equal(fast, slow)
 
 
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
-def test_compiled_quat_from_matrix_gives_numpys_bits(monkeypatch, dtype):
+def test_compiled_quat_from_matrix_gives_numpys_bits(compiled_loops, dtype):
     """Many matrices convert as one compiled loop over blocks on the cores: numpy's bits
     for every Shepperd branch (random rotations, and ones near 180 degrees about each
     axis, where a diagonal term dominates), float32 input, and NaN where numpy has it."""
-    import armocap.compiled
-    from armocap import transforms
-
-    if not armocap.compiled.COMPILED:
-        pytest.skip("numba is not installed: quat_from_matrix runs as numpy only")
-    monkeypatch.setattr(transforms, "COMPILED_MIN_ROWS", 1000)
     m = Rotation.random(3000, random_state=4).as_matrix()
     m[:300] = Rotation.from_rotvec(np.repeat(np.eye(3), 100, axis=0) * 3.1).as_matrix()
     m[400] = np.nan
     m = m.astype(dtype).reshape(30, 100, 3, 3)
     fast = transforms.quat_from_matrix(m)
-    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    compiled_loops.off()
     slow = transforms.quat_from_matrix(m)
     assert fast.shape == slow.shape == (30, 100, 4)
     np.testing.assert_array_equal(fast, slow)
     assert np.isnan(fast.reshape(-1, 4)[400]).all()
 
 
-def test_compiled_rotation_vectors_within_an_ulp_of_numpys(monkeypatch):
+def test_compiled_rotation_vectors_within_an_ulp_of_numpys(compiled_loops):
     """Many rotation vectors convert as the compiled loops (libm's transcendental functions
     against numpy's vectorised ones): within a few ulps, shapes as numpy's, tiny angles and
     the identity included."""
-    import armocap.compiled
-    from armocap import transforms
-
-    if not armocap.compiled.COMPILED:
-        pytest.skip("numba is not installed: the rotation vectors run as numpy only")
-    monkeypatch.setattr(transforms, "COMPILED_MIN_ROWS", 1000)
     rng = np.random.default_rng(6)
     q = rng.normal(size=(40, 100, 4))
     q /= np.linalg.norm(q, axis=-1, keepdims=True)
@@ -161,7 +169,7 @@ def test_compiled_rotation_vectors_within_an_ulp_of_numpys(monkeypatch):
     v[0] *= 1e-10
     v[1] = 0.0
     fast = transforms.quat_to_rotvec(q), transforms.quat_from_rotvec(v)
-    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    compiled_loops.off()
     slow = transforms.quat_to_rotvec(q), transforms.quat_from_rotvec(v)
     for a, b in zip(fast, slow):
         assert a.shape == b.shape
@@ -169,16 +177,10 @@ def test_compiled_rotation_vectors_within_an_ulp_of_numpys(monkeypatch):
 
 
 @pytest.mark.parametrize("alpha_shape", [(60, 1), (60, 100), ()])
-def test_compiled_slerp_within_an_ulp_of_numpys(monkeypatch, alpha_shape):
+def test_compiled_slerp_within_an_ulp_of_numpys(compiled_loops, alpha_shape):
     """Many interpolations run as the compiled loop (libm's acos and sin against numpy's):
     within a few ulps, numpy's broadcast shape, the short way round, equal rotations
     (the linear blend) and the ends of the interval included."""
-    import armocap.compiled
-    from armocap import transforms
-
-    if not armocap.compiled.COMPILED:
-        pytest.skip("numba is not installed: slerp runs as numpy only")
-    monkeypatch.setattr(transforms, "COMPILED_MIN_ROWS", 1000)
     a = Rotation.random(6000, random_state=7).as_quat().reshape(60, 100, 4)
     b = Rotation.random(6000, random_state=8).as_quat().reshape(60, 100, 4)
     b[0] = a[0]  # equal: the linear blend
@@ -189,22 +191,16 @@ def test_compiled_slerp_within_an_ulp_of_numpys(monkeypatch, alpha_shape):
         alpha[3] = 0.0
         alpha[4] = 1.0
     fast = transforms.quat_slerp(a, b, alpha)
-    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    compiled_loops.off()
     slow = transforms.quat_slerp(a, b, alpha)
     assert fast.shape == slow.shape == (60, 100, 4)
     np.testing.assert_allclose(fast, slow, rtol=0, atol=4e-15)
 
 
 @pytest.mark.parametrize("axis", [0, 1])
-def test_compiled_quat_continuous_gives_numpys_bits(monkeypatch, axis):
+def test_compiled_quat_continuous_gives_numpys_bits(compiled_loops, axis):
     """Many quats are made continuous as one compiled loop: numpy's bits along either
     axis, for a strided view, with NaN rows (which flip nothing) and the sign of zero."""
-    import armocap.compiled
-    from armocap import transforms
-
-    if not armocap.compiled.COMPILED:
-        pytest.skip("numba is not installed: quat_continuous runs as numpy only")
-    monkeypatch.setattr(transforms, "COMPILED_MIN_ROWS", 1000)
     rng = np.random.default_rng(10)
     q = rng.normal(size=(3000, 10, 4))[:, ::2]  # strided: every other joint
     q[5, 1] = np.nan
@@ -212,7 +208,7 @@ def test_compiled_quat_continuous_gives_numpys_bits(monkeypatch, axis):
     if axis == 1:
         q = q.swapaxes(0, 1)
     fast = transforms.quat_continuous(q, axis=axis)
-    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    compiled_loops.off()
     slow = transforms.quat_continuous(q, axis=axis)
     assert fast.shape == slow.shape == q.shape
     np.testing.assert_array_equal(fast, slow)
@@ -221,16 +217,10 @@ def test_compiled_quat_continuous_gives_numpys_bits(monkeypatch, axis):
     assert (dots[np.isfinite(dots)] >= 0).all()
 
 
-def test_compiled_quat_angle_within_an_ulp_of_numpys(monkeypatch):
+def test_compiled_quat_angle_within_an_ulp_of_numpys(compiled_loops):
     """Many angles run as the compiled loop (libm's atan2 against numpy's): within a few
     ulps, either sign of either quat, equal and tiny-angle pairs, NaN where numpy has
     it; operands of other shapes take numpy's broadcast."""
-    import armocap.compiled
-    from armocap import transforms
-
-    if not armocap.compiled.COMPILED:
-        pytest.skip("numba is not installed: quat_angle runs as numpy only")
-    monkeypatch.setattr(transforms, "COMPILED_MIN_ROWS", 1000)
     a = Rotation.random(4000, random_state=13).as_quat().reshape(40, 100, 4)
     b = Rotation.random(4000, random_state=14).as_quat().reshape(40, 100, 4)
     b[0] = a[0]
@@ -238,7 +228,7 @@ def test_compiled_quat_angle_within_an_ulp_of_numpys(monkeypatch):
     b[2] = (Rotation.from_quat(a[2].reshape(-1, 4)) * Rotation.from_rotvec([1e-9, 0, 0])).as_quat()
     b[3, 5] = np.nan
     fast = transforms.quat_angle(a, b), transforms.quat_angle(a, b[0, 0])
-    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    compiled_loops.off()
     slow = transforms.quat_angle(a, b), transforms.quat_angle(a, b[0, 0])
     for x, y in zip(fast, slow):
         assert x.shape == y.shape == (40, 100)
@@ -246,47 +236,35 @@ def test_compiled_quat_angle_within_an_ulp_of_numpys(monkeypatch):
     assert np.isnan(fast[0][3, 5]) and np.isnan(slow[0][3, 5])
 
 
-def test_compiled_step_angles_within_an_ulp_of_numpys(monkeypatch):
+def test_compiled_step_angles_within_an_ulp_of_numpys(compiled_loops):
     """Many step angles run as the compiled loop (libm's acos against numpy's; the dot
     products summed in numpy's order, so acos's steep end sees the same arguments):
     within a few ulps, shapes as numpy's, the first frame zero, NaN where numpy has it."""
-    import armocap.compiled
-    from armocap import transforms
-
-    if not armocap.compiled.COMPILED:
-        pytest.skip("numba is not installed: the step angles run as numpy only")
-    monkeypatch.setattr(transforms, "COMPILED_MIN_ROWS", 1000)
     q = Rotation.from_rotvec(np.cumsum(np.random.default_rng(16).normal(0, 0.1, (2000, 3, 3)), axis=0).reshape(-1, 3))
     q = q.as_quat().reshape(2000, 3, 4)
     q[100:110, 1] = q[99, 1]  # no turn
     q[500, 2] = np.nan
     for x in (q, q[:, 0]):
         fast = transforms.quat_step_angles(x)
-        monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+        compiled_loops.off()
         slow = transforms.quat_step_angles(x)
-        monkeypatch.setattr(armocap.compiled, "COMPILED", True)
+        compiled_loops.on()
         assert fast.shape == slow.shape == x.shape[:-1]
         np.testing.assert_allclose(fast, slow, rtol=0, atol=4e-15)
         assert (fast[0] == 0).all() and np.isnan(fast[500:502]).any() == np.isnan(slow[500:502]).any()
 
 
-def test_compiled_log_between_and_exp_after_within_an_ulp_of_numpys(monkeypatch):
+def test_compiled_log_between_and_exp_after_within_an_ulp_of_numpys(compiled_loops):
     """b relative to a as rotation vectors, and a turned by them, as compiled loops:
     within a few ulps of the numpy steps, equal and opposite-sign pairs included, and
     each the other's inverse."""
-    import armocap.compiled
-    from armocap import transforms
-
-    if not armocap.compiled.COMPILED:
-        pytest.skip("numba is not installed: these run as numpy only")
-    monkeypatch.setattr(transforms, "COMPILED_MIN_ROWS", 1000)
     a = Rotation.random(3000, random_state=20).as_quat().reshape(30, 100, 4)
     b = Rotation.random(3000, random_state=21).as_quat().reshape(30, 100, 4)
     b[0] = a[0]
     b[1] = -a[1]
     fast = transforms.quat_log_between(a, b)
     back = transforms.quat_exp_after(a, fast)
-    monkeypatch.setattr(armocap.compiled, "COMPILED", False)
+    compiled_loops.off()
     np.testing.assert_allclose(fast, transforms.quat_log_between(a, b), rtol=0, atol=4e-15)
     np.testing.assert_allclose(back, transforms.quat_exp_after(a, fast), rtol=0, atol=4e-15)
     assert transforms.quat_angle(back, b).max() < 1e-7
