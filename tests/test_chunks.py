@@ -262,15 +262,18 @@ def test_clean_on_every_core_equals_clean_on_one(monkeypatch):
     assert many.info["cleaning"]["glitch_frames"] == one.info["cleaning"]["glitch_frames"]
 
 
-def test_compiled_conversion_gives_numpys_bits(monkeypatch):
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_compiled_conversion_gives_numpys_bits(monkeypatch, dtype):
     """Whole chunks of frames convert as one compiled loop (frame_kernels._model_rotations):
     the numpy steps' bits, on a take many chunks long with lost frames and an untracked
-    joint inside chunks (those chunks take the numpy path's held rows)."""
+    joint inside chunks (those chunks take the numpy path's held rows); a take made in
+    code with float32 matrices is converted in float64 as numpy's steps do."""
     import armocap.compiled
 
     if not armocap.compiled.COMPILED:
         pytest.skip("numba is not installed: the conversion runs its numpy steps only")
     take, _ = random_take(10, n_joints=12, n_frames=5000)
+    take.transforms = take.transforms.astype(dtype)
     take.tracked[1500:1520] = False
     take.joint_tracked = np.ones((5000, 12), bool)
     take.joint_tracked[3100:3300, 7] = False

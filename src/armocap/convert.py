@@ -294,8 +294,10 @@ def _convert_frames(
     def convert_chunk(
         rows: slice, model: np.ndarray, parent: np.ndarray | None, anchors: np.ndarray, picks: np.ndarray
     ):
-        if model_space and parent is None and compiled_rows(model.shape[0] * n_keep):
-            # whole frames: the steps below as one compiled loop, the same bits
+        whole = model_space and parent is None and model.dtype == anchors.dtype == np.float64
+        if whole and compiled_rows(model.shape[0] * n_keep):
+            # whole frames: the steps below as one compiled loop, the same bits (in float64,
+            # as numpy's steps take them: a take made in code may hold float32)
             q, lengths, moved = rotations[rows], np.empty((len(model), n_keep - 1)), np.zeros(n_keep, bool)
             _model_rotations(model, kp_local, q_n_inv, anchors, q_ref[0], cos_tol, q, lengths, moved, g_room())
             root_t = model[:, 0, :3, 3]
