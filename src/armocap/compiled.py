@@ -8,6 +8,9 @@ inputs are whole takes check ``COMPILED`` and keep a numpy path for that case.
 
 A ``helper`` is a function kernels call (one home for a formula several kernels use):
 numba compiles it into each kernel that calls it; without numba it is called as it is.
+Keep helpers in the file of the kernels that call them: numba's disk cache of a kernel
+checks that kernel's own file only, so a helper edited in another file would leave the
+cached kernels stale.
 """
 
 from __future__ import annotations
