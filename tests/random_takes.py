@@ -52,12 +52,20 @@ def scaled_take(seed, n_joints=8, n_frames=5, space="model", fps=30.0):
     scaled matrices)."""
     take, _ = random_take(seed, n_joints, n_frames, "model", fps)
     rng = np.random.default_rng(seed + 7919)
+
+    def scales(shape):
+        # never within 1 % of 1: a basis within SCALE_TOLERANCE (1e-4) of orthonormal is taken
+        # as rigid by design (float32 noise), and such a scale left the joints up to 1e-4 of a
+        # bone's length off, beyond this test's 0.01 mm (hypothesis drew 0.999954 once)
+        s = rng.uniform(0.8, 1.25, shape)
+        return np.where(np.abs(s - 1.0) < 0.01, s + 0.02, s)
+
     model = take.transforms.copy()
-    model[..., :3, :3] *= rng.uniform(0.8, 1.25, (n_frames, n_joints))[..., None, None]
+    model[..., :3, :3] *= scales((n_frames, n_joints))[..., None, None]
     anchors = take.anchors.copy()
-    anchors[:, :3, :3] *= rng.uniform(0.8, 1.25)  # one scale: a changing one changes the bones' lengths
+    anchors[:, :3, :3] *= scales(())  # one scale: a changing one changes the bones' lengths
     neutral_model = model_from_local_ref(take.parents, take.neutral_local)
-    neutral_model[:, :3, :3] *= rng.uniform(0.8, 1.25, n_joints)[:, None, None]
+    neutral_model[:, :3, :3] *= scales(n_joints)[:, None, None]
     neutral_local = neutral_model.copy()
     for j in range(1, n_joints):
         neutral_local[j] = np.linalg.inv(neutral_model[take.parents[j]]) @ neutral_model[j]
