@@ -21,11 +21,8 @@ from ..transforms import (
     compiled_rows,
     quat_continuous,
     quat_exp_after,
-    quat_inverse,
     quat_log_between,
-    quat_multiply,
     quat_slerp,
-    quat_to_rotvec,
 )
 
 
@@ -164,7 +161,7 @@ class OneEuro:
             self.dp = np.zeros(p.shape[:-1])
             return self.q.copy(), self.p.copy()
         q = np.where(np.sum(q * self.q, axis=-1, keepdims=True) < 0, -q, q)
-        speed = np.linalg.norm(quat_to_rotvec(quat_multiply(quat_inverse(self.q), q)), axis=-1) / self.dt
+        speed = np.linalg.norm(quat_log_between(self.q, q), axis=-1) / self.dt
         a_d = self._alpha(self.d_cutoff)
         self.dq = self.dq + a_d * (speed - self.dq)
         alpha = self._alpha(self.min_cutoff + self.beta * self.dq)
