@@ -8,6 +8,7 @@ from scipy.spatial.transform import Rotation
 import armocap.compiled
 from armocap import transforms
 from armocap.io.numtext import format_rows
+from same_bits import same_bits_every_call
 from armocap.transforms import (quat_angle, quat_apply, quat_from_matrix, quat_inverse, quat_multiply,
                                 quat_slerp, quat_to_matrix)
 
@@ -268,3 +269,16 @@ def test_compiled_log_between_and_exp_after_within_an_ulp_of_numpys(compiled_loo
     np.testing.assert_allclose(fast, transforms.quat_log_between(a, b), rtol=0, atol=4e-15)
     np.testing.assert_allclose(back, transforms.quat_exp_after(a, fast), rtol=0, atol=4e-15)
     assert transforms.quat_angle(back, b).max() < 1e-7
+
+
+
+@pytest.mark.parametrize("rows", [3000, 7194])
+def test_rotation_vectors_have_the_same_bits_wherever_numpy_puts_its_arrays(monkeypatch, rows):
+    """Regression: numpy's vectorised arctan2 falls back to libm's (other last bits) when
+    its output lands within a strided input's span as numpy reckons it (the span runs
+    past the array's end by the slice's offset), so the numpy path of quat_to_rotvec
+    on q[..., 3] gave different bits from run to run - and the feet's corrections, a
+    clean's output, with them."""
+    monkeypatch.setattr(transforms, "COMPILED_MIN_ROWS", 1 << 30)  # the numpy path
+    q = Rotation.random(rows, random_state=3).as_quat()
+    assert same_bits_every_call(transforms.quat_to_rotvec, q)

@@ -393,7 +393,10 @@ def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
         return rows_on_cores(_to_rotvec, 3, np.ascontiguousarray(q).reshape(-1, 4)).reshape(q.shape[:-1] + (3,))
     q = np.where(q[..., 3:4] < 0, -q, q)
     s = np.linalg.norm(q[..., :3], axis=-1, keepdims=True)
-    angle = 2.0 * np.arctan2(s, q[..., 3:4])
+    # a contiguous w: numpy's vectorised arctan2 takes libm's path (other last bits)
+    # when its output lands within a strided input's span as it reckons it, which
+    # varies from run to run (tests/test_transforms.py, the same-bits test)
+    angle = 2.0 * np.arctan2(s, np.ascontiguousarray(q[..., 3:4]))
     scale = np.where(s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0)
     return q[..., :3] * scale
 

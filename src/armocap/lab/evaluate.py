@@ -196,7 +196,9 @@ def _align_world(c_q, c_p, r_q, r_p):
     the median heading difference, then the median root offset."""
     fwd_c = quat_apply(c_q[:, 0], [0.0, 0.0, 1.0])
     fwd_r = quat_apply(r_q[:, 0], [0.0, 0.0, 1.0])
-    diff = np.arctan2(fwd_r[:, 0], fwd_r[:, 2]) - np.arctan2(fwd_c[:, 0], fwd_c[:, 2])
+    # contiguous columns: numpy's arctan2 on strided ones may take libm's path (transforms.quat_to_rotvec)
+    fr, fc = np.ascontiguousarray(fwd_r.T), np.ascontiguousarray(fwd_c.T)
+    diff = np.arctan2(fr[0], fr[2]) - np.arctan2(fc[0], fc[2])
     yaw = float(np.angle(np.median(np.cos(diff)) + 1j * np.median(np.sin(diff))))
     turn = quat_from_rotvec(np.array([0.0, yaw, 0.0]))
     c_p = quat_apply(turn, c_p)
