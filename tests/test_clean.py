@@ -83,8 +83,10 @@ def test_detect_finds_a_flipped_heading(motion):
     assert found.sum() <= 8
 
 
-def test_depth_reflection_is_undone(motion):
-    """A forearm reflected along the camera ray for 20 frames comes back."""
+def _reflected_forearm(motion, distance=2.0):
+    """The motion's left forearm reflected in depth on frames 60-80, seen from a camera
+    ``distance`` metres from the elbow along the forearm (and 0.3 m aside): (q, camera,
+    rows, joint)."""
     from armocap.skeleton import forward_kinematics
 
     names = motion.skeleton.names
@@ -95,7 +97,7 @@ def test_depth_reflection_is_undone(motion):
     d = pos[rows, hand] - pos[rows, j]
     d /= np.linalg.norm(d, axis=-1, keepdims=True)
     side = np.cross(d[10], [0.0, 1.0, 0.0])
-    camera = pos[70, j] + 2.0 * d[10] + 0.3 * side / np.linalg.norm(side)  # the forearm points near the camera
+    camera = pos[70, j] + distance * d[10] + 0.3 * side / np.linalg.norm(side)  # the forearm points near the camera
     v = pos[rows, j] - camera
     v /= np.linalg.norm(v, axis=-1, keepdims=True)
     r = d - 2 * np.sum(d * v, axis=-1, keepdims=True) * v
@@ -105,9 +107,93 @@ def test_depth_reflection_is_undone(motion):
     gp = Rotation.from_quat(world_q[rows, motion.skeleton.parents[j]])
     q = motion.rotations.copy()
     q[rows, j] = (gp.inv() * Rotation.from_quat(delta) * gp * Rotation.from_quat(q[rows, j])).as_quat()
+    return q, camera, rows, j
+
+
+def test_depth_reflection_is_undone(motion):
+    """A forearm reflected along the camera ray for 20 frames comes back."""
+    q, camera, rows, j = _reflected_forearm(motion)
     fixed, mask = resolve_depth(_with_rotations(motion, q), camera)
     assert mask[rows, j].all()
     assert np.degrees(quat_angle(fixed.rotations[:, j], motion.rotations[:, j])).max() < 0.5
+
+
+def _live_depth(motion, q, cameras):
+    """LiveDepth over the frames, the camera (F, 3) per frame: (q out (F, J, 4), the test)."""
+    from armocap.clean.live import LiveParams
+    from armocap.clean.live_depth import LiveDepth
+
+    test = LiveDepth(motion.skeleton, LiveParams())
+    return np.array([test.step(q[f], motion.translations[f, 0], cameras[f]) for f in range(len(q))]), test
+
+
+@pytest.mark.parametrize("distance", [2.0, 0.6])
+def test_live_depth_reflection_is_undone_frame_by_frame(motion, distance):
+    """The live cleaner's depth test takes the reflected forearm back on each of its 20
+    frames, causally, and touches nothing else - also with the performer nearer the
+    phone than MIN_CAMERA_DISTANCE_M there, the phone having faced them from afar at
+    the start (the per-frame distance rule missed such frames; docs/cleaning.md)."""
+    from armocap.clean.depth import MIN_CAMERA_DISTANCE_M
+
+    q, camera, rows, j = _reflected_forearm(motion, distance)
+    cameras = np.tile(camera, (len(q), 1))
+    cameras[0] = motion.translations[0, 0] + [0.0, 0.0, 3.0]  # where the phone stood at the start
+    root_to_phone = np.linalg.norm(motion.translations[rows, 0] - camera, axis=-1)
+    assert (root_to_phone < MIN_CAMERA_DISTANCE_M).all() == (distance < 1.0)
+    out, test = _live_depth(motion, q, cameras)
+    assert test.reflected == 20
+    assert np.degrees(quat_angle(out[:, j], motion.rotations[:, j])).max() < 0.5
+    others = np.arange(q.shape[1]) != j
+    np.testing.assert_array_equal(out[:, others], q[:, others])
+
+
+def test_live_depth_needs_the_phone_in_front(motion):
+    """A take whose performer stands at the phone's place when the test first sees a
+    camera (studio mocap at the world's origin) gets no reflection, however its limbs
+    point."""
+    q, camera, rows, j = _reflected_forearm(motion)
+    cameras = np.tile(camera, (len(q), 1))
+    cameras[0] = motion.translations[0, 0]
+    out, test = _live_depth(motion, q, cameras)
+    assert test.reflected == 0 and test.facing is False
+    np.testing.assert_array_equal(out, q)
+
+
+def test_live_depth_priors_by_hand(motion):
+    """The live depth test's anatomical costs, by hand. The elbow's hinge is fitted to
+    bends arriving off the ray (forearm bent forwards 30-90 degrees from an upper arm
+    hanging down): a forearm bent 60 degrees forwards costs nothing, one bent 40
+    degrees backwards costs depth_hinge_weight x (40 - 15 the margin) degrees. The
+    upper arm having pointed down, pointing up costs depth_direction_weight times the
+    difference of the two -log(density + floor), the densities exp(kappa (cos - 1))."""
+    from armocap.clean.depth import ATYPICAL_FLOOR, ATYPICAL_SD, HINGE_MARGIN
+    from armocap.clean.live import LiveParams
+    from armocap.clean.live_depth import PRIOR_EVERY, LiveDepth
+
+    names, parents = motion.skeleton.names, motion.skeleton.parents
+    p = LiveParams()
+    test = LiveDepth(motion.skeleton, p)
+    fore, arm = names.index("left_forearm_joint"), names.index("left_arm_joint")
+    down = np.array([0.0, -1.0, 0.0])
+    for theta in np.radians(np.linspace(30, 90, 50)):
+        test.hinges[fore].add(np.cross(down, [0.0, -np.cos(theta), np.sin(theta)]))
+    for _ in range(40 * PRIOR_EVERY):
+        test.directions[arm].add(down)
+    pos = np.zeros((len(names), 3))
+    pos[parents[fore]] = [0.0, 0.3, 0.0]  # the upper arm runs down to the elbow at the origin
+    same = np.eye(3)  # the parent's frame is the world's
+
+    def cost(j, d):
+        return test._cost(j, pos, same, np.asarray(d), np.asarray(d))  # no step: the priors alone
+
+    forwards = [0.0, -np.cos(np.radians(60)), np.sin(np.radians(60))]
+    backwards = [0.0, -np.cos(np.radians(40)), -np.sin(np.radians(40))]
+    assert cost(fore, forwards) == pytest.approx(0.0, abs=1e-12)
+    assert cost(fore, backwards) == pytest.approx(p.depth_hinge_weight * (np.radians(40) - HINGE_MARGIN))
+    kappa = 1.0 / ATYPICAL_SD**2
+    expected = np.log(1.0 + ATYPICAL_FLOOR) - np.log(np.exp(-2.0 * kappa) + ATYPICAL_FLOOR)
+    assert cost(arm, -down) - cost(arm, down) == pytest.approx(p.depth_direction_weight * expected)
+    assert cost(arm, down) == pytest.approx(-p.depth_direction_weight * np.log(1.0 + ATYPICAL_FLOOR))
 
 
 def test_hinge_cost_of_a_backwards_elbow():

@@ -2,8 +2,10 @@
 
 Per frame, in this order:
 1. depth: a limb bone near the camera's ray whose capture jumped to its reflection in
-   depth (d' = d - 2 (d.v) v, v the ray) is reflected back when that keeps it closer
-   to where the bone was (the causal half of the offline depth stage);
+   depth (d' = d - 2 (d.v) v, v the ray) is reflected back when that is cheaper in
+   continuity with the frame before, in how far it bends an elbow or knee backwards,
+   and in how seldom an arm has pointed that way (``clean.live_depth``: the causal half
+   of the offline depth stage);
 2. the glitch gate: a joint whose rotation steps further in one frame than a human
    joint moves (``gate_deg``; the root's heading and position have their own gates)
    opens a glitch; the joint's measurements are ignored until the capture jumps back
@@ -23,24 +25,20 @@ metres) and returns the cleaned frame N frames back, or None while the first N a
 
 from __future__ import annotations
 
-import math
 from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
-from .. import arkit
 from ..errors import ArmocapError
 from ..motion import Motion
-from ..skeleton import FrameFK, Skeleton
+from ..skeleton import Skeleton
 from ..frame_kernels import quat_angle_rows as angle
-from ..frame_kernels import quat_from_matrix_rows as from_matrix
 from ..frame_kernels import quat_from_rotvec_rows as from_rotvec
 from ..frame_kernels import quat_inverse_rows as qinv
 from ..frame_kernels import quat_multiply_rows as qmul
 from ..frame_kernels import quat_to_rotvec_rows as to_rotvec
-from ..transforms import quat_between, turn_in_world
-from .depth import MIN_CAMERA_DISTANCE_M
+from .live_depth import LiveDepth
 
 
 @dataclass
@@ -53,6 +51,8 @@ class LiveParams:
     max_glitch_s: float = 0.4  # a glitch lasting longer was real motion
     depth_cos: float = 0.5  # a limb within acos(0.5) = 60 degrees of the camera's ray may be reflected
     depth_prior_deg: float = 3.0  # what believing a reflection costs, as a step angle
+    depth_hinge_weight: float = 10.0  # per radian an elbow or knee bends backwards (clean.live_depth)
+    depth_direction_weight: float = 0.5  # per unit of an arm pose's -log density (clean.live_depth)
     rotation_noise_deg: float = 2.5  # measurement noise of a joint's rotation, per axis
     rotation_accel: float = 2.0  # rad/s^2 per sqrt(Hz): how fast joints change speed (the process noise)
     root_noise_m: float = 0.006
@@ -74,6 +74,9 @@ class LiveParams:
         ):
             if not getattr(self, name) > 0:
                 raise ArmocapError(f"live cleaning: {name} must be positive, not {getattr(self, name)}")
+        for name in ("depth_hinge_weight", "depth_direction_weight"):
+            if not getattr(self, name) >= 0:
+                raise ArmocapError(f"live cleaning: {name} must be zero or more, not {getattr(self, name)}")
         if not 0 <= self.depth_cos < 1:
             raise ArmocapError(f"live cleaning: depth_cos must be in [0, 1), not {self.depth_cos}")
         if not 0 <= self.velocity_damping <= 1:
@@ -109,28 +112,16 @@ class LiveCleaner:
         self.p.check()
         self.dt = 1.0 / fps
         self.skeleton = skeleton
-        names, parents = skeleton.names, skeleton.parents
-        n = len(names)
+        n = len(skeleton.names)
         self.gate = np.full(n, np.radians(self.p.gate_deg))
         self.gate[0] = np.radians(self.p.root_gate_deg)
         self.max_glitch = max(1, int(round(self.p.max_glitch_s * fps)))
         self.k_rot, self.c_rot = steady_gains(self.dt, self.p.rotation_accel, np.radians(self.p.rotation_noise_deg))
         self.k_pos, self.c_pos = steady_gains(self.dt, self.p.root_accel, self.p.root_noise_m)
-        # the limbs the depth test looks at, parents first, each with the child its bone runs to
-        depth = np.zeros(n, int)
-        for k in range(1, n):
-            depth[k] = depth[parents[k]] + 1
-        self.limbs = [
-            (j, int(np.flatnonzero(parents == j)[0]))
-            for j in sorted((names.index(m) for m in arkit.LIMB_JOINTS if m in names), key=lambda k: depth[k])
-            if (parents == j).any()
-        ]
-        self.prior = np.radians(self.p.depth_prior_deg)
-        self.fk = FrameFK(parents, skeleton.offsets, [t for _, t in self.limbs])
+        self.depth = LiveDepth(skeleton, self.p)
         self.started = False
         self.window: deque = deque()  # filtered states (q, w, root, v) of the last N frames
         self.gated = 0  # joint-frames ignored by the gate
-        self.reflected = 0  # joint-frames reflected back in depth
         self.glitch = np.zeros(n, bool)
         self.frames = 0
         # the gate's and the filters' state, set from the first frame (``step``)
@@ -138,47 +129,9 @@ class LiveCleaner:
         self.last_root = self.held_root = np.zeros(3)
         self.glitch_frames = np.zeros(n, int)
         self.root_glitch, self.root_glitch_frames = False, 0
-        self.bone: dict[int, list[float]] = {}
         self.stages: list[list[np.ndarray]] = []
 
     # -- the stages -------------------------------------------------------------------
-
-    def _pose(self, q: np.ndarray, root: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(J, 3, 3) world rotation matrices and (J, 3) positions of one frame (the
-        limbs' chains only)."""
-        return self.fk(q, root)
-
-    def _depth(self, q: np.ndarray, root: np.ndarray, camera: np.ndarray | None) -> np.ndarray:
-        """``q`` with limbs reflected in depth taken back (see the module doc); notes
-        each limb's bone direction for the next frame. Plain floats: eight 3-vectors a
-        frame are cheaper in Python than in numpy calls."""
-        if not self.limbs:
-            return q
-        world, pos = self._pose(q, root)
-        near = camera is not None and float(np.linalg.norm(root - camera)) >= MIN_CAMERA_DISTANCE_M
-        cam = camera.tolist() if camera is not None and near else None
-        pts = pos.tolist()
-        for j, tip in self.limbs:
-            d = _unit3([pts[tip][i] - pts[j][i] for i in range(3)])
-            last = self.bone.get(j)
-            if cam is not None and last is not None:
-                v = _unit3([pts[j][i] - cam[i] for i in range(3)])
-                along = d[0] * v[0] + d[1] * v[1] + d[2] * v[2]
-                if abs(along) > self.p.depth_cos:
-                    back = [d[i] - 2 * along * v[i] for i in range(3)]
-                    cos_back = back[0] * last[0] + back[1] * last[1] + back[2] * last[2]
-                    cos_d = d[0] * last[0] + d[1] * last[1] + d[2] * last[2]
-                    if math.acos(max(-1.0, min(1.0, cos_back))) + self.prior < math.acos(max(-1.0, min(1.0, cos_d))):
-                        gp = from_matrix(world[self.skeleton.parents[j]])
-                        q = q.copy()
-                        turn = quat_between(np.array(d), np.array(back))  # in the world
-                        q[j] = turn_in_world(q[j], turn, gp)
-                        world, pos = self._pose(q, root)  # the subtree moved: the limbs below see it
-                        pts = pos.tolist()
-                        d = back
-                        self.reflected += 1
-            self.bone[j] = d
-        return q
 
     def _gate(self, q: np.ndarray, root: np.ndarray) -> tuple[np.ndarray, bool]:
         """(J,) joints whose measurement to ignore, and whether to ignore the root's position."""
@@ -250,6 +203,11 @@ class LiveCleaner:
 
     # -- the interface ----------------------------------------------------------------
 
+    @property
+    def reflected(self) -> int:
+        """Joint-frames reflected back in depth so far."""
+        return self.depth.reflected
+
     def step(
         self, q: np.ndarray, root: np.ndarray, lost: bool = False, camera: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray] | None:
@@ -268,14 +226,14 @@ class LiveCleaner:
             self.last_raw, self.held, self.last_root, self.held_root = q, q, root, root
             self.glitch_frames = np.zeros(len(q), int)
             self.root_glitch, self.root_glitch_frames = False, 0
-            self.bone = {}
-            self._depth(q, root, None)
+            self.depth = LiveDepth(self.skeleton, self.p)
+            self.depth.step(q, root, None)  # notes the bones
             self.window.append(tuple(self.stages[-1]))
         else:
             if lost:
                 skip, skip_root = np.ones(len(q), bool), True
             else:
-                q = self._depth(q, root, None if camera is None else np.asarray(camera, float))
+                q = self.depth.step(q, root, None if camera is None else np.asarray(camera, float))
                 skip, skip_root = self._gate(q, root)
                 self.gated += int(skip.sum())
             self._filter(q, root, skip, skip_root)
@@ -322,8 +280,3 @@ def clean_live(
         "depth_reflected": cleaner.reflected,
     }
     return result
-
-
-def _unit3(v: list[float]) -> list[float]:
-    n = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-    return [v[0] / n, v[1] / n, v[2] / n] if n > 0 else v
