@@ -354,3 +354,37 @@ def test_zero_phase_filters_never_leave_subnormal_numbers():
     base = np.broadcast_to([0.0, 0.0, 0.0, 1.0], (6000, 2, 4))
     q = smooth_tangent(base, x, 60.0, 3.0)
     assert not ((q != 0) & (np.abs(q) < tiny)).any()
+
+
+def test_live_filter_gains_are_each_groups_kalman_gains(motion):
+    """Each joint's filter has its filter group's steady-state Kalman gain, checked
+    against scipy's discrete algebraic Riccati solution: with one stage, a 1-degree
+    step on every joint of a still pose moves each joint's output by K[0] of its group
+    (ROTATION_ACCEL, ROTATION_NOISE_DEG) on the frame it arrives - the spine, quiet and
+    slow, about half as far as a knee."""
+    from scipy.linalg import solve_discrete_are
+
+    from armocap import arkit
+    from armocap.clean.live import ROTATION_ACCEL, ROTATION_NOISE_DEG, LiveParams
+
+    dt = 1.0 / motion.fps
+    f = np.array([[1.0, dt], [0.0, 1.0]])
+    h = np.array([[1.0, 0.0]])
+
+    def k0(group):
+        q = ROTATION_ACCEL[group] ** 2 * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
+        r = np.array([[np.radians(ROTATION_NOISE_DEG[group]) ** 2]])
+        p = solve_discrete_are(f.T, h.T, q, r)
+        return float((p @ h.T @ np.linalg.inv(h @ p @ h.T + r))[0, 0])
+
+    cleaner = LiveCleaner(motion.fps, motion.skeleton, LiveParams(stages=1))
+    still = motion.rotations[0]
+    cleaner.step(still, motion.translations[0, 0])
+    step = Rotation.from_rotvec([np.radians(1.0), 0.0, 0.0])
+    moved = (Rotation.from_quat(still) * step).as_quat()
+    out, _root = cleaner.step(moved, motion.translations[0, 0])
+    got = np.degrees(quat_angle(out, still))
+    want = np.array([k0(arkit.filter_group(n)) for n in motion.skeleton.names])
+    np.testing.assert_allclose(got, want, rtol=1e-6)
+    names = motion.skeleton.names
+    assert got[names.index("spine_3_joint")] < 0.6 * got[names.index("left_leg_joint")]

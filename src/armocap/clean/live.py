@@ -11,9 +11,11 @@ Per frame, in this order:
    opens a glitch; the joint's measurements are ignored until the capture jumps back
    towards the pose it left, comes back within the gate of it, or ``max_glitch_s``
    passes (then the new pose was real). Lost frames are ignored whole;
-3. a constant-velocity Kalman filter on each joint's rotation (on the rotation group:
-   prediction q exp(w dt), innovation log(q_pred^-1 z)) and on the root position, with
-   steady-state gains; a missing measurement is a prediction with the velocity damped.
+3. constant-velocity Kalman filters (``stages`` in cascade) on each joint's rotation
+   (on the rotation group: prediction q exp(w dt), innovation log(q_pred^-1 z)) and on
+   the root position, with steady-state gains - each filter group's from how fast its
+   joints move and how noisy their capture is (ROTATION_ACCEL, ROTATION_NOISE_DEG); a
+   missing measurement is a prediction with the velocity damped.
    With ``delay_frames`` N > 0 the output is frame t - N, smoothed by a fixed-lag
    Rauch-Tung-Striebel pass over the N newer frames (the same steady-state model).
 
@@ -26,10 +28,11 @@ metres) and returns the cleaned frame N frames back, or None while the first N a
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import arkit
 from ..errors import ArmocapError
 from ..motion import Motion
 from ..skeleton import Skeleton
@@ -39,6 +42,15 @@ from ..frame_kernels import quat_inverse_rows as qinv
 from ..frame_kernels import quat_multiply_rows as qmul
 from ..frame_kernels import quat_to_rotvec_rows as to_rotvec
 from .live_depth import LiveDepth
+
+
+# per filter group (arkit.filter_group): how fast its joints change speed (rad/s^2 per
+# sqrt(Hz): the process noise) and how noisy the captured rotations are (degrees, per
+# axis) - the median over the group's joints of the lab's 18 clips (their angular
+# acceleration; the ARKit-like captures' error), the same from either half of the
+# clips (docs/cleaning.md); the spine's and neck's floors keep them from freezing
+ROTATION_ACCEL = {"root": 1.5, "spine": 0.3, "neck": 0.5, "leg": 3.6, "arm": 2.0, "other": 4.6}
+ROTATION_NOISE_DEG = {"root": 1.8, "spine": 0.75, "neck": 2.0, "leg": 2.0, "arm": 4.4, "other": 2.3}
 
 
 @dataclass
@@ -53,8 +65,8 @@ class LiveParams:
     depth_prior_deg: float = 3.0  # what believing a reflection costs, as a step angle
     depth_hinge_weight: float = 10.0  # per radian an elbow or knee bends backwards (clean.live_depth)
     depth_direction_weight: float = 0.5  # per unit of an arm pose's -log density (clean.live_depth)
-    rotation_noise_deg: float = 2.5  # measurement noise of a joint's rotation, per axis
-    rotation_accel: float = 2.0  # rad/s^2 per sqrt(Hz): how fast joints change speed (the process noise)
+    rotation_noise_deg: dict = field(default_factory=lambda: dict(ROTATION_NOISE_DEG))  # by filter group
+    rotation_accel: dict = field(default_factory=lambda: dict(ROTATION_ACCEL))  # by filter group
     root_noise_m: float = 0.006
     root_accel: float = 0.5  # m/s^2 per sqrt(Hz)
     velocity_damping: float = 0.85  # per frame without a measurement
@@ -67,13 +79,16 @@ class LiveParams:
             "root_gate_deg",
             "root_gate_m",
             "max_glitch_s",
-            "rotation_noise_deg",
-            "rotation_accel",
             "root_noise_m",
             "root_accel",
         ):
             if not getattr(self, name) > 0:
                 raise ArmocapError(f"live cleaning: {name} must be positive, not {getattr(self, name)}")
+        for name in ("rotation_noise_deg", "rotation_accel"):
+            table = getattr(self, name)
+            for group in arkit.FILTER_GROUPS:
+                if not (isinstance(table, dict) and isinstance(table.get(group), (int, float)) and table[group] > 0):
+                    raise ArmocapError(f"live cleaning: {name} needs a positive value for every group, not {table}")
         for name in ("depth_hinge_weight", "depth_direction_weight"):
             if not getattr(self, name) >= 0:
                 raise ArmocapError(f"live cleaning: {name} must be zero or more, not {getattr(self, name)}")
@@ -116,7 +131,14 @@ class LiveCleaner:
         self.gate = np.full(n, np.radians(self.p.gate_deg))
         self.gate[0] = np.radians(self.p.root_gate_deg)
         self.max_glitch = max(1, int(round(self.p.max_glitch_s * fps)))
-        self.k_rot, self.c_rot = steady_gains(self.dt, self.p.rotation_accel, np.radians(self.p.rotation_noise_deg))
+        # each joint's gains, those of its filter group: K (J, 2, 1), C (J, 2, 2, 1)
+        groups = [arkit.filter_group(name) for name in skeleton.names]
+        gains = {
+            g: steady_gains(self.dt, self.p.rotation_accel[g], np.radians(self.p.rotation_noise_deg[g]))
+            for g in set(groups)
+        }
+        self.k_rot = np.array([gains[g][0] for g in groups])[..., None]
+        self.c_rot = np.array([gains[g][1] for g in groups])[..., None]
         self.k_pos, self.c_pos = steady_gains(self.dt, self.p.root_accel, self.p.root_noise_m)
         self.depth = LiveDepth(skeleton, self.p)
         self.started = False
@@ -174,8 +196,8 @@ class LiveCleaner:
             sq, sw, sr, sv = stage
             qp = qmul(sq, from_rotvec(sw * dt))
             e = to_rotvec(qmul(qinv(qp), q))
-            sq = qmul(qp, from_rotvec(np.where(use, self.k_rot[0] * e, 0.0)))
-            sw = np.where(use, sw + self.k_rot[1] * e, sw * damping)
+            sq = qmul(qp, from_rotvec(np.where(use, self.k_rot[:, 0] * e, 0.0)))
+            sw = np.where(use, sw + self.k_rot[:, 1] * e, sw * damping)
             rp = sr + sv * dt
             if skip_root:
                 sr, sv = rp, sv * damping
@@ -195,8 +217,8 @@ class LiveCleaner:
         for qf, wf, rf, vf in reversed(states[:-1]):
             d_rot = to_rotvec(qmul(qinv(qmul(qf, from_rotvec(wf * dt))), qs))
             d_w = ws - wf
-            qs = qmul(qf, from_rotvec(c[0, 0] * d_rot + c[0, 1] * d_w))
-            ws = wf + c[1, 0] * d_rot + c[1, 1] * d_w
+            qs = qmul(qf, from_rotvec(c[:, 0, 0] * d_rot + c[:, 0, 1] * d_w))
+            ws = wf + c[:, 1, 0] * d_rot + c[:, 1, 1] * d_w
             d_r, d_v = rs - (rf + vf * dt), vs - vf
             rs, vs = rf + cp[0, 0] * d_r + cp[0, 1] * d_v, vf + cp[1, 0] * d_r + cp[1, 1] * d_v
         return qs, rs
