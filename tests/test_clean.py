@@ -388,3 +388,29 @@ def test_live_filter_gains_are_each_groups_kalman_gains(motion):
     np.testing.assert_allclose(got, want, rtol=1e-6)
     names = motion.skeleton.names
     assert got[names.index("spine_3_joint")] < 0.6 * got[names.index("left_leg_joint")]
+
+
+def test_live_gate_lets_a_joint_go_after_joint_max_glitch_s_and_the_root_after_max_glitch_s(motion):
+    """A joint that steps 60 degrees and stays there is held for joint_max_glitch_s
+    (2 frames at 60 fps) and then followed: the new pose was real. The root's rotation,
+    stepping 20 degrees (a body turned at once is ARKit's glitch far more often than
+    a performer's move), is held for max_glitch_s."""
+    from armocap.clean.live import LiveParams
+
+    p = LiveParams()
+    j = motion.skeleton.names.index("left_forearm_joint")
+    q = motion.rotations.copy()
+    q[40:, j] = (Rotation.from_rotvec([np.radians(60), 0, 0]) * Rotation.from_quat(q[40:, j])).as_quat()
+    q[40:, 0] = (Rotation.from_rotvec([0, np.radians(20), 0]) * Rotation.from_quat(q[40:, 0])).as_quat()
+    cleaner = LiveCleaner(motion.fps, motion.skeleton, p)
+    for f in range(motion.n_frames):
+        cleaner.step(q[f], motion.translations[f, 0])
+        if f == 39:
+            assert not cleaner.glitch.any()
+        if 40 <= f < 40 + round(p.joint_max_glitch_s * motion.fps):
+            assert cleaner.glitch[j]
+        if f == 40 + round(p.joint_max_glitch_s * motion.fps):
+            assert not cleaner.glitch[j]
+        if 40 <= f < 40 + round(p.max_glitch_s * motion.fps):
+            assert cleaner.glitch[0]
+    assert not cleaner.glitch[0]

@@ -9,8 +9,9 @@ Per frame, in this order:
 2. the glitch gate: a joint whose rotation steps further in one frame than a human
    joint moves (``gate_deg``; the root's heading and position have their own gates)
    opens a glitch; the joint's measurements are ignored until the capture jumps back
-   towards the pose it left, comes back within the gate of it, or ``max_glitch_s``
-   passes (then the new pose was real). Lost frames are ignored whole;
+   towards the pose it left, comes back within the gate of it, or ``joint_max_glitch_s``
+   passes (the root's rotation: ``max_glitch_s``; then the new pose was real). Lost
+   frames are ignored whole;
 3. constant-velocity Kalman filters (``stages`` in cascade) on each joint's rotation
    (on the rotation group: prediction q exp(w dt), innovation log(q_pred^-1 z)) and on
    the root position, with steady-state gains - each filter group's from how fast its
@@ -57,10 +58,15 @@ ROTATION_NOISE_DEG = {"root": 1.8, "spine": 0.75, "neck": 2.0, "leg": 2.0, "arm"
 class LiveParams:
     """Settings of the live cleaner (angles in degrees, times in seconds, metres)."""
 
-    gate_deg: float = 25.0  # a joint stepping further in one frame opens a glitch (limbs reach ~19 deg/frame at 60 Hz)
+    # a joint stepping further in one frame opens a glitch (limbs reach ~19 deg/frame at
+    # 60 Hz, and ARKit's noise adds up to ~15 more), which ends within joint_max_glitch_s:
+    # measured, holding a joint any longer - through a real fast motion taken for a
+    # glitch, mostly - cost more than the occlusion glitches it held (docs/cleaning.md)
+    gate_deg: float = 50.0
+    joint_max_glitch_s: float = 0.034
     root_gate_deg: float = 12.0  # the whole body turns far slower
     root_gate_m: float = 0.07  # a root step further than this in one frame is a jump
-    max_glitch_s: float = 0.4  # a glitch lasting longer was real motion
+    max_glitch_s: float = 0.4  # a glitch of the root's lasting longer was real motion
     depth_cos: float = 0.5  # a limb within acos(0.5) = 60 degrees of the camera's ray may be reflected
     depth_prior_deg: float = 3.0  # what believing a reflection costs, as a step angle
     depth_hinge_weight: float = 10.0  # per radian an elbow or knee bends backwards (clean.live_depth)
@@ -79,6 +85,7 @@ class LiveParams:
             "root_gate_deg",
             "root_gate_m",
             "max_glitch_s",
+            "joint_max_glitch_s",
             "root_noise_m",
             "root_accel",
         ):
@@ -131,6 +138,8 @@ class LiveCleaner:
         self.gate = np.full(n, np.radians(self.p.gate_deg))
         self.gate[0] = np.radians(self.p.root_gate_deg)
         self.max_glitch = max(1, int(round(self.p.max_glitch_s * fps)))
+        self.joint_max_glitch = np.full(n, max(1, int(round(self.p.joint_max_glitch_s * fps))))
+        self.joint_max_glitch[0] = self.max_glitch  # the root's rotation: a body turned or flipped
         # each joint's gains, those of its filter group: K (J, 2, 1), C (J, 2, 2, 1)
         groups = [arkit.filter_group(name) for name in skeleton.names]
         gains = {
@@ -163,7 +172,7 @@ class LiveCleaner:
         # a glitch ends when the capture jumps back towards the pose it left, comes back
         # within the gate of it, or has lasted too long to be a misdetection
         back = jumped & (away < angle(self.last_raw, self.held))
-        ends = self.glitch & (back | (away <= self.gate) | (self.glitch_frames >= self.max_glitch))
+        ends = self.glitch & (back | (away <= self.gate) | (self.glitch_frames >= self.joint_max_glitch))
         starts = ~self.glitch & jumped
         self.glitch = (self.glitch & ~ends) | starts
         self.glitch_frames = np.where(self.glitch, self.glitch_frames + 1, 0)
