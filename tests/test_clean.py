@@ -168,7 +168,7 @@ def test_live_depth_priors_by_hand(motion):
     difference of the two -log(density + floor), the densities exp(kappa (cos - 1))."""
     from armocap.clean.depth import ATYPICAL_FLOOR, ATYPICAL_SD, HINGE_MARGIN
     from armocap.clean.live import LiveParams
-    from armocap.clean.live_depth import PRIOR_EVERY, LiveDepth
+    from armocap.clean.live_depth import LiveDepth
 
     names, parents = motion.skeleton.names, motion.skeleton.parents
     p = LiveParams()
@@ -177,7 +177,7 @@ def test_live_depth_priors_by_hand(motion):
     down = np.array([0.0, -1.0, 0.0])
     for theta in np.radians(np.linspace(30, 90, 50)):
         test.hinges[fore].add(np.cross(down, [0.0, -np.cos(theta), np.sin(theta)]))
-    for _ in range(40 * PRIOR_EVERY):
+    for _ in range(40):
         test.directions[arm].add(down)
     pos = np.zeros((len(names), 3))
     pos[parents[fore]] = [0.0, 0.3, 0.0]  # the upper arm runs down to the elbow at the origin

@@ -41,8 +41,8 @@ if TYPE_CHECKING:
     from .live import LiveParams
 
 PRIOR_SAMPLES = 400  # directions kept per arm bone for its pose prior
-PRIOR_EVERY = 4  # one off-ray frame in this many is kept (neighbours say the same)
-MIN_HINGE_FRAMES = 10  # off-ray bends needed before the hinge's axis is trusted
+PRIOR_EVERY = 4  # the priors learn from one frame in this many (neighbours say the same)
+MIN_HINGE_FRAMES = 10  # bends learnt before the hinge's axis is trusted
 MIN_BEND = math.sin(math.radians(20.0))  # straighter limbs say little about the axis
 
 
@@ -85,14 +85,11 @@ class _Directions:
     def __init__(self) -> None:
         self.seen = np.zeros((PRIOR_SAMPLES, 3))
         self.count = 0
-        self.offered = 0
         self.kappa = 1.0 / ATYPICAL_SD**2
 
     def add(self, direction: Vec) -> None:
-        self.offered += 1
-        if self.offered % PRIOR_EVERY == 0:
-            self.seen[self.count % PRIOR_SAMPLES] = direction
-            self.count += 1
+        self.seen[self.count % PRIOR_SAMPLES] = direction
+        self.count += 1
 
     def cost(self, direction: Vec) -> float | None:
         """-log(density + depth.ATYPICAL_FLOOR) of a unit direction, or None while
@@ -137,6 +134,7 @@ class LiveDepth:
         self.bone: dict[int, Vec] = {}  # each limb's direction on the frame before, as decided
         self.facing: bool | None = None  # whether the phone faces a performer (decided once)
         self.reflected = 0  # joint-frames reflected back
+        self.frames = 0
 
     def step(self, q: np.ndarray, root: np.ndarray, camera: np.ndarray | None) -> np.ndarray:
         """One frame: ``q`` (J, 4) local rotations (BVH space, world-aligned rest
@@ -148,6 +146,8 @@ class LiveDepth:
         if camera is not None and self.facing is None:
             self.facing = float(np.linalg.norm(root - camera)) >= MIN_CAMERA_DISTANCE_M
         cam = camera.tolist() if camera is not None and self.facing else None
+        self.frames += 1
+        learn = self.frames % PRIOR_EVERY == 0
         world, pos = self.fk(q, root)
         pts = pos.tolist()
         for j, tip in self.limbs:
@@ -170,7 +170,7 @@ class LiveDepth:
                         pts = pos.tolist()
                         d = back
                         self.reflected += 1
-            if not near:  # the bone off the ray is trusted: what the priors learn from
+            if learn and not near:  # the bone off the ray is trusted: what the priors learn from
                 self._learn(j, pts, frame, d)
             self.bone[j] = d
         return q
