@@ -257,7 +257,6 @@ class LiveCleaner:
             self.last_raw, self.held, self.last_root, self.held_root = q, q, root, root
             self.glitch_frames = np.zeros(len(q), int)
             self.root_glitch, self.root_glitch_frames = False, 0
-            self.depth = LiveDepth(self.skeleton, self.p)
             self.depth.step(q, root, None)  # notes the bones
             self.window.append(tuple(self.stages[-1]))
         else:
