@@ -48,8 +48,9 @@ from .live_depth import LiveDepth
 # per filter group (arkit.filter_group): how fast its joints change speed (rad/s^2 per
 # sqrt(Hz): the process noise) and how noisy the captured rotations are (degrees, per
 # axis) - the median over the group's joints of the lab's 18 clips (their angular
-# acceleration; the ARKit-like captures' error), the same from either half of the
-# clips (docs/cleaning.md); the spine's and neck's floors keep them from freezing
+# acceleration; the ARKit-like captures' error), either half of the clips giving the
+# same within 11 % but for the root's noise (docs/cleaning.md); the spine's and neck's
+# floors keep them from freezing
 ROTATION_ACCEL = {"root": 1.5, "spine": 0.3, "neck": 0.5, "leg": 3.6, "arm": 2.0, "other": 4.6}
 ROTATION_NOISE_DEG = {"root": 1.8, "spine": 0.75, "neck": 2.0, "leg": 2.0, "arm": 4.4, "other": 2.3}
 
