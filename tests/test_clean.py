@@ -170,7 +170,7 @@ def test_live_depth_priors_by_hand(motion):
     from armocap.clean.live import LiveParams
     from armocap.clean.live_depth import LiveDepth
 
-    names, parents = motion.skeleton.names, motion.skeleton.parents
+    names = motion.skeleton.names
     p = LiveParams()
     test = LiveDepth(motion.skeleton, p)
     fore, arm = names.index("left_forearm_joint"), names.index("left_arm_joint")
@@ -179,12 +179,10 @@ def test_live_depth_priors_by_hand(motion):
         test.hinges[fore].add(np.cross(down, [0.0, -np.cos(theta), np.sin(theta)]))
     for _ in range(40):
         test.directions[arm].add(down)
-    pos = np.zeros((len(names), 3))
-    pos[parents[fore]] = [0.0, 0.3, 0.0]  # the upper arm runs down to the elbow at the origin
-    same = np.eye(3)  # the parent's frame is the world's
+    same = np.eye(3)  # the parent's frame is the world's: the upper arm runs down to the elbow
 
-    def cost(j, d):
-        return test._cost(j, pos, same, np.asarray(d), np.asarray(d))  # no step: the priors alone
+    def cost(j, d):  # no step from the frame before: the priors alone
+        return test._cost(j, down if j == fore else None, same, np.asarray(d), np.asarray(d))
 
     forwards = [0.0, -np.cos(np.radians(60)), np.sin(np.radians(60))]
     backwards = [0.0, -np.cos(np.radians(40)), -np.sin(np.radians(40))]

@@ -39,7 +39,6 @@ def compiled_loops(monkeypatch):
     return _Loops(monkeypatch)
 
 
-
 def same_rotation(q, r):
     return np.abs(np.abs(np.sum(q * r.as_quat(), axis=-1)) - 1).max() < 1e-12
 
@@ -269,7 +268,6 @@ def test_compiled_log_between_and_exp_after_within_an_ulp_of_numpys(compiled_loo
     np.testing.assert_allclose(fast, transforms.quat_log_between(a, b), rtol=0, atol=4e-15)
     np.testing.assert_allclose(back, transforms.quat_exp_after(a, fast), rtol=0, atol=4e-15)
     assert transforms.quat_angle(back, b).max() < 1e-7
-
 
 
 @pytest.mark.parametrize("rows", [3000, 7194])

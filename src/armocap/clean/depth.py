@@ -19,7 +19,7 @@ import numpy as np
 from .. import arkit
 from ..intervals import true_runs
 from ..motion import Motion
-from ..skeleton import forward_kinematics
+from ..skeleton import depth_levels, forward_kinematics
 from ..transforms import compiled_rows, quat_apply, quat_between, quat_inverse, turn_in_world, unit
 
 HINGE_MARGIN = np.radians(15.0)  # backwards bending up to this is noise, not a wrong pose
@@ -39,22 +39,16 @@ def resolve_depth(
     reflection costs)."""
     names, parents = motion.skeleton.names, motion.skeleton.parents
     mask = np.zeros((motion.n_frames, len(names)), bool)
-    limbs = [names.index(n) for n in arkit.LIMB_JOINTS if n in names]
-    if not limbs or motion.n_frames < 3:
+    bones = limb_bones(names, parents)
+    if not bones or motion.n_frames < 3:
         return motion, mask
-    depth = np.zeros(len(names), int)
-    for k in range(1, len(names)):
-        depth[k] = depth[parents[k]] + 1
     q = motion.rotations.copy()
     # the limbs, the ends of their bones, and the joints above them: all this stage reads
-    targets = limbs + [int(k) for j in limbs for k in np.flatnonzero(parents == j)[:1]]
+    targets = [j for j, _ in bones] + [tip for _, tip in bones]
     world0, pos0 = forward_kinematics(parents, q, motion.translations, targets)
     now_q, now_pos = world0, pos0  # copied when a reflection first changes them
-    for j in sorted(limbs, key=lambda k: depth[k]):
-        kids = np.flatnonzero(parents == j)
-        if not len(kids):
-            continue
-        current, back, near = _rays(now_pos, pos0, camera, j, kids[0], near_cos)
+    for j, tip in bones:
+        current, back, near = _rays(now_pos, pos0, camera, j, tip, near_cos)
         hyps = np.stack([current, back], axis=1)  # (F, 2, 3)
         unary = np.zeros((len(current), 2))
         unary[:, 1] = prior
@@ -77,6 +71,14 @@ def resolve_depth(
         now_q[rows], now_pos[rows] = forward_kinematics(parents, q[rows], motion.translations[rows], targets)
     out = motion.replace(q)
     return out, mask
+
+
+def limb_bones(names: list[str], parents: np.ndarray) -> list[tuple[int, int]]:
+    """The limb bones the depth stages test, parents first: (joint, the child its bone
+    runs to) for each of arkit.LIMB_JOINTS present with a child."""
+    level = {int(j): d for d, joints in enumerate(depth_levels(parents)) for j in joints}
+    limbs = sorted((names.index(n) for n in arkit.LIMB_JOINTS if n in names), key=level.__getitem__)
+    return [(j, int(np.flatnonzero(parents == j)[0])) for j in limbs if (parents == j).any()]
 
 
 def _rays(

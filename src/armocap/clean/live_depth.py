@@ -35,7 +35,7 @@ from .. import arkit
 from ..frame_kernels import quat_from_matrix_rows as from_matrix
 from ..skeleton import FrameFK, Skeleton
 from ..transforms import quat_between, turn_in_world
-from .depth import ATYPICAL_FLOOR, ATYPICAL_SD, HINGE_MARGIN, MIN_CAMERA_DISTANCE_M
+from .depth import ATYPICAL_FLOOR, ATYPICAL_SD, HINGE_MARGIN, MIN_CAMERA_DISTANCE_M, limb_bones
 
 if TYPE_CHECKING:
     from .live import LiveParams
@@ -115,16 +115,7 @@ class LiveDepth:
 
     def __init__(self, skeleton: Skeleton, params: LiveParams):
         names, parents = skeleton.names, skeleton.parents
-        n = len(names)
-        depth = np.zeros(n, int)
-        for k in range(1, n):
-            depth[k] = depth[parents[k]] + 1
-        # the limbs, parents first, each with the child its bone runs to
-        self.limbs = [
-            (j, int(np.flatnonzero(parents == j)[0]))
-            for j in sorted((names.index(m) for m in arkit.LIMB_JOINTS if m in names), key=lambda k: depth[k])
-            if (parents == j).any()
-        ]
+        self.limbs = limb_bones(names, parents)
         self.parents = parents
         self.fk = FrameFK(parents, skeleton.offsets, [t for _, t in self.limbs])
         self.p = params
@@ -154,6 +145,8 @@ class LiveDepth:
             pj, parent = pts[j], self.parents[j]
             d = _unit([pts[tip][i] - pj[i] for i in range(3)])
             frame = world[parent].tolist()  # the parent's world rotation
+            # the parent bone in its own frame, for a hinge (a reflection of j leaves it)
+            up = _in_frame(frame, _unit([pj[i] - pts[parent][i] for i in range(3)])) if j in self.hinges else None
             last = self.bone.get(j)
             near = False
             if cam is not None and last is not None:
@@ -162,7 +155,7 @@ class LiveDepth:
                 near = abs(along) > self.p.depth_cos
                 if near:
                     back = [d[i] - 2.0 * along * v[i] for i in range(3)]
-                    if self._cost(j, pts, frame, back, last) + self.prior < self._cost(j, pts, frame, d, last):
+                    if self._cost(j, up, frame, back, last) + self.prior < self._cost(j, up, frame, d, last):
                         q = q.copy()
                         turn = quat_between(np.array(d), np.array(back))  # in the world
                         q[j] = turn_in_world(q[j], turn, from_matrix(world[parent]))
@@ -171,17 +164,17 @@ class LiveDepth:
                         d = back
                         self.reflected += 1
             if learn and not near:  # the bone off the ray is trusted: what the priors learn from
-                self._learn(j, pts, frame, d)
+                self._learn(j, up, frame, d)
             self.bone[j] = d
         return q
 
-    def _cost(self, j: int, pts: list, frame: list, d: Vec, last: Vec) -> float:
-        """What taking bone j's world direction as ``d`` costs, in radians; ``pts`` the
-        joints' world positions, ``frame`` the parent's world rotation (3 x 3 lists)."""
+    def _cost(self, j: int, up: Vec | None, frame: list, d: Vec, last: Vec) -> float:
+        """What taking bone j's world direction as ``d`` costs, in radians; ``up`` the
+        parent bone in the parent's frame (for a hinge), ``frame`` the parent's world
+        rotation (3 x 3 lists)."""
         cost = math.acos(max(-1.0, min(1.0, _dot(d, last))))
         hinge = self.hinges.get(j)
-        if hinge is not None and (axis := hinge.fitted()) is not None:
-            up = _in_frame(frame, _unit([pts[j][i] - pts[self.parents[j]][i] for i in range(3)]))
+        if hinge is not None and up is not None and (axis := hinge.fitted()) is not None:
             h = _in_frame(frame, d)
             flexion = math.atan2(_dot(_cross(up, h), axis), _dot(up, h))
             cost += self.p.depth_hinge_weight * max(0.0, -flexion - HINGE_MARGIN)
@@ -190,10 +183,9 @@ class LiveDepth:
             cost += self.p.depth_direction_weight * atypical  # both hypotheses pay it: the difference decides
         return cost
 
-    def _learn(self, j: int, pts: list, frame: list, d: Vec) -> None:
+    def _learn(self, j: int, up: Vec | None, frame: list, d: Vec) -> None:
         hinge = self.hinges.get(j)
-        if hinge is not None:
-            up = _in_frame(frame, _unit([pts[j][i] - pts[self.parents[j]][i] for i in range(3)]))
+        if hinge is not None and up is not None:
             bend = _cross(up, _in_frame(frame, d))
             if _dot(bend, bend) > MIN_BEND**2:
                 hinge.add(bend)
