@@ -412,3 +412,25 @@ def test_live_gate_lets_a_joint_go_after_joint_max_glitch_s_and_the_root_after_m
         if 40 <= f < 40 + round(p.max_glitch_s * motion.fps):
             assert cleaner.glitch[0]
     assert not cleaner.glitch[0]
+
+
+def test_live_depth_arm_prior_keeps_the_last_directions_and_no_damaged_one(motion):
+    """The arm prior's ring of PRIOR_SAMPLES directions, fed ten times as many: only
+    the newest count (the arm pointed up long ago, down lately: down is the likely
+    pose); and a damaged frame (a NaN bone) is not learnt - it would leave every cost
+    NaN, and the test unable to decide, until the ring had turned over."""
+    from armocap.clean.depth import ATYPICAL_FLOOR, ATYPICAL_SD
+    from armocap.clean.live import LiveParams
+    from armocap.clean.live_depth import PRIOR_SAMPLES, LiveDepth
+
+    test = LiveDepth(motion.skeleton, LiveParams())
+    arm = motion.skeleton.names.index("left_arm_joint")
+    down, up = np.array([0.0, -1.0, 0.0]), np.array([0.0, 1.0, 0.0])
+    same = np.eye(3)
+    for k in range(10 * PRIOR_SAMPLES):
+        test._learn(arm, None, same, up if k < 9 * PRIOR_SAMPLES else down)
+    test._learn(arm, None, same, np.full(3, np.nan))
+    w = LiveParams().depth_direction_weight
+    kappa = 1.0 / ATYPICAL_SD**2
+    assert test._cost(arm, None, same, down, down) == pytest.approx(-w * np.log(1.0 + ATYPICAL_FLOOR))
+    assert test._cost(arm, None, same, up, up) == pytest.approx(-w * np.log(np.exp(-2.0 * kappa) + ATYPICAL_FLOOR))

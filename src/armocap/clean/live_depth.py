@@ -190,7 +190,7 @@ class LiveDepth:
             if _dot(bend, bend) > MIN_BEND**2:
                 hinge.add(bend)
         seen = self.directions.get(j)
-        if seen is not None:
+        if seen is not None and math.isfinite(_dot(d, d)):  # a damaged frame would make every cost NaN
             seen.add(_in_frame(frame, d))
 
 
