@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from armocap import ArmocapError, ConvertOptions, sample_take, take_to_motion
+from armocap import ArmocapError, ConvertOptions, arkit, sample_take, take_to_motion
 from armocap.clean.depth import resolve_depth
 from armocap.clean.detect import detect
 from armocap.clean.feet import lock_feet
@@ -354,38 +354,52 @@ def test_zero_phase_filters_never_leave_subnormal_numbers():
     assert not ((q != 0) & (np.abs(q) < tiny)).any()
 
 
-def test_live_filter_gains_are_each_groups_kalman_gains(motion):
-    """Each joint's filter has its filter group's steady-state Kalman gain, checked
-    against scipy's discrete algebraic Riccati solution: with one stage, a 1-degree
-    step on every joint of a still pose moves each joint's output by K[0] of its group
-    (ROTATION_ACCEL, ROTATION_NOISE_DEG) on the frame it arrives - the spine, quiet and
-    slow, about half as far as a knee."""
-    from scipy.linalg import solve_discrete_are
+@pytest.mark.parametrize("delay", [0, 4])
+def test_live_filter_turns_a_joint_by_its_taps_convolution(motion, delay):
+    """A joint turning about one axis by small angles, the rest still, over 900 frames
+    (the filters' memory of 40 + delay frames over twenty times), with lost frames and
+    a gated spike inside: the joint's output angle is numpy's convolution of its
+    angles with its filter group's taps (a lost or gated frame repeating the one
+    before), delay frames late; still joints come out as they went in."""
+    from armocap.clean import wiener
+    from armocap.clean.live import LiveParams
 
-    from armocap import arkit
-    from armocap.clean.live import ROTATION_ACCEL, ROTATION_NOISE_DEG, LiveParams
-
-    dt = 1.0 / motion.fps
-    f = np.array([[1.0, dt], [0.0, 1.0]])
-    h = np.array([[1.0, 0.0]])
-
-    def k0(group):
-        q = ROTATION_ACCEL[group] ** 2 * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
-        r = np.array([[np.radians(ROTATION_NOISE_DEG[group]) ** 2]])
-        p = solve_discrete_are(f.T, h.T, q, r)
-        return float((p @ h.T @ np.linalg.inv(h @ p @ h.T + r))[0, 0])
-
-    cleaner = LiveCleaner(motion.fps, motion.skeleton, LiveParams(stages=1))
-    still = motion.rotations[0]
-    cleaner.step(still, motion.translations[0, 0])
-    step = Rotation.from_rotvec([np.radians(1.0), 0.0, 0.0])
-    moved = (Rotation.from_quat(still) * step).as_quat()
-    out, _root = cleaner.step(moved, motion.translations[0, 0])
-    got = np.degrees(quat_angle(out, still))
-    want = np.array([k0(arkit.filter_group(n)) for n in motion.skeleton.names])
-    np.testing.assert_allclose(got, want, rtol=1e-6)
+    p = LiveParams(delay_frames=delay)
     names = motion.skeleton.names
-    assert got[names.index("spine_3_joint")] < 0.6 * got[names.index("left_leg_joint")]
+    j = names.index("left_forearm_joint")
+    n = 900
+    rng = np.random.default_rng(3)
+    theta = np.cumsum(rng.normal(size=n)) * 0.002  # rad: a slow wander
+    theta += 0.004 * rng.normal(size=n)  # and noise
+    lost = np.zeros(n, bool)
+    lost[[300, 301, 302, 650]] = True
+    axis = np.array([0.0, 0.0, 1.0])
+    still = motion.rotations[0]
+    spike = 500
+    cleaner = LiveCleaner(motion.fps, motion.skeleton, p)
+    outs = []
+    for f in range(n):
+        q = still.copy()
+        turn = theta[f] + (1.0 if f == spike else 0.0)  # 57 degrees in a frame: gated
+        q[j] = (Rotation.from_rotvec(turn * axis) * Rotation.from_quat(still[j])).as_quat()
+        out = cleaner.step(q, motion.translations[0, 0], bool(lost[f]))
+        if out is not None:
+            outs.append(out[0])
+    outs += [o for o, _ in cleaner.flush()]
+    assert len(outs) == n and cleaner.gated >= 1
+    outs = np.array(outs)
+    kept = theta.copy()
+    for f in range(1, n):
+        if lost[f] or f == spike:
+            kept[f] = kept[f - 1]
+    taps = wiener.group_taps(arkit.filter_group(names[j]), motion.fps, p.past_frames, delay, p.steadiness["arm"])
+    padded = np.r_[np.full(len(taps), kept[0]), kept, np.full(delay, kept[-1])]
+    want = np.convolve(padded, taps)[len(taps) + delay : len(taps) + delay + n]
+    got = (Rotation.from_quat(outs[:, j]) * Rotation.from_quat(still[j]).inv()).as_rotvec()
+    np.testing.assert_allclose(got[:, :2], 0.0, atol=1e-12)
+    np.testing.assert_allclose(got[:, 2], want, atol=2e-6)  # the blend of quaternions, to second order
+    others = [k for k in range(len(names)) if k != j]
+    assert np.degrees(quat_angle(outs[:, others], still[others])).max() < 1e-6
 
 
 def test_live_gate_lets_a_joint_go_after_joint_max_glitch_s_and_the_root_after_max_glitch_s(motion):

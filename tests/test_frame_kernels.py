@@ -116,7 +116,7 @@ def test_the_live_path_without_numba_gives_the_same_poses(monkeypatch):
         monkeypatch.setattr(k, "_run", None)  # recompiled on next call: as Python now
     python = poses()
     ran = [k for k in kernels_in_module if k._run is not None]  # (the whole-take ones are not the live path's)
-    assert len(ran) >= 8 and all(k._run is k.py_func for k in ran)
+    assert len(ran) >= 5 and all(k._run is k.py_func for k in ran)
     assert len(python) == len(compiled) == take.n_frames
     for a, b in zip(python, compiled):
         assert np.allclose(a.q, b.q, atol=1e-12) and np.allclose(a.root, b.root, atol=1e-12)

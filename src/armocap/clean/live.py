@@ -12,13 +12,13 @@ Per frame, in this order:
    towards the pose it left, comes back within the gate of it, or ``joint_max_glitch_s``
    passes (the root's rotation: ``max_glitch_s``; then the new pose was real). Lost
    frames are ignored whole;
-3. constant-velocity Kalman filters (``stages`` in cascade) on each joint's rotation
-   (on the rotation group: prediction q exp(w dt), innovation log(q_pred^-1 z)) and on
-   the root position, with steady-state gains - each filter group's from how fast its
-   joints move and how noisy their capture is (ROTATION_ACCEL, ROTATION_NOISE_DEG); a
-   missing measurement is a prediction with the velocity damped.
-   With ``delay_frames`` N > 0 the output is frame t - N, smoothed by a fixed-lag
-   Rauch-Tung-Striebel pass over the N newer frames (the same steady-state model).
+3. a fixed-lag Wiener filter on each joint's rotation and on the root position
+   (``clean.wiener``): the output for frame t - N (N = ``delay_frames``, 0 by default)
+   is a weighted sum of the last ``past_frames`` + N measurements, the weights solved
+   when the cleaner starts from how each filter group's joints move and how noisy
+   ARKit's capture of them is (autocovariances learnt from the lab's clips) and a price
+   on jerk (``steadiness``). A measurement the gate ignores keeps the value it had the
+   frame before.
 
 ``LiveCleaner.step(q (J, 4), root (3,), lost, camera (3,) or None)`` takes one frame
 (BVH-space local rotations in world-aligned rest frames, the root's world position in
@@ -28,7 +28,6 @@ metres) and returns the cleaned frame N frames back, or None while the first N a
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,21 +37,15 @@ from ..errors import ArmocapError
 from ..motion import Motion
 from ..skeleton import Skeleton
 from ..frame_kernels import quat_angle_rows as angle
-from ..frame_kernels import quat_from_rotvec_rows as from_rotvec
-from ..frame_kernels import quat_inverse_rows as qinv
-from ..frame_kernels import quat_multiply_rows as qmul
-from ..frame_kernels import quat_to_rotvec_rows as to_rotvec
+from . import wiener
 from .live_depth import LiveDepth
 
 
-# per filter group (arkit.filter_group): how fast its joints change speed (rad/s^2 per
-# sqrt(Hz): the process noise) and how noisy the captured rotations are (degrees, per
-# axis) - the median over the group's joints of the lab's 18 clips (their angular
-# acceleration; the ARKit-like captures' error), either half of the clips giving the
-# same within 11 % but for the root's noise (docs/cleaning.md); the spine's and neck's
-# floors keep them from freezing
-ROTATION_ACCEL = {"root": 1.5, "spine": 0.3, "neck": 0.5, "leg": 3.6, "arm": 2.0, "other": 4.6}
-ROTATION_NOISE_DEG = {"root": 1.8, "spine": 0.75, "neck": 2.0, "leg": 2.0, "arm": 4.4, "other": 2.3}
+# per filter group (arkit.filter_group): the price on jerk against squared error of the
+# group's Wiener filter (clean.wiener; radians, per frame) - chosen on the lab's yardstick
+# (docs/cleaning.md): the spine, slow and everything's parent, is held steadiest; the
+# hips' rotation, which turns the whole body, least
+STEADINESS = {"root": 1.0, "spine": 1000.0, "neck": 60.0, "leg": 60.0, "arm": 60.0, "other": 60.0}
 
 
 @dataclass
@@ -72,12 +65,11 @@ class LiveParams:
     depth_prior_deg: float = 3.0  # what believing a reflection costs, as a step angle
     depth_hinge_weight: float = 10.0  # per radian an elbow or knee bends backwards (clean.live_depth)
     depth_direction_weight: float = 0.5  # per unit of an arm pose's -log density (clean.live_depth)
-    rotation_noise_deg: dict = field(default_factory=lambda: dict(ROTATION_NOISE_DEG))  # by filter group
-    rotation_accel: dict = field(default_factory=lambda: dict(ROTATION_ACCEL))  # by filter group
-    root_noise_m: float = 0.006
-    root_accel: float = 0.5  # m/s^2 per sqrt(Hz)
-    velocity_damping: float = 0.85  # per frame without a measurement
-    stages: int = 2  # Kalman filters in cascade: each rolls the noise off further, none lags a steady motion
+    steadiness: dict = field(default_factory=lambda: dict(STEADINESS))  # by filter group
+    # the root's position: a steadier root shakes every joint less but lags a walk more
+    # (the yardstick's MPJPE, relative to the root, does not see it; its root error does)
+    root_steadiness: float = 1000.0
+    past_frames: int = 40  # the filters' memory: 0.67 s at 60 fps
     delay_frames: int = 0
 
     def check(self) -> None:
@@ -87,44 +79,22 @@ class LiveParams:
             "root_gate_m",
             "max_glitch_s",
             "joint_max_glitch_s",
-            "root_noise_m",
-            "root_accel",
         ):
             if not getattr(self, name) > 0:
                 raise ArmocapError(f"live cleaning: {name} must be positive, not {getattr(self, name)}")
-        for name in ("rotation_noise_deg", "rotation_accel"):
-            table = getattr(self, name)
-            for group in arkit.FILTER_GROUPS:
-                if not (isinstance(table, dict) and isinstance(table.get(group), (int, float)) and table[group] > 0):
-                    raise ArmocapError(f"live cleaning: {name} needs a positive value for every group, not {table}")
-        for name in ("depth_hinge_weight", "depth_direction_weight"):
+        table = self.steadiness
+        for group in arkit.FILTER_GROUPS:
+            if not (isinstance(table, dict) and isinstance(table.get(group), (int, float)) and table[group] >= 0):
+                raise ArmocapError(f"live cleaning: steadiness needs a value >= 0 for every group, not {table}")
+        for name in ("depth_hinge_weight", "depth_direction_weight", "root_steadiness"):
             if not getattr(self, name) >= 0:
                 raise ArmocapError(f"live cleaning: {name} must be zero or more, not {getattr(self, name)}")
         if not 0 <= self.depth_cos < 1:
             raise ArmocapError(f"live cleaning: depth_cos must be in [0, 1), not {self.depth_cos}")
-        if not 0 <= self.velocity_damping <= 1:
-            raise ArmocapError(f"live cleaning: velocity_damping must be in [0, 1], not {self.velocity_damping}")
+        if not (isinstance(self.past_frames, int) and 1 <= self.past_frames <= 120):
+            raise ArmocapError(f"live cleaning: past_frames must be 1 to 120 frames, not {self.past_frames!r}")
         if not (isinstance(self.delay_frames, int) and 0 <= self.delay_frames <= 60):
             raise ArmocapError(f"--delay-frames must be a whole number from 0 to 60, not {self.delay_frames}")
-
-
-def steady_gains(dt: float, accel: float, noise: float) -> tuple[np.ndarray, np.ndarray]:
-    """Steady-state gains of a constant-velocity Kalman filter sampled every ``dt`` s,
-    white acceleration of spectral density ``accel``^2 and measurement noise sd
-    ``noise``: the filter gain K (2,) and the Rauch-Tung-Striebel smoother gain C (2, 2)."""
-    f = np.array([[1.0, dt], [0.0, 1.0]])
-    q = accel**2 * np.array([[dt**3 / 3, dt**2 / 2], [dt**2 / 2, dt]])
-    r = noise**2
-    p = np.eye(2) * r
-    for _ in range(2000):  # the Riccati recursion converges in a few hundred steps
-        pp = f @ p @ f.T + q
-        k = pp[:, 0] / (pp[0, 0] + r)
-        p_new = pp - np.outer(k, pp[0])
-        if np.allclose(p_new, p, rtol=1e-12, atol=0):
-            break
-        p = p_new
-    pp = f @ p @ f.T + q
-    return k, p @ f.T @ np.linalg.inv(pp)
 
 
 class LiveCleaner:
@@ -141,18 +111,14 @@ class LiveCleaner:
         self.max_glitch = max(1, int(round(self.p.max_glitch_s * fps)))
         self.joint_max_glitch = np.full(n, max(1, int(round(self.p.joint_max_glitch_s * fps))))
         self.joint_max_glitch[0] = self.max_glitch  # the root's rotation: a body turned or flipped
-        # each joint's gains, those of its filter group: K (J, 2, 1), C (J, 2, 2, 1)
+        # each joint's taps, its filter group's (J, L): tap k weighs the frame k back
+        d, past = self.p.delay_frames, self.p.past_frames
         groups = [arkit.filter_group(name) for name in skeleton.names]
-        gains = {
-            g: steady_gains(self.dt, self.p.rotation_accel[g], np.radians(self.p.rotation_noise_deg[g]))
-            for g in set(groups)
-        }
-        self.k_rot = np.array([gains[g][0] for g in groups])[..., None]
-        self.c_rot = np.array([gains[g][1] for g in groups])[..., None]
-        self.k_pos, self.c_pos = steady_gains(self.dt, self.p.root_accel, self.p.root_noise_m)
+        taps = {g: wiener.group_taps(g, fps, past, d, float(self.p.steadiness[g])) for g in set(groups)}
+        self.taps = np.array([taps[g] for g in groups])
+        self.root_taps = wiener.group_taps("position", fps, past, d, float(self.p.root_steadiness))
         self.depth = LiveDepth(skeleton, self.p)
         self.started = False
-        self.window: deque = deque()  # filtered states (q, w, root, v) of the last N frames
         self.gated = 0  # joint-frames ignored by the gate
         self.glitch = np.zeros(n, bool)
         self.frames = 0
@@ -161,7 +127,13 @@ class LiveCleaner:
         self.last_root = self.held_root = np.zeros(3)
         self.glitch_frames = np.zeros(n, int)
         self.root_glitch, self.root_glitch_frames = False, 0
-        self.stages: list[list[np.ndarray]] = []
+        # the filters' memory: the last L measurements (a gated one replaced by the last
+        # kept), rotations on one hemisphere frame to frame so that sums of them blend
+        n_taps = past + d
+        self.ring = np.zeros((n_taps, n, 4))
+        self.root_ring = np.zeros((n_taps, 3))
+        self.newest = -1  # the ring's row of the newest frame
+        self.pending = 0  # frames taken in but not yet given out (at most delay_frames)
 
     # -- the stages -------------------------------------------------------------------
 
@@ -196,42 +168,23 @@ class LiveCleaner:
         self.last_raw, self.last_root = q, root
         return self.glitch.copy(), self.root_glitch or bool(self.glitch[0])
 
-    def _filter(self, q: np.ndarray, root: np.ndarray, skip: np.ndarray, skip_root: bool) -> None:
-        """One step of the cascade of Kalman filters (the first takes the measurement,
-        each next one the output of the one before); appends the last one's state to
-        the window."""
-        dt, damping = self.dt, self.p.velocity_damping
-        use = ~skip[:, None]
-        for stage in self.stages:
-            sq, sw, sr, sv = stage
-            qp = qmul(sq, from_rotvec(sw * dt))
-            e = to_rotvec(qmul(qinv(qp), q))
-            sq = qmul(qp, from_rotvec(np.where(use, self.k_rot[:, 0] * e, 0.0)))
-            sw = np.where(use, sw + self.k_rot[:, 1] * e, sw * damping)
-            rp = sr + sv * dt
-            if skip_root:
-                sr, sv = rp, sv * damping
-            else:
-                e_r = root - rp
-                sr, sv = rp + self.k_pos[0] * e_r, sv + self.k_pos[1] * e_r
-            stage[:] = [sq, sw, sr, sv]
-            q, root = sq, sr
-        self.window.append(tuple(self.stages[-1]))
+    def _remember(self, q: np.ndarray, root: np.ndarray, skip: np.ndarray, skip_root: bool) -> None:
+        """Put frame t in the ring: a joint to ignore keeps the value it had at t - 1."""
+        prev = self.ring[self.newest]
+        q = np.where(skip[:, None], prev, q)
+        q = np.where(np.sum(q * prev, axis=-1, keepdims=True) < 0, -q, q)
+        root = self.root_ring[self.newest] if skip_root else root
+        self.newest = (self.newest + 1) % len(self.ring)
+        self.ring[self.newest], self.root_ring[self.newest] = q, root
 
-    def _smoothed(self) -> tuple[np.ndarray, np.ndarray]:
-        """The oldest frame of the window, smoothed by a backward pass over the rest."""
-        states = list(self.window)
-        qs, ws, rs, vs = states[-1]
-        dt = self.dt
-        c, cp = self.c_rot, self.c_pos
-        for qf, wf, rf, vf in reversed(states[:-1]):
-            d_rot = to_rotvec(qmul(qinv(qmul(qf, from_rotvec(wf * dt))), qs))
-            d_w = ws - wf
-            qs = qmul(qf, from_rotvec(c[:, 0, 0] * d_rot + c[:, 0, 1] * d_w))
-            ws = wf + c[:, 1, 0] * d_rot + c[:, 1, 1] * d_w
-            d_r, d_v = rs - (rf + vf * dt), vs - vf
-            rs, vs = rf + cp[0, 0] * d_r + cp[0, 1] * d_v, vf + cp[1, 0] * d_r + cp[1, 1] * d_v
-        return qs, rs
+    def _output(self) -> tuple[np.ndarray, np.ndarray]:
+        """Frame t - delay_frames: the taps' blend of the ring, rotations normalised
+        (for the spreads a joint covers in the filters' memory this is the blend of
+        their rotation vectors to second order, and one sum instead of L logarithms)."""
+        order = (self.newest - np.arange(len(self.ring))) % len(self.ring)
+        m = np.einsum("jk,kjc->jc", self.taps, self.ring[order])
+        q = m / np.linalg.norm(m, axis=-1, keepdims=True)
+        return q, self.root_taps @ self.root_ring[order]
 
     # -- the interface ----------------------------------------------------------------
 
@@ -254,12 +207,12 @@ class LiveCleaner:
             if lost:
                 return None
             self.started = True
-            self.stages = [[q.copy(), np.zeros((len(q), 3)), root.copy(), np.zeros(3)] for _ in range(self.p.stages)]
+            self.ring[:], self.root_ring[:] = q, root  # as if the first pose had been held
+            self.newest = 0
             self.last_raw, self.held, self.last_root, self.held_root = q, q, root, root
             self.glitch_frames = np.zeros(len(q), int)
             self.root_glitch, self.root_glitch_frames = False, 0
             self.depth.step(q, root, None)  # notes the bones
-            self.window.append(tuple(self.stages[-1]))
         else:
             if lost:
                 skip, skip_root = np.ones(len(q), bool), True
@@ -267,19 +220,22 @@ class LiveCleaner:
                 q = self.depth.step(q, root, None if camera is None else np.asarray(camera, float))
                 skip, skip_root = self._gate(q, root)
                 self.gated += int(skip.sum())
-            self._filter(q, root, skip, skip_root)
-        if len(self.window) <= self.p.delay_frames:
+            self._remember(q, root, skip, skip_root)
+        if self.pending < self.p.delay_frames:
+            self.pending += 1
             return None
-        out = self._smoothed()
-        self.window.popleft()
-        return out
+        return self._output()
 
     def flush(self) -> list[tuple[np.ndarray, np.ndarray]]:
-        """The frames still held back by the delay, smoothed with what there is."""
+        """The frames still held back by the delay, the last frame standing in for the
+        ones that will not come."""
         out = []
-        while self.window:
-            out.append(self._smoothed())
-            self.window.popleft()
+        for _ in range(self.pending):
+            last = self.newest
+            self.newest = (last + 1) % len(self.ring)
+            self.ring[self.newest], self.root_ring[self.newest] = self.ring[last], self.root_ring[last]
+            out.append(self._output())
+        self.pending = 0
         return out
 
 
