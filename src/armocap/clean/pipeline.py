@@ -3,7 +3,7 @@
 ``offline`` (default for files) looks at the whole take: zero-phase smoothing,
 paired-jump glitch detection, gap filling, foot locking. ``live`` works a frame at a
 time, as the live link serves it (``clean/live.py``: depth, a causal glitch gate and
-cascaded Kalman filters, with an optional fixed-lag delay).
+Wiener filters learnt from the lab's clips, with an optional fixed-lag delay).
 ``none`` changes nothing. Every stage has its own switch.
 """
 
