@@ -103,7 +103,6 @@ class LiveCleaner:
     def __init__(self, fps: float, skeleton: Skeleton, params: LiveParams | None = None):
         self.p = params or LiveParams()
         self.p.check()
-        self.dt = 1.0 / fps
         self.skeleton = skeleton
         n = len(skeleton.names)
         self.gate = np.full(n, np.radians(self.p.gate_deg))
@@ -230,10 +229,9 @@ class LiveCleaner:
         """The frames still held back by the delay, the last frame standing in for the
         ones that will not come."""
         out = []
+        every = np.ones(len(self.ring[0]), bool)
         for _ in range(self.pending):
-            last = self.newest
-            self.newest = (last + 1) % len(self.ring)
-            self.ring[self.newest], self.root_ring[self.newest] = self.ring[last], self.root_ring[last]
+            self._remember(self.ring[self.newest], self.root_ring[self.newest], every, True)
             out.append(self._output())
         self.pending = 0
         return out

@@ -68,13 +68,13 @@ def wiener_taps(signal: np.ndarray, noise: np.ndarray, past: int, delay: int, st
     if len(signal) < n + 3 or len(noise) < n + 3:
         raise ArmocapError(f"wiener_taps: {n} taps need autocovariances at {n + 3} lags")
     r_z = np.asarray(signal[: n + 3], float) + np.asarray(noise[: n + 3], float)
-    lags = np.abs(np.subtract.outer(np.arange(n), np.arange(n)))
-    a = r_z[lags]
+    offset = np.subtract.outer(np.arange(n), np.arange(n))  # i - j
+    a = r_z[np.abs(offset)]
     # E[(jerk of y)^2] = h' J h, J[i, j] = sum over a, b of c[a] c[b] r_z(|i - j + a - b|)
     jerk = np.zeros((n, n))
     for ka, ca in enumerate(JERK):
         for kb, cb in enumerate(JERK):
-            jerk += ca * cb * r_z[np.abs(np.subtract.outer(np.arange(n), np.arange(n)) + ka - kb)]
+            jerk += ca * cb * r_z[np.abs(offset + ka - kb)]
     b = np.asarray(signal, float)[np.abs(np.arange(n) - delay)]
     kkt = np.zeros((n + 1, n + 1))
     kkt[:n, :n] = a + steadiness * jerk
