@@ -1,5 +1,7 @@
 """Cleaning, stage by stage on constructed cases with known answers, and the pipeline."""
 
+import copy
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -448,3 +450,43 @@ def test_live_depth_arm_prior_keeps_the_last_directions_and_no_damaged_one(motio
     kappa = 1.0 / ATYPICAL_SD**2
     assert test._cost(arm, None, same, down, down) == pytest.approx(-w * np.log(1.0 + ATYPICAL_FLOOR))
     assert test._cost(arm, None, same, up, up) == pytest.approx(-w * np.log(np.exp(-2.0 * kappa) + ATYPICAL_FLOOR))
+
+
+def test_live_preset_on_a_file_keeps_its_frames_on_the_cameras_clock():
+    # a recorder that stamps a frame with another frame's time (tyrax-mocap's headless
+    # path, ../shared/live/FACTS.md) leaves the poses on the camera's 60 Hz clock and the
+    # stamps off it by up to a millisecond: the file must come out as with exact stamps
+    # (resampling by the stamps moved the limbs up to 0.29 degrees here and raised the lab's jerk 1.4 times)
+    exact = sample_take(seconds=4.0)
+    exact.times = np.arange(exact.n_frames) / exact.fps
+    stamped = copy.deepcopy(exact)
+    stamped.times = exact.times + np.random.default_rng(3).uniform(-0.001, 0.001, exact.n_frames)
+    stamped.times[0] = 0.0
+    a = clean_take(exact, CleanOptions(preset="live"))
+    b = clean_take(stamped, CleanOptions(preset="live"))
+    assert a.n_frames == b.n_frames
+    assert np.degrees(quat_angle(a.rotations, b.rotations)).max() < 0.1
+    assert np.abs(a.translations - b.translations).max() < 3e-5  # 0.11 mm before
+
+
+def test_camera_clock_follows_drops_drift_and_stalls():
+    from armocap.resample import camera_clock
+
+    rng = np.random.default_rng(5)
+    fps, n = 60.0, 3000
+    true = np.arange(n) / 59.94  # a camera a little slower than its nominal rate
+    keep = np.ones(n, bool)
+    keep[[100, 101, 102, 1500]] = False  # dropped frames
+    true = true[keep]
+    true[2000:] += 0.2  # a stall: the clock restarts after it
+    stamps = true + rng.uniform(-0.001, 0.001, len(true))
+    stamps[0] = true[0]
+    out = camera_clock(stamps, fps)
+    assert np.all(np.diff(out) > 0)
+    err = out - true
+    for part in (slice(50, 1990), slice(2050, None)):
+        assert np.abs(err[part]).max() < 0.6e-3  # the drift tracked within its lag (1.7e-5 s / 0.05)
+        assert (stamps - true)[part].std() > 4 * err[part].std()  # the stamps' scatter mostly gone
+    # a stamp repeated (another frame's time) takes the next slot
+    t = np.array([0.0, 1.0, 1.0, 3.0]) / 60
+    assert np.allclose(camera_clock(t, fps) * 60, [0.0, 1.0, 2.0, 3.0])

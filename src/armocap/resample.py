@@ -18,6 +18,38 @@ def sample_times(times: np.ndarray, fps: float) -> np.ndarray:
     return times[0] + np.arange(n) / fps
 
 
+def camera_clock(times: np.ndarray, fps: float, follow: float = 0.05, tolerance: float = 0.25) -> np.ndarray:
+    """(F,) increasing frame stamps (seconds) -> (F,) the times on the camera's clock.
+
+    A phone's camera delivers frames on a fixed clock (``fps``), but a recorder may
+    stamp a frame off it (tyrax-mocap's headless path takes another frame's time):
+    resampling by such stamps moves a limb by its speed times the stamp's error, every
+    frame - it shakes. Each stamp within ``tolerance`` of a period of a slot of the
+    clock is moved onto that slot, the clock following the stamps by ``follow`` of
+    each difference (so a camera a little off its nominal rate is tracked); dropped
+    frames skip slots; a stamp further off (a stall) restarts the clock on it, and one
+    too early for the next slot takes that slot.
+
+    >>> t = np.array([0.0, 1.0, 2.1, 2.9, 5.0]) / 60  # a frame dropped before the last
+    >>> (camera_clock(t, 60.0) * 60).round(3).tolist()
+    [0.0, 1.0, 2.005, 3.0, 5.0]
+    """
+    times = np.asarray(times, dtype=np.float64)
+    out = times.copy()
+    period = 1.0 / fps
+    stamps = times.tolist()  # plain floats: one short step a frame
+    clock = stamps[0]
+    for k in range(1, len(stamps)):
+        slots = round((stamps[k] - clock) * fps)
+        if slots < 1:
+            clock += period
+        else:
+            error = stamps[k] - clock - slots * period
+            clock = clock + slots * period + follow * error if abs(error) <= tolerance * period else stamps[k]
+        out[k] = clock
+    return out
+
+
 def resample(motion: Motion, times: np.ndarray, fps: float) -> Motion:
     """Resample ``motion``, whose frame k was taken at ``times[k]`` seconds, to ``fps``
     (see ``resample_arrays``).

@@ -67,8 +67,9 @@ class LiveParams:
     depth_direction_weight: float = 0.5  # per unit of an arm pose's -log density (clean.live_depth)
     steadiness: dict = field(default_factory=lambda: dict(STEADINESS))  # by filter group
     # the root's position: a steadier root shakes every joint less but lags a walk more
-    # (the yardstick's MPJPE, relative to the root, does not see it; its root error does)
-    root_steadiness: float = 1000.0
+    # (the yardstick's MPJPE, relative to the root, does not see it; its root error does:
+    # 62 mm at 1000, 56 at 300, 51 at 100, for jerk 2.4, 2.5, 2.7x the truth's)
+    root_steadiness: float = 300.0
     past_frames: int = 40  # the filters' memory: 0.67 s at 60 fps
     delay_frames: int = 0
 

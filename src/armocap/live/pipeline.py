@@ -35,7 +35,7 @@ from ..convert import (
 )
 from ..errors import ArmocapError
 from ..motion import Motion
-from ..resample import resample
+from ..resample import camera_clock, resample
 from ..skeleton import FrameFK, Skeleton
 from ..frame_kernels import FRAME_OPS, all_rigid
 from ..take import Take, remove_basis_scale
@@ -277,7 +277,9 @@ def run_live(
     poses += pipe.flush()
     if not poses:
         raise ArmocapError("the take has no tracked frame")
-    times = np.array([p.t for p in poses])
+    # served, a frame is shown as it comes; on a file it keeps its slot on the camera's
+    # clock, not a stamp that may be off it (resample.camera_clock)
+    times = camera_clock(np.array([p.t for p in poses]), take.fps)
     sk = pipe.skeleton
     assert sk is not None  # set by the first tracked frame
     translations = np.broadcast_to(sk.offsets, (len(poses), sk.n_joints, 3)).copy()
