@@ -490,3 +490,62 @@ def test_camera_clock_follows_drops_drift_and_stalls():
     # a stamp repeated (another frame's time) takes the next slot
     t = np.array([0.0, 1.0, 1.0, 3.0]) / 60
     assert np.allclose(camera_clock(t, fps) * 60, [0.0, 1.0, 2.0, 3.0])
+
+
+def _between(a, b):
+    """(F, 4) the shortest rotations taking unit vectors a (F, 3) to b (F, 3)."""
+    r = np.concatenate([np.cross(a, b), 1 + np.sum(a * b, axis=-1, keepdims=True)], axis=-1)
+    return r / np.linalg.norm(r, axis=-1, keepdims=True)
+
+
+def _unit(v):
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def test_live_depth_takes_a_whole_arm_back(motion):
+    """A whole arm along the camera's ray, both bones reflected in depth as ARKit (and the
+    lab's simulator) gives it - the upper arm's subtree turned onto the reflection of
+    its true direction, then the forearm onto the reflection of its own about the ray
+    to the true elbow - comes back bone for bone. The forearm's hypothesis is its
+    captured direction reflected: reflecting its direction after the upper arm's
+    correction (as the test did) left the wrist 245 mm off."""
+    from armocap.skeleton import forward_kinematics
+
+    names, parents = motion.skeleton.names, motion.skeleton.parents
+    arm, fore, hand = (names.index(f"left_{b}_joint") for b in ("arm", "forearm", "hand"))
+    world_q, pos = forward_kinematics(parents, motion.rotations, motion.translations)
+    rows = slice(60, 80)
+    d_arm = _unit(pos[rows, fore] - pos[rows, arm])
+    d_fore = _unit(pos[rows, hand] - pos[rows, fore])
+    side = np.cross(d_arm[10], [0.0, 1.0, 0.0])
+    camera = pos[70, arm] + 2.0 * d_arm[10] + 0.3 * _unit(side)
+    v_arm, v_fore = _unit(pos[rows, arm] - camera), _unit(pos[rows, fore] - camera)
+    near = 0.6  # both bones well inside the test's cone (LiveParams.depth_cos = 0.5)
+    assert (np.abs(np.sum(d_arm * v_arm, -1)) > near).all() and (np.abs(np.sum(d_fore * v_fore, -1)) > near).all()
+
+    def turned(q, j, frm, to):
+        """q with joint j's subtree turned in the world so bone j points ``to``."""
+        wq, _ = forward_kinematics(parents, q[rows], motion.translations[rows])
+        gp = Rotation.from_quat(wq[:, parents[j]])
+        q = q.copy()
+        q[rows, j] = (gp.inv() * Rotation.from_quat(_between(frm, to)) * gp * Rotation.from_quat(q[rows, j])).as_quat()
+        return q
+
+    mirror = lambda d, v: d - 2 * np.sum(d * v, axis=-1, keepdims=True) * v  # noqa: E731
+    q = turned(motion.rotations, arm, d_arm, mirror(d_arm, v_arm))
+    _, p = forward_kinematics(parents, q[rows], motion.translations[rows])
+    q = turned(q, fore, _unit(p[:, hand] - p[:, fore]), mirror(d_fore, v_fore))
+    _, p = forward_kinematics(parents, q[rows], motion.translations[rows])
+    for j, tip, d in ((arm, fore, d_arm), (fore, hand, d_fore)):  # each bone far from its true direction
+        assert np.sum(_unit(p[:, tip] - p[:, j]) * d, axis=-1).max() < 0.5, np.sum(_unit(p[:, tip] - p[:, j]) * d, axis=-1)
+    cameras = np.tile(camera, (len(q), 1))
+    out, test = _live_depth(motion, q, cameras)
+    assert np.degrees(quat_angle(out[:, arm], motion.rotations[:, arm])).max() < 0.5
+    # the elbow and the wrist where they were, within a centimetre: on a frame where the
+    # arm's correction happens to carry the forearm within a degree or two of its truth,
+    # the prior on reflecting keeps it there (a bone's reflection says nothing of its
+    # twist: the forearm's is left up to 5 degrees off)
+    _, p = forward_kinematics(parents, out, motion.translations)
+    assert np.linalg.norm(p[:, [fore, hand]] - pos[:, [fore, hand]], axis=-1).max() < 0.01
+    others = ~np.isin(np.arange(q.shape[1]), [arm, fore])
+    np.testing.assert_array_equal(out[:, others], q[:, others])

@@ -1,8 +1,9 @@
 """Limbs reflected in depth, a frame at a time: the live cleaner's first stage.
 
 The causal half of ``clean.depth``: for each limb bone near the camera's ray (parents
-first), the bone as captured, d, and reflected back, d' = d - 2 (d.v) v (v the unit
-ray from the camera to the joint), are scored, and the cheaper one is kept:
+first), the bone as it is (its parents' corrections applied), d, and as captured
+reflected back, d' = c - 2 (c.v) v (c the captured direction, v the unit ray from the
+camera to the joint), are scored, and the cheaper one is kept:
 
 - continuity: the angle from the bone's direction on the frame before (as decided);
   believing a reflection costs ``depth_prior_deg`` more;
@@ -140,7 +141,7 @@ class LiveDepth:
         self.frames += 1
         learn = self.frames % PRIOR_EVERY == 0
         world, pos = self.fk(q, root)
-        pts = pos.tolist()
+        pts = captured = pos.tolist()
         for j, tip in self.limbs:
             pj, parent = pts[j], self.parents[j]
             d = _unit([pts[tip][i] - pj[i] for i in range(3)])
@@ -150,11 +151,16 @@ class LiveDepth:
             last = self.bone.get(j)
             near = False
             if cam is not None and last is not None:
+                # the bone as captured, reflected about the ray to its joint where it is
+                # now: the true direction of a bone reflected with its parent (a whole
+                # arm along the ray), which its direction now - the parent's correction
+                # turned it - is not
+                c = _unit([captured[tip][i] - captured[j][i] for i in range(3)])
                 v = _unit([pj[i] - cam[i] for i in range(3)])
-                along = _dot(d, v)
+                along = _dot(c, v)
                 near = abs(along) > self.p.depth_cos
                 if near:
-                    back = [d[i] - 2.0 * along * v[i] for i in range(3)]
+                    back = [c[i] - 2.0 * along * v[i] for i in range(3)]
                     if self._cost(j, up, frame, back, last) + self.prior < self._cost(j, up, frame, d, last):
                         q = q.copy()
                         turn = quat_between(np.array(d), np.array(back))  # in the world
