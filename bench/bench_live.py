@@ -56,6 +56,7 @@ def main() -> int:
     args = ap.parse_args()
     take = sample_take(seconds=8.0)
     print(f"take: {take.n_joints} joints at {take.fps:g} fps")
+    processing(take, 0)  # once untimed: loads the compiled kernels, as `armocap serve` does before its banner
     for delay in (0, 4):
         ms = processing(take, delay)
         print(

@@ -558,6 +558,74 @@ def frame_fk(
     return _frame_fk(_rows(q, 4), joints, parent, offset, _rows(root, 3)[0], rots, poss)
 
 
+# -- the live cleaner's gate and filters (clean.live), one frame --------------------------------
+
+
+@compiled
+def _joint_gate(q, last_raw, held, gate, max_frames, glitch, glitch_frames):
+    """clean.live's glitch gate for the joints of one frame, in place: ``q`` (J, 4) the
+    frame, ``last_raw`` the frame before, ``held`` (J, 4) the pose each joint left
+    (updated), ``gate`` (J,) radians, ``max_frames`` (J,), ``glitch`` (J,) bools and
+    ``glitch_frames`` (J,) ints (updated): a joint stepping further than its gate opens a
+    glitch, which ends when the capture jumps back towards the pose it left, comes back
+    within the gate of it, or has lasted ``max_frames``."""
+    for j in range(q.shape[0]):
+        x, y, z, w = q[j, 0], q[j, 1], q[j, 2], q[j, 3]
+        rx, ry, rz, rw = last_raw[j, 0], last_raw[j, 1], last_raw[j, 2], last_raw[j, 3]
+        hx, hy, hz, hw = held[j, 0], held[j, 1], held[j, 2], held[j, 3]
+        step = _geodesic(x, y, z, w, rx, ry, rz, rw)
+        away = _geodesic(x, y, z, w, hx, hy, hz, hw)
+        jumped = step > gate[j]
+        if glitch[j]:
+            left = _geodesic(rx, ry, rz, rw, hx, hy, hz, hw)
+            glitch[j] = not ((jumped and away < left) or away <= gate[j] or glitch_frames[j] >= max_frames[j])
+        else:
+            glitch[j] = jumped
+        if glitch[j]:
+            glitch_frames[j] += 1
+        else:
+            glitch_frames[j] = 0
+            for c in range(4):
+                held[j, c] = q[j, c]
+
+
+@compiled
+def _filter_step(ring, newest, q, skip, root_ring, root, skip_root, taps, root_taps, out, out_root):
+    """clean.live's filters for one frame: frame t into the rings after row ``newest``
+    (a skipped joint, or root, keeps the value it had at t - 1; each rotation on the
+    hemisphere of its value at t - 1), then ``out`` (J, 4) the taps' blend of each
+    joint's last L rotations, normalised, and ``out_root`` (3,) the root taps' blend of
+    its positions. ``ring`` (L, J, 4), ``root_ring`` (L, 3); ``taps`` (J, L) and
+    ``root_taps`` (L,), tap k for the frame k back. Returns the row frame t went to."""
+    n_rows = ring.shape[0]
+    new = (newest + 1) % n_rows
+    for j in range(q.shape[0]):
+        src = ring[newest, j] if skip[j] else q[j]
+        dot = src[0] * ring[newest, j, 0] + src[1] * ring[newest, j, 1] + src[2] * ring[newest, j, 2]
+        sign = -1.0 if dot + src[3] * ring[newest, j, 3] < 0 else 1.0
+        for c in range(4):
+            ring[new, j, c] = sign * src[c]
+    for c in range(3):
+        root_ring[new, c] = root_ring[newest, c] if skip_root else root[c]
+    for j in range(q.shape[0]):
+        m0 = m1 = m2 = m3 = 0.0
+        for k in range(n_rows):
+            row = (new - k) % n_rows
+            w = taps[j, k]
+            m0 += w * ring[row, j, 0]
+            m1 += w * ring[row, j, 1]
+            m2 += w * ring[row, j, 2]
+            m3 += w * ring[row, j, 3]
+        norm = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2 + m3 * m3)
+        out[j, 0], out[j, 1], out[j, 2], out[j, 3] = m0 / norm, m1 / norm, m2 / norm, m3 / norm
+    for c in range(3):
+        total = 0.0
+        for k in range(n_rows):
+            total += root_taps[k] * root_ring[(new - k) % n_rows, c]
+        out_root[c] = total
+    return new
+
+
 # -- bases with scale --------------------------------------------------------------------------
 
 
@@ -598,4 +666,19 @@ def warm_up() -> None:
     quat_apply_rows(q, np.zeros((1, 3)))
     frame_fk(q, np.array([0]), np.array([-1]), np.zeros((1, 3)), np.zeros(3), 1)
     all_rigid(np.eye(4)[None], 1e-4)
+    one, flag, count = np.ones(1), np.zeros(1, np.bool_), np.zeros(1, np.int64)
+    _joint_gate(q, q, q.copy(), one, count, flag, count.copy())
+    _filter_step(
+        np.tile(q, (2, 1, 1)),
+        0,
+        q,
+        flag,
+        np.zeros((2, 3)),
+        np.zeros(3),
+        False,
+        np.full((1, 2), 0.5),
+        np.full(2, 0.5),
+        q.copy(),
+        np.zeros(3),
+    )
     all_rigid(np.eye(4, dtype=np.float32)[None], 1e-4)  # a take's matrices as read

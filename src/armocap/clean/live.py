@@ -36,7 +36,7 @@ from .. import arkit
 from ..errors import ArmocapError
 from ..motion import Motion
 from ..skeleton import Skeleton
-from ..frame_kernels import quat_angle_rows as angle
+from ..frame_kernels import _filter_step, _joint_gate
 from . import wiener
 from .live_depth import LiveDepth
 
@@ -125,7 +125,7 @@ class LiveCleaner:
         # the gate's and the filters' state, set from the first frame (``step``)
         self.last_raw = self.held = np.zeros((n, 4))
         self.last_root = self.held_root = np.zeros(3)
-        self.glitch_frames = np.zeros(n, int)
+        self.glitch_frames = np.zeros(n, np.int64)
         self.root_glitch, self.root_glitch_frames = False, 0
         # the filters' memory: the last L measurements (a gated one replaced by the last
         # kept), rotations on one hemisphere frame to frame so that sums of them blend
@@ -139,17 +139,10 @@ class LiveCleaner:
 
     def _gate(self, q: np.ndarray, root: np.ndarray) -> tuple[np.ndarray, bool]:
         """(J,) joints whose measurement to ignore, and whether to ignore the root's position."""
-        step = angle(q, self.last_raw)
-        away = angle(q, self.held)
-        jumped = step > self.gate
-        # a glitch ends when the capture jumps back towards the pose it left, comes back
-        # within the gate of it, or has lasted too long to be a misdetection
-        back = jumped & (away < angle(self.last_raw, self.held))
-        ends = self.glitch & (back | (away <= self.gate) | (self.glitch_frames >= self.joint_max_glitch))
-        starts = ~self.glitch & jumped
-        self.glitch = (self.glitch & ~ends) | starts
-        self.glitch_frames = np.where(self.glitch, self.glitch_frames + 1, 0)
-        self.held = np.where(self.glitch[:, None], self.held, q)
+        # a joint's glitch ends when the capture jumps back towards the pose it left, comes
+        # back within the gate of it, or has lasted too long to be a misdetection (one
+        # compiled loop over the joints: frame_kernels._joint_gate)
+        _joint_gate(q, self.last_raw, self.held, self.gate, self.joint_max_glitch, self.glitch, self.glitch_frames)
         root_step = float(np.linalg.norm(root - self.last_root))
         root_away = float(np.linalg.norm(root - self.held_root))
         root_jumped = root_step > self.p.root_gate_m
@@ -168,23 +161,19 @@ class LiveCleaner:
         self.last_raw, self.last_root = q, root
         return self.glitch.copy(), self.root_glitch or bool(self.glitch[0])
 
-    def _remember(self, q: np.ndarray, root: np.ndarray, skip: np.ndarray, skip_root: bool) -> None:
-        """Put frame t in the ring: a joint to ignore keeps the value it had at t - 1."""
-        prev = self.ring[self.newest]
-        q = np.where(skip[:, None], prev, q)
-        q = np.where(np.sum(q * prev, axis=-1, keepdims=True) < 0, -q, q)
-        root = self.root_ring[self.newest] if skip_root else root
-        self.newest = (self.newest + 1) % len(self.ring)
-        self.ring[self.newest], self.root_ring[self.newest] = q, root
-
-    def _output(self) -> tuple[np.ndarray, np.ndarray]:
-        """Frame t - delay_frames: the taps' blend of the ring, rotations normalised
-        (for the spreads a joint covers in the filters' memory this is the blend of
-        their rotation vectors to second order, and one sum instead of L logarithms)."""
-        order = (self.newest - np.arange(len(self.ring))) % len(self.ring)
-        m = np.einsum("jk,kjc->jc", self.taps, self.ring[order])
-        q = m / np.linalg.norm(m, axis=-1, keepdims=True)
-        return q, self.root_taps @ self.root_ring[order]
+    def _advance(
+        self, q: np.ndarray, root: np.ndarray, skip: np.ndarray, skip_root: bool
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Put frame t in the rings (a joint to ignore keeps the value it had at t - 1,
+        rotations on one hemisphere frame to frame) and return frame t - delay_frames:
+        the taps' blend of the rings, rotations normalised - for the spreads a joint
+        covers in the filters' memory the blend of their rotation vectors to second
+        order, and one sum instead of L logarithms (frame_kernels._filter_step)."""
+        out, out_root = np.empty((len(q), 4)), np.empty(3)
+        self.newest = _filter_step(
+            self.ring, self.newest, q, skip, self.root_ring, root, skip_root, self.taps, self.root_taps, out, out_root
+        )
+        return out, out_root
 
     # -- the interface ----------------------------------------------------------------
 
@@ -200,8 +189,8 @@ class LiveCleaner:
         (metres), ``lost`` (no tracking: ignored), ``camera`` (3,) the phone's position
         in the same world (enables the depth test). Returns the cleaned (q (J, 4),
         root (3,)) of frame t - delay_frames, or None while the first ones arrive."""
-        q = np.asarray(q, dtype=np.float64)
-        root = np.asarray(root, dtype=np.float64)
+        q = np.ascontiguousarray(q, dtype=np.float64)  # the compiled loops read rows
+        root = np.ascontiguousarray(root, dtype=np.float64)
         self.frames += 1
         if not self.started:
             if lost:
@@ -209,10 +198,11 @@ class LiveCleaner:
             self.started = True
             self.ring[:], self.root_ring[:] = q, root  # as if the first pose had been held
             self.newest = 0
-            self.last_raw, self.held, self.last_root, self.held_root = q, q, root, root
-            self.glitch_frames = np.zeros(len(q), int)
+            self.last_raw, self.held, self.last_root, self.held_root = q, q.copy(), root, root
+            self.glitch, self.glitch_frames = np.zeros(len(q), bool), np.zeros(len(q), np.int64)
             self.root_glitch, self.root_glitch_frames = False, 0
             self.depth.step(q, root, None)  # notes the bones
+            out = q / np.linalg.norm(q, axis=-1, keepdims=True), root.copy()  # the rings' blend: the first pose
         else:
             if lost:
                 skip, skip_root = np.ones(len(q), bool), True
@@ -220,11 +210,11 @@ class LiveCleaner:
                 q = self.depth.step(q, root, None if camera is None else np.asarray(camera, float))
                 skip, skip_root = self._gate(q, root)
                 self.gated += int(skip.sum())
-            self._remember(q, root, skip, skip_root)
+            out = self._advance(q, root, skip, skip_root)
         if self.pending < self.p.delay_frames:
             self.pending += 1
             return None
-        return self._output()
+        return out
 
     def flush(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """The frames still held back by the delay, the last frame standing in for the
@@ -232,8 +222,7 @@ class LiveCleaner:
         out = []
         every = np.ones(len(self.ring[0]), bool)
         for _ in range(self.pending):
-            self._remember(self.ring[self.newest], self.root_ring[self.newest], every, True)
-            out.append(self._output())
+            out.append(self._advance(self.ring[self.newest], self.root_ring[self.newest], every, True))
         self.pending = 0
         return out
 
