@@ -487,9 +487,12 @@ def test_camera_clock_follows_drops_drift_and_stalls():
     for part in (slice(50, 1990), slice(2050, None)):
         assert np.abs(err[part]).max() < 0.6e-3  # the drift tracked within its lag (1.7e-5 s / 0.05)
         assert (stamps - true)[part].std() > 4 * err[part].std()  # the stamps' scatter mostly gone
-    # a stamp repeated (another frame's time) takes the next slot
-    t = np.array([0.0, 1.0, 1.0, 3.0]) / 60
-    assert np.allclose(camera_clock(t, fps) * 60, [0.0, 1.0, 2.0, 3.0])
+    # a frame stamped with the time of the frame before, or of the frame after (another
+    # frame's time, as tyrax-mocap's headless path can give), keeps its own slot; the
+    # second shifted every later frame a slot late
+    for wrong in (1.0, 3.0):
+        t = np.array([0.0, 1.0, wrong, 3.0, 4.0, 5.0]) / 60
+        assert np.allclose(camera_clock(t, fps) * 60, np.arange(6)), wrong
 
 
 def _between(a, b):

@@ -27,8 +27,10 @@ def camera_clock(times: np.ndarray, fps: float, follow: float = 0.05, tolerance:
     frame - it shakes. Each stamp within ``tolerance`` of a period of a slot of the
     clock is moved onto that slot, the clock following the stamps by ``follow`` of
     each difference (so a camera a little off its nominal rate is tracked); dropped
-    frames skip slots; a stamp further off (a stall) restarts the clock on it, and one
-    too early for the next slot takes that slot.
+    frames skip slots; a stamp further off (a stall) restarts the clock on it. A stamp
+    too early for the next slot is another frame's: it takes the next slot, unless the
+    frame before skipped one - then that frame had the later frame's stamp, and goes
+    back into the slot it skipped.
 
     >>> t = np.array([0.0, 1.0, 2.1, 2.9, 5.0]) / 60  # a frame dropped before the last
     >>> (camera_clock(t, 60.0) * 60).round(3).tolist()
@@ -42,7 +44,10 @@ def camera_clock(times: np.ndarray, fps: float, follow: float = 0.05, tolerance:
     for k in range(1, len(stamps)):
         slots = round((stamps[k] - clock) * fps)
         if slots < 1:
-            clock += period
+            if k >= 2 and out[k - 1] - out[k - 2] > 1.5 * period:
+                out[k - 1] -= period  # this stamp is the frame before's: the clock stays
+            else:
+                clock += period
         else:
             error = stamps[k] - clock - slots * period
             clock = clock + slots * period + follow * error if abs(error) <= tolerance * period else stamps[k]
