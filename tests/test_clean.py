@@ -85,6 +85,30 @@ def test_detect_finds_a_flipped_heading(motion):
     assert found.sum() <= 8
 
 
+def _unit(v):
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _mirror(d, v):
+    """(F, 3) unit directions d reflected in depth about the unit rays v: d - 2 (d.v) v."""
+    return d - 2 * np.sum(d * v, axis=-1, keepdims=True) * v
+
+
+def _turned(motion, q, rows, j, frm, to):
+    """q with joint j's subtree turned in the world on ``rows``, by the shortest rotation
+    taking the unit directions ``frm`` (R, 3) to ``to`` (R, 3)."""
+    from armocap.skeleton import forward_kinematics
+
+    parents = motion.skeleton.parents
+    world_q, _ = forward_kinematics(parents, q[rows], motion.translations[rows])
+    delta = np.concatenate([np.cross(frm, to), 1 + np.sum(frm * to, axis=-1, keepdims=True)], axis=-1)
+    delta /= np.linalg.norm(delta, axis=-1, keepdims=True)
+    gp = Rotation.from_quat(world_q[:, parents[j]])
+    q = q.copy()
+    q[rows, j] = (gp.inv() * Rotation.from_quat(delta) * gp * Rotation.from_quat(q[rows, j])).as_quat()
+    return q
+
+
 def _reflected_forearm(motion, distance=2.0):
     """The motion's left forearm reflected in depth on frames 60-80, seen from a camera
     ``distance`` metres from the elbow along the forearm (and 0.3 m aside): (q, camera,
@@ -94,22 +118,13 @@ def _reflected_forearm(motion, distance=2.0):
     names = motion.skeleton.names
     j = names.index("left_forearm_joint")
     hand = names.index("left_hand_joint")
-    world_q, pos = forward_kinematics(motion.skeleton.parents, motion.rotations, motion.translations)
+    _, pos = forward_kinematics(motion.skeleton.parents, motion.rotations, motion.translations)
     rows = slice(60, 80)
-    d = pos[rows, hand] - pos[rows, j]
-    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    d = _unit(pos[rows, hand] - pos[rows, j])
     side = np.cross(d[10], [0.0, 1.0, 0.0])
-    camera = pos[70, j] + distance * d[10] + 0.3 * side / np.linalg.norm(side)  # the forearm points near the camera
-    v = pos[rows, j] - camera
-    v /= np.linalg.norm(v, axis=-1, keepdims=True)
-    r = d - 2 * np.sum(d * v, axis=-1, keepdims=True) * v
-    c = np.sum(d * r, axis=-1, keepdims=True)
-    delta = np.concatenate([np.cross(d, r), 1 + c], axis=-1)
-    delta /= np.linalg.norm(delta, axis=-1, keepdims=True)
-    gp = Rotation.from_quat(world_q[rows, motion.skeleton.parents[j]])
-    q = motion.rotations.copy()
-    q[rows, j] = (gp.inv() * Rotation.from_quat(delta) * gp * Rotation.from_quat(q[rows, j])).as_quat()
-    return q, camera, rows, j
+    camera = pos[70, j] + distance * d[10] + 0.3 * _unit(side)  # the forearm points near the camera
+    v = _unit(pos[rows, j] - camera)
+    return _turned(motion, motion.rotations, rows, j, d, _mirror(d, v)), camera, rows, j
 
 
 def test_depth_reflection_is_undone(motion):
@@ -394,7 +409,7 @@ def test_live_filter_turns_a_joint_by_its_taps_convolution(motion, delay):
     for f in range(1, n):
         if lost[f] or f == spike:
             kept[f] = kept[f - 1]
-    taps = wiener.group_taps(arkit.filter_group(names[j]), motion.fps, p.past_frames, delay, p.steadiness["arm"])
+    taps = wiener.group_taps(arkit.filter_group(names[j]), motion.fps, p.past_frames, delay, p.steadiness[arkit.filter_group(names[j])])
     padded = np.r_[np.full(len(taps), kept[0]), kept, np.full(delay, kept[-1])]
     want = np.convolve(padded, taps)[len(taps) + delay : len(taps) + delay + n]
     got = (Rotation.from_quat(outs[:, j]) * Rotation.from_quat(still[j]).inv()).as_rotvec()
@@ -495,16 +510,6 @@ def test_camera_clock_follows_drops_drift_and_stalls():
         assert np.allclose(camera_clock(t, fps) * 60, np.arange(6)), wrong
 
 
-def _between(a, b):
-    """(F, 4) the shortest rotations taking unit vectors a (F, 3) to b (F, 3)."""
-    r = np.concatenate([np.cross(a, b), 1 + np.sum(a * b, axis=-1, keepdims=True)], axis=-1)
-    return r / np.linalg.norm(r, axis=-1, keepdims=True)
-
-
-def _unit(v):
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
-
-
 def test_live_depth_takes_a_whole_arm_back(motion):
     """A whole arm along the camera's ray, both bones reflected in depth as ARKit (and the
     lab's simulator) gives it - the upper arm's subtree turned onto the reflection of
@@ -516,7 +521,7 @@ def test_live_depth_takes_a_whole_arm_back(motion):
 
     names, parents = motion.skeleton.names, motion.skeleton.parents
     arm, fore, hand = (names.index(f"left_{b}_joint") for b in ("arm", "forearm", "hand"))
-    world_q, pos = forward_kinematics(parents, motion.rotations, motion.translations)
+    _, pos = forward_kinematics(parents, motion.rotations, motion.translations)
     rows = slice(60, 80)
     d_arm = _unit(pos[rows, fore] - pos[rows, arm])
     d_fore = _unit(pos[rows, hand] - pos[rows, fore])
@@ -526,21 +531,12 @@ def test_live_depth_takes_a_whole_arm_back(motion):
     near = 0.6  # both bones well inside the test's cone (LiveParams.depth_cos = 0.5)
     assert (np.abs(np.sum(d_arm * v_arm, -1)) > near).all() and (np.abs(np.sum(d_fore * v_fore, -1)) > near).all()
 
-    def turned(q, j, frm, to):
-        """q with joint j's subtree turned in the world so bone j points ``to``."""
-        wq, _ = forward_kinematics(parents, q[rows], motion.translations[rows])
-        gp = Rotation.from_quat(wq[:, parents[j]])
-        q = q.copy()
-        q[rows, j] = (gp.inv() * Rotation.from_quat(_between(frm, to)) * gp * Rotation.from_quat(q[rows, j])).as_quat()
-        return q
-
-    mirror = lambda d, v: d - 2 * np.sum(d * v, axis=-1, keepdims=True) * v  # noqa: E731
-    q = turned(motion.rotations, arm, d_arm, mirror(d_arm, v_arm))
+    q = _turned(motion, motion.rotations, rows, arm, d_arm, _mirror(d_arm, v_arm))
     _, p = forward_kinematics(parents, q[rows], motion.translations[rows])
-    q = turned(q, fore, _unit(p[:, hand] - p[:, fore]), mirror(d_fore, v_fore))
+    q = _turned(motion, q, rows, fore, _unit(p[:, hand] - p[:, fore]), _mirror(d_fore, v_fore))
     _, p = forward_kinematics(parents, q[rows], motion.translations[rows])
     for j, tip, d in ((arm, fore, d_arm), (fore, hand, d_fore)):  # each bone far from its true direction
-        assert np.sum(_unit(p[:, tip] - p[:, j]) * d, axis=-1).max() < 0.5, np.sum(_unit(p[:, tip] - p[:, j]) * d, axis=-1)
+        assert np.sum(_unit(p[:, tip] - p[:, j]) * d, axis=-1).max() < 0.5
     cameras = np.tile(camera, (len(q), 1))
     out, test = _live_depth(motion, q, cameras)
     assert np.degrees(quat_angle(out[:, arm], motion.rotations[:, arm])).max() < 0.5

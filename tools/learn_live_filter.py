@@ -29,6 +29,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 from lab_clips import lab_clips  # noqa: E402
 
 from armocap import arkit  # noqa: E402
+from armocap.clean.live import STEADINESS, LiveParams  # noqa: E402
 from armocap.clean.wiener import MOTION_STATS, autocovariance, wiener_taps  # noqa: E402
 from armocap.convert import ConvertOptions, take_to_motion  # noqa: E402
 from armocap.lab.simulate import only, simulate  # noqa: E402
@@ -94,11 +95,12 @@ def main() -> None:
     every = stats_of(per_clip, args.lags)
     by_clip = len(seeds)
     halves = [stats_of([d for i, d in enumerate(per_clip) if (i // by_clip) % 2 == h], args.lags) for h in (0, 1)]
+    past, steadiness = LiveParams().past_frames, STEADINESS["arm"]  # a limb's filter, no look-ahead
     for key, entry in every.items():
-        taps = wiener_taps(np.array(entry["signal"]), np.array(entry["noise"]), 40, 0, 60.0)
+        taps = wiener_taps(np.array(entry["signal"]), np.array(entry["noise"]), past, 0, steadiness)
         diffs = []
         for half in halves:
-            h = wiener_taps(np.array(half[key]["signal"]), np.array(half[key]["noise"]), 40, 0, 60.0)
+            h = wiener_taps(np.array(half[key]["signal"]), np.array(half[key]["noise"]), past, 0, steadiness)
             diffs.append(float(np.abs(h - taps).max() / np.abs(taps).max()))
         print(
             f"{key:9s} {entry['tracks']:4d} tracks, noise sd {np.sqrt(entry['noise'][0]):.4g}, "

@@ -121,7 +121,6 @@ class LiveCleaner:
         self.started = False
         self.gated = 0  # joint-frames ignored by the gate
         self.glitch = np.zeros(n, bool)
-        self.frames = 0
         # the gate's and the filters' state, set from the first frame (``step``)
         self.last_raw = self.held = np.zeros((n, 4))
         self.last_root = self.held_root = np.zeros(3)
@@ -191,7 +190,6 @@ class LiveCleaner:
         root (3,)) of frame t - delay_frames, or None while the first ones arrive."""
         q = np.ascontiguousarray(q, dtype=np.float64)  # the compiled loops read rows
         root = np.ascontiguousarray(root, dtype=np.float64)
-        self.frames += 1
         if not self.started:
             if lost:
                 return None
@@ -199,8 +197,6 @@ class LiveCleaner:
             self.ring[:], self.root_ring[:] = q, root  # as if the first pose had been held
             self.newest = 0
             self.last_raw, self.held, self.last_root, self.held_root = q, q.copy(), root, root
-            self.glitch, self.glitch_frames = np.zeros(len(q), bool), np.zeros(len(q), np.int64)
-            self.root_glitch, self.root_glitch_frames = False, 0
             self.depth.step(q, root, None)  # notes the bones
             out = q / np.linalg.norm(q, axis=-1, keepdims=True), root.copy()  # the rings' blend: the first pose
         else:
