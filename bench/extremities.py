@@ -4,6 +4,7 @@ angle to the truth, and MPJPE over all 91 joints (fingertips included), with MET
 against issue 27's targets.
 
     PYTHONPATH=src python bench/extremities.py [--clips 'bandai*'] [--seconds 20] [--seeds 1]
+        [--extremities on] [--exact-vision]
 
 Angles, each against the truth's same measure (degrees):
 - wrists: the hand's rotation relative to the forearm (median, p90 over frames);
@@ -42,6 +43,7 @@ from armocap.extremities.evidence import observations_of
 from armocap.extremities.feet import ankle_floor
 from armocap.io.bvh import read_bvh
 from armocap.lab.evaluate import evaluate
+from armocap.lab.observe import EXACT
 from armocap.lab.reference import retarget_reference
 from armocap.lab.simulate import SimParams, simulate
 from armocap.live.pipeline import run_live
@@ -196,6 +198,17 @@ def main() -> int:
         help="where the simulator gives no Vision observations, noiseless faces from the truth (stand_in_faces)",
     )
     ap.add_argument("--live-cost", action="store_true", help="also time serve's added cost a frame")
+    ap.add_argument(
+        "--extremities",
+        choices=("auto", "on"),
+        default="auto",
+        help="the stage's mode on captures with observations (auto: the solvers measured to help; on: all)",
+    )
+    ap.add_argument(
+        "--exact-vision",
+        action="store_true",
+        help="observations without noise, misses or confusions (observe.EXACT): the solvers' systematic error",
+    )
     args = ap.parse_args()
     clips = lab_clips(args.clips)
     if clips is None:
@@ -214,13 +227,14 @@ def main() -> int:
         for handheld in (False, True):
             rig = "hand-held" if handheld else "tripod"
             for seed in range(args.seeds):
-                capture, _ = simulate(truth_take, SimParams(handheld=handheld), seed=seed)
+                exact = EXACT if args.exact_vision else {}
+                capture, _ = simulate(truth_take, SimParams(handheld=handheld, **exact), seed=seed)
                 has_obs = observations_of(capture) is not None
                 no_vision += not has_obs
                 if not has_obs and args.stand_in_faces:
                     stand_in_faces(capture, truth)
                     has_obs = observations_of(capture) is not None
-                mode = ExtremityOptions(enable="auto" if has_obs else "on")
+                mode = ExtremityOptions(enable=args.extremities if has_obs else "on")
                 frozen = take_to_motion(capture, ConvertOptions.as_captured("all"))
                 solved = solve_extremities(frozen, capture, mode)
                 live = run_live(capture, "none", joints="all", root="world", floor="none", extremities=mode)
