@@ -9,7 +9,7 @@ from scipy.spatial.transform import Rotation
 
 from armocap import ConvertOptions, sample_take, take_to_motion
 from armocap.extremities.evidence import SOURCE_ARKIT, SOURCE_CAMERA, grid_index
-from armocap.extremities.head import HEAD_LIMITS_DEG, NECK_CHAIN, NECK_WEIGHTS, solve_head
+from armocap.extremities.head import HEAD_LIMITS_DEG, NECK_CHAIN, NECK_WEIGHTS, solve_head, solve_head_rows
 from armocap.skeleton import forward_kinematics
 
 from face_obs import face_observations, moving_cameras
@@ -46,17 +46,31 @@ RELATIVES = [
 ]
 
 
+def _steady(motion, times, relative, rate_dps=10.0, t_start=None):
+    """(N, 3, 3) a head turning steadily in the world at ``times`` (N,) s: spine_7's
+    rotation at the first frame times ``relative``, then turning about the head's own
+    up axis at ``rate_dps`` degrees a second from ``t_start`` (default the first time):
+    the face's track fits such a turn exactly."""
+    wq, _ = motion.world()
+    s7 = Rotation.from_quat(wq[0, motion.skeleton.index("spine_7_joint")]).as_matrix()
+    t0 = times[0] if t_start is None else t_start
+    turn = Rotation.from_euler("Y", rate_dps * (np.asarray(times) - t0)[:, None], degrees=True).as_matrix()
+    return s7 @ relative @ turn
+
+
 @pytest.mark.parametrize("camera", ["tripod", "moved", "own"])
 @pytest.mark.parametrize("orientation", [1, 6, 2])
 @pytest.mark.parametrize("label,ypr", RELATIVES, ids=[r[0] for r in RELATIVES])
 def test_known_head_rotation_comes_back(base, camera, orientation, label, ypr):
+    """Faces every 3 frames of a head at a known world rotation (turning steadily): the
+    solved head is there on every frame from the first image to the last, those
+    between the images included."""
     take, motion0 = base
     take = _copy_take(take)
     motion = motion0.replace(motion0.rotations.copy())
     rows = np.arange(10, take.n_frames - 10, 3)
-    frames = grid_index(take.times[rows], take.times[0], motion.fps, motion.n_frames)
     relative = Rotation.from_euler("YXZ", ypr, degrees=True).as_matrix()
-    want = _truth(motion, frames, relative)
+    want = _steady(motion, take.times[rows], relative)
     if camera == "tripod":
         cams = np.tile(np.eye(4), (len(rows), 1, 1))
     else:
@@ -66,9 +80,43 @@ def test_known_head_rotation_comes_back(base, camera, orientation, label, ypr):
     obs = face_observations(take.n_frames, rows, take.times[rows], want, cams, orientation, own_camera=camera == "own")
     src, report = solve_head(motion, take, obs)
     assert report["solved"] == len(rows) and report["rejected"] == 0
-    err = _angle_deg(_head_world(motion, frames), want)
+    frames = grid_index(take.times[rows], take.times[0], motion.fps, motion.n_frames)
+    every = np.arange(frames[0], frames[-1] + 1)
+    expect = _steady(motion, take.times[0] + every / motion.fps, relative, t_start=take.times[rows[0]])
+    err = _angle_deg(_head_world(motion, every), expect)
     assert err.max() < 1.0, err.max()
-    assert (src[frames] == SOURCE_CAMERA).all()
+    assert (src[every] == SOURCE_CAMERA).all()
+
+
+@pytest.mark.parametrize("orientation", [1, 6, 2])
+@pytest.mark.parametrize("label,ypr", RELATIVES, ids=[r[0] for r in RELATIVES])
+def test_each_face_alone_gives_its_head(base, orientation, label, ypr):
+    """One observation on its own (the per-image solve, no track): the head relative to
+    spine_7 at the image's time is the relative rotation the face was made from, seen
+    by a hand-held camera, to rounding."""
+    take, motion = base
+    rows = np.arange(5, take.n_frames - 5, 7)
+    wq, pos = motion.world()
+    s7 = motion.skeleton.index("spine_7_joint")
+    chain = [motion.skeleton.index(j) for j in NECK_CHAIN]
+    relative = Rotation.from_euler("YXZ", ypr, degrees=True).as_matrix()
+    want = _truth(motion, rows, relative)
+    cams = moving_cameras(take.n_frames)[rows]
+    obs = face_observations(take.n_frames, rows, take.times[rows], want, cams, orientation)
+    solved = solve_head_rows(
+        wq[rows, s7],
+        motion.rotations[rows][:, chain],
+        pos[rows, chain[-1]],
+        cams,
+        obs.face_angles[rows],
+        obs.orientation[rows],
+        obs.face_confidence[rows],
+    )
+    assert solved.ok.all()
+    product = Rotation.identity(len(rows))
+    for k in range(len(chain)):
+        product = product * Rotation.from_quat(solved.q[:, k])
+    assert _angle_deg(product.as_matrix(), np.broadcast_to(relative, want.shape)).max() < 1e-6
 
 
 def _copy_take(take):
@@ -77,15 +125,16 @@ def _copy_take(take):
     return copy.copy(take)
 
 
-def test_lagging_observation_uses_the_torso_at_its_time(base):
-    """An image analysed at t but carried by a frame 5 frames later: solved with the
-    torso at t and landing on t's frame."""
+def test_lagging_observation_lands_on_its_own_time(base):
+    """Images analysed at t but carried by a frame 5 frames later, of a head turning at
+    60 degrees a second: the head is at each image's rotation on the image's own frame
+    (landing on the carrying frame would put it 5 degrees off)."""
     take, motion0 = base
     motion = motion0.replace(motion0.rotations.copy())
-    image_rows = np.arange(20, 100, 6)
+    image_rows = np.arange(20, 62, 6)
     carry = image_rows + 5
     frames = grid_index(take.times[image_rows], take.times[0], motion.fps, motion.n_frames)
-    want = _truth(motion, frames, Rotation.from_euler("Y", 40, degrees=True).as_matrix())
+    want = _steady(motion, take.times[image_rows], Rotation.from_euler("Y", -20, degrees=True).as_matrix(), 60.0)
     obs = face_observations(take.n_frames, carry, take.times[image_rows], want, np.tile(np.eye(4), (len(carry), 1, 1)))
     solve_head(motion, take, obs)
     assert _angle_deg(_head_world(motion, frames), want).max() < 1.0
@@ -136,7 +185,8 @@ def test_back_turned_face_gives_no_head_update():
 def test_limits_clamp(base, ypr, limited):
     take, motion0 = base
     motion = motion0.replace(motion0.rotations.copy())
-    rows = np.arange(10, 60, 5)
+    # images far enough apart (0.5 s: beyond the track's reach) that each stands alone
+    rows = np.arange(10, 120, 30)
     frames = grid_index(take.times[rows], take.times[0], motion.fps, motion.n_frames)
     want = _truth(motion, frames, Rotation.from_euler("YXZ", ypr, degrees=True).as_matrix())
     # the phone where the turned face looks (a face beyond the limits is seen from there)
@@ -189,8 +239,6 @@ def test_noisy_faces_are_averaged_offline(base):
     """Faces whose angles jitter by 5 degrees an angle (Vision's order, docs/accuracy-lab.md)
     around a still head: the offline solve averages neighbouring images, so its median
     error is well below that of each image solved alone."""
-    from armocap.extremities.head import solve_head_rows
-
     take, motion0 = base
     motion = motion0.replace(motion0.rotations.copy())
     rows = np.arange(4, take.n_frames - 4, 4)

@@ -10,8 +10,16 @@ rotation in ARKit's camera frame, whose own axes are +X the performer's left, +Y
 way (+X left, +Y up, facing +Z), so a frontal face at rest is the neutral head and the
 calibration FACE_TO_HEAD is the identity (the rest pose is the calibration).
 
-That rotation is made relative to the chain's parent (``spine_7_joint``, whose world
-rotation comes from the motion at the observation's own time), clamped to human limits
+The faces are a track of the head in the WORLD: offline each frame between two images
+(at most evidence.BRIDGE_S apart) takes the track fitted at the frame's own time, each
+image counting at its own timestamp (which lags the frame carrying it); live an
+alpha-beta filter carries the newest faces forward (``LiveHead``). Interpolating the
+chain's LOCAL rotations instead would carry ARKit's frame-to-frame torso jitter into
+the head between images: 7-12 degrees (median) of the head's error with exact faces,
+where the world track leaves 0.3-2.
+
+On each frame the tracked rotation is made relative to the chain's parent
+(``spine_7_joint``, the motion's on that frame), clamped to human limits
 (yaw, pitch, roll of the head relative to the torso, HEAD_LIMITS_DEG) and shared over
 ARKit's neck joints: ARKit moves ``neck_1..4`` a little but never the head's own turn, so
 the residual between the captured chain and the wanted one is split over the five
@@ -40,7 +48,7 @@ from ..frame_kernels import (
     quat_to_rotvec_rows,
 )
 from ..vision import VisionObservations, face_rotation
-from .evidence import SOURCE_ARKIT, clamp_yxz, grid_index, image_cameras, spread
+from .evidence import BRIDGE_S, SOURCE_ARKIT, HoldFade, clamp_yxz, grid_index, image_cameras, spread
 
 # The chain the head's rotation is shared over (parents first) and the joint above it.
 NECK_CHAIN = ("neck_1_joint", "neck_2_joint", "neck_3_joint", "neck_4_joint", "head_joint")
@@ -59,10 +67,26 @@ REJECT_BEYOND_DEG = 30.0
 MIN_FACE_CONFIDENCE = 0.1
 # The implied gaze must point at most this far from the direction to the camera.
 MAX_GAZE_FROM_CAMERA_DEG = 90.0
-# Offline, the solved head is averaged over the observations around each one (a Gaussian
-# of this sd in time, zero phase): Vision's face angles jitter by several degrees an image
-# (docs/accuracy-lab.md), far more than a head turns in a tenth of a second.
+# Offline, the head follows the faces' track in the world (``track_rotations``): a
+# local fit of a steady turn to the faces within 3 sd of each frame, Gaussian-weighted
+# with this sd in time (zero phase; no lag on a steady turn): Vision's face angles
+# jitter by several degrees an image (docs/accuracy-lab.md). Measured on the lab's
+# bench (bench/extremities.py, 18 clips, 8 s): sd 0.05 / 0.07 / 0.1 / 0.14 s gave head
+# medians 6.6 / 5.9 / 5.3 / 4.9 deg (tripod, default observation model) against 0.4 /
+# 0.6 / 1.0 / 1.4 with exact faces; a quadratic fit (TRACK_DEGREE 2) lies on the same
+# curve (sd 0.2 s: 5.2 / 1.1).
 HEAD_SMOOTH_S = 0.1
+TRACK_DEGREE = 1
+# Live (causal), an alpha-beta filter on the face's world rotation: each face corrects
+# the predicted rotation by LIVE_ALPHA of the difference and the rate by LIVE_BETA of it
+# (per the time since the last face) - a steady turn is followed without lag, the faces'
+# jitter (several degrees an image, docs/accuracy-lab.md) is cut to about half; each
+# frame shows the filtered face carried forward by its rate for at most
+# LIVE_EXTRAPOLATE_S (Vision's results land about one analysis cycle, 1/15 s, after
+# their image). Tuned on the lab's bench (bench/extremities.py; docs/extremities.md).
+LIVE_ALPHA = 0.3
+LIVE_BETA = 0.03
+LIVE_EXTRAPOLATE_S = 0.067
 # The face's axes -> the head's rest frame (see the module's docstring).
 FACE_TO_HEAD = np.eye(3)
 
@@ -71,12 +95,14 @@ FACE_TO_HEAD = np.eye(3)
 class HeadRows:
     """The head solved on N observations: ``q`` (N, 5, 4) local rotations of
     NECK_CHAIN, ``ok`` (N,) the solution stands, ``clamped`` (N,) a limit was applied,
-    ``rejected`` (N,) a face was there but was not evidence."""
+    ``rejected`` (N,) a face was there but was not evidence, ``world`` (N, 4) the
+    head's world rotation each face gives (``observed_rows``)."""
 
     q: np.ndarray
     ok: np.ndarray
     clamped: np.ndarray
     rejected: np.ndarray
+    world: np.ndarray
 
 
 def head_world(angles: np.ndarray, orientation: np.ndarray, camera: np.ndarray) -> np.ndarray:
@@ -117,6 +143,65 @@ def share_over_chain(chain_q: np.ndarray, wanted: np.ndarray, weights=NECK_WEIGH
     return out
 
 
+def observed_rows(
+    parent_world: np.ndarray,
+    head_pos: np.ndarray,
+    camera: np.ndarray,
+    angles: np.ndarray,
+    orientation: np.ndarray,
+    confidence: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """What each of N face observations says of the head, in the world.
+
+    Args:
+        parent_world: (N, 4) spine_7's world rotation at each image's time.
+        head_pos: (N, 3) the head joint's world position then, metres.
+        camera: (N, 4, 4) world from camera of the analysed image (ARKit's world).
+        angles: (N, 3) roll, yaw, pitch radians (NaN: no face).
+        orientation: (N,) EXIF orientation given to Vision.
+        confidence: (N,) the face's confidence.
+
+    Returns:
+        (N, 4) the head's world rotation (world-aligned rest frames; the identity where
+        there is no usable face), (N,) ``good`` (evidence: a face, facing the camera,
+        within REJECT_BEYOND_DEG of the limits relative to ``parent_world``), (N,)
+        ``clamped`` (good, and beyond a limit) and (N,) ``rejected`` (a face that is not
+        evidence).
+    """
+    n = len(angles)
+    angles = np.asarray(angles, float)
+    conf = np.asarray(confidence)
+    with np.errstate(invalid="ignore"):  # (garbage a reader missed is refused, not solved)
+        have = (np.abs(angles) <= np.pi).all(axis=-1) & (conf >= MIN_FACE_CONFIDENCE) & (conf <= 1.0)
+    have &= np.isfinite(camera).all(axis=(-1, -2)) & np.isfinite(parent_world).all(axis=-1)
+    world_q = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+    good = np.zeros(n, bool)
+    clamped = np.zeros(n, bool)
+    rows = np.flatnonzero(have)
+    if len(rows):
+        world = head_world(angles[rows], np.asarray(orientation)[rows], camera[rows])
+        gaze = world[:, :, 2]
+        to_cam = camera[rows, :3, 3] - head_pos[rows]
+        to_cam /= np.maximum(np.linalg.norm(to_cam, axis=-1, keepdims=True), 1e-9)
+        facing = np.sum(gaze * to_cam, axis=-1) > np.cos(np.radians(MAX_GAZE_FROM_CAMERA_DEG))
+        world_q[rows] = quat_from_matrix_rows(world)
+        relative = quat_multiply_rows(quat_inverse_rows(parent_world[rows]), world_q[rows])
+        _, beyond = clamp_yxz(relative, _LIMITS_RAD)
+        good[rows] = facing & (beyond <= np.radians(REJECT_BEYOND_DEG))
+        clamped[rows] = good[rows] & (beyond > 0)
+    return world_q, good, clamped, have & ~good
+
+
+def chain_from_world(parent_world: np.ndarray, chain_q: np.ndarray, world_q: np.ndarray) -> np.ndarray:
+    """(N, 5, 4) NECK_CHAIN's local rotations putting the head at ``world_q`` (N, 4)
+    (world rotations) under spine_7 at ``parent_world`` (N, 4): the head relative to
+    spine_7, clamped to HEAD_LIMITS_DEG, shared over the captured chain ``chain_q``
+    (N, 5, 4) by ``share_over_chain``."""
+    relative = quat_multiply_rows(quat_inverse_rows(parent_world), world_q)
+    wanted, _ = clamp_yxz(relative, _LIMITS_RAD)
+    return share_over_chain(np.asarray(chain_q, float), wanted)
+
+
 def solve_head_rows(
     parent_world: np.ndarray,
     chain_q: np.ndarray,
@@ -125,82 +210,106 @@ def solve_head_rows(
     angles: np.ndarray,
     orientation: np.ndarray,
     confidence: np.ndarray,
-    times: np.ndarray | None = None,
 ) -> HeadRows:
-    """The head and neck from N face observations (offline and live share this).
+    """The head and neck from N face observations, each on its own (no filter).
 
     Args:
-        parent_world: (N, 4) spine_7's world rotation at each observation's time.
-        chain_q: (N, 5, 4) NECK_CHAIN's captured local rotations then.
-        head_pos: (N, 3) the head joint's world position, metres.
-        camera: (N, 4, 4) world from camera of the analysed image (ARKit's world).
-        angles: (N, 3) roll, yaw, pitch radians (NaN: no face).
-        orientation: (N,) EXIF orientation given to Vision.
-        confidence: (N,) the face's confidence.
-        times: (N,) seconds of the images, increasing, to average the wanted head over
-            neighbouring observations (``smooth_quats``, HEAD_SMOOTH_S); None (live, a
-            row at a time): each as it is.
+        parent_world, head_pos, camera, angles, orientation, confidence: see
+            ``observed_rows``.
+        chain_q: (N, 5, 4) NECK_CHAIN's captured local rotations at each image's time.
 
-    Returns: HeadRows (see there).
+    Returns: HeadRows (see there); rows that are not evidence keep ``chain_q``.
     """
-    n = len(angles)
-    angles = np.asarray(angles, float)
-    conf = np.asarray(confidence)
-    with np.errstate(invalid="ignore"):  # (garbage a reader missed is refused, not solved)
-        have = (np.abs(angles) <= np.pi).all(axis=-1) & (conf >= MIN_FACE_CONFIDENCE) & (conf <= 1.0)
-    have &= np.isfinite(camera).all(axis=(-1, -2)) & np.isfinite(parent_world).all(axis=-1)
+    world_q, ok, clamped, rejected = observed_rows(parent_world, head_pos, camera, angles, orientation, confidence)
     q = np.array(chain_q, float)
-    ok = np.zeros(n, bool)
-    clamped = np.zeros(n, bool)
-    rejected = np.zeros(n, bool)
-    rows = np.flatnonzero(have)
-    if not len(rows):
-        return HeadRows(q, ok, clamped, rejected)
-    world = head_world(angles[rows], np.asarray(orientation)[rows], camera[rows])
-    gaze = world[:, :, 2]
-    to_cam = camera[rows, :3, 3] - head_pos[rows]
-    to_cam /= np.maximum(np.linalg.norm(to_cam, axis=-1, keepdims=True), 1e-9)
-    facing = np.sum(gaze * to_cam, axis=-1) > np.cos(np.radians(MAX_GAZE_FROM_CAMERA_DEG))
-    relative = quat_multiply_rows(quat_inverse_rows(parent_world[rows]), quat_from_matrix_rows(world))
-    wanted, beyond = clamp_yxz(relative, _LIMITS_RAD)
-    was_clamped = beyond > 0
-    good = facing & (beyond <= np.radians(REJECT_BEYOND_DEG))
-    if times is not None:
-        wanted = smooth_quats(np.asarray(times, float)[rows], wanted, good, HEAD_SMOOTH_S)
-    q[rows] = share_over_chain(q[rows], wanted)
-    ok[rows] = good
-    clamped[rows] = was_clamped & good
-    rejected[rows] = ~good
-    q[~ok] = chain_q[~ok]
-    return HeadRows(q, ok, clamped, rejected)
+    if ok.any():
+        q[ok] = chain_from_world(parent_world[ok], q[ok], world_q[ok])
+    return HeadRows(q, ok, clamped, rejected, world_q)
 
 
-def smooth_quats(times: np.ndarray, q: np.ndarray, ok: np.ndarray, sd_s: float) -> np.ndarray:
-    """(N, 4) rotations averaged over the ``ok`` ones near in time: each the normalized
-    Gaussian-weighted sum (sd ``sd_s`` seconds, out to 3 sd) of the sign-aligned quats,
-    a close approximation of the rotations' mean when they are a few degrees apart.
-    ``times`` (N,) seconds; rows not ``ok`` are returned as they are and weigh nothing.
+def track_rotations(
+    t_obs: np.ndarray,
+    q_obs: np.ndarray,
+    t_eval: np.ndarray,
+    sd_s: float,
+    causal: bool = False,
+    degree: int | None = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rotations observed at some times, fitted at others: a local-linear fit in time.
 
-    >>> q = np.array([[0, 0, np.sin(a / 2), np.cos(a / 2)] for a in (0.1, -0.1, 0.1)])
-    >>> smooth_quats(np.array([0.0, 0.05, 0.1]), q, np.ones(3, bool), 10.0).round(3)[1].tolist()
-    [0.0, 0.0, 0.017, 1.0]
+    Around each evaluation time the observations within 3 sd (``causal``: only those
+    at or before it) are weighted by a Gaussian of sd ``sd_s`` seconds and fitted by a
+    rotation turning at a constant rate (least squares on their rotation vectors from a
+    reference, the nearest observation, refined once). Unlike a weighted mean it does
+    not lag a head that turns steadily, and it interpolates between observations and
+    extrapolates a little past the last (where the times do not spread enough to fit a
+    rate, the weighted mean).
+
+    Args:
+        t_obs: (N,) seconds, increasing.
+        q_obs: (N, 4) unit quats (x, y, z, w), any signs.
+        t_eval: (M,) seconds.
+        sd_s: the Gaussian's sd, seconds.
+        causal: use only the observations at or before each evaluation time.
+
+    Returns:
+        (M, 4) the fitted rotations and (M, 3) their rate (rad/s, a rotation vector
+        in the fitted rotation's own frame); where no observation is in reach, the
+        nearest one (before it, ``causal``) and a zero rate.
+
+    >>> q = np.array([[0.0, np.sin(a / 2), 0.0, np.cos(a / 2)] for a in (0.0, 0.1, 0.2)])
+    >>> out, rate = track_rotations(np.array([0.0, 0.1, 0.2]), q, np.array([0.05, 0.3]), 0.1)
+    >>> np.degrees(2 * np.arcsin(out[:, 1])).round(4).tolist(), rate[:, 1].round(4).tolist()
+    ([2.8648, 17.1887], [1.0, 1.0])
     """
-    out = np.array(q, float)
-    idx = np.flatnonzero(ok)
-    if len(idx) < 2:
-        return out
-    t, g = times[idx], out[idx]
-    g = np.where(g[:, 3:] < 0, -g, g)  # w >= 0: heads within their limits are under 180 degrees from rest
-    # banded: each row's neighbours within 3 sd (a long take's rows never meet all at once)
-    reach = int(max(np.searchsorted(t, t + 3 * sd_s, "right") - np.arange(len(t))).max())
-    avg = np.zeros_like(g)
-    for k in range(-reach, reach + 1):
-        j = np.clip(np.arange(len(t)) + k, 0, len(t) - 1)
-        dt = t[j] - t
-        w = np.exp(-0.5 * (dt / sd_s) ** 2) * ((np.abs(dt) <= 3 * sd_s) & (np.arange(len(t)) + k == j))
-        avg += w[:, None] * g[j]
-    out[idx] = avg / np.linalg.norm(avg, axis=-1, keepdims=True)
-    return out
+    degree = TRACK_DEGREE if degree is None else degree
+    t_obs = np.asarray(t_obs, float)
+    t_eval = np.asarray(t_eval, float)
+    q_obs = np.asarray(q_obs, float)
+    m = len(t_eval)
+    reach = 3.0 * sd_s
+    lo = np.searchsorted(t_obs, t_eval - reach, "left")
+    hi = np.searchsorted(t_obs, t_eval + (0.0 if causal else reach), "right")
+    after = np.clip(np.searchsorted(t_obs, t_eval, "left"), 0, len(t_obs) - 1)
+    before = np.clip(after - 1, 0, len(t_obs) - 1)
+    if causal:
+        nearest = np.where(t_obs[after] <= t_eval, after, before)
+    else:
+        nearest = np.where(np.abs(t_obs[before] - t_eval) < np.abs(t_obs[after] - t_eval), before, after)
+    ref = q_obs[nearest].copy()
+    rate = np.zeros((m, 3))
+    width = int((hi - lo).max()) if m else 0
+    if width < 1:
+        return ref, rate
+    mul, inv = quat_multiply_rows, quat_inverse_rows
+    for _ in range(2):  # the second pass about the first's fit: the rotation vectors stay small
+        mom = np.zeros((m, 2 * degree + 1))  # sums of w u^p, u = dt / sd
+        rhs = np.zeros((m, degree + 1, 3))  # sums of w u^p v
+        ref_inv = inv(ref)
+        for k in range(width):
+            j = lo + k
+            jj = np.minimum(j, len(t_obs) - 1)
+            u = (t_obs[jj] - t_eval) / sd_s
+            w = np.where(j < hi, np.exp(-0.5 * u * u), 0.0)
+            v = quat_to_rotvec_rows(mul(ref_inv, q_obs[jj]))  # (the short way: either sign)
+            up = w[:, None] * u[:, None] ** np.arange(2 * degree + 1)
+            mom += up
+            rhs += up[:, : degree + 1, None] * v[:, None, :]
+        # the highest degree the times support (a normal matrix far from singular), down to the mean
+        a = np.zeros((m, 3))
+        rate = np.zeros((m, 3))
+        done = mom[:, 0] <= 0
+        for d in range(degree, -1, -1):
+            idx = np.arange(d + 1)
+            mat = mom[:, idx[:, None] + idx[None, :]] / np.maximum(mom[:, :1, None], 1e-300)
+            fit = ~done & ((np.linalg.det(mat) > 1e-3) if d else True)
+            if fit.any():
+                c = np.linalg.solve(mat[fit], rhs[fit, : d + 1] / mom[fit, :1, None])
+                a[fit] = c[:, 0]
+                rate[fit] = c[:, 1] / sd_s if d else 0.0
+                done |= fit
+        ref = mul(ref, quat_from_rotvec_rows(a))
+    return ref, rate
 
 
 def chain_indices(names: list[str]) -> tuple[int, np.ndarray] | None:
@@ -236,28 +345,92 @@ def solve_head(motion: Motion, take: Take, obs: VisionObservations) -> tuple[np.
     # the face needs the analysed image's pose only (no intrinsics: its angles are about the image's axes)
     cam_known = np.isfinite(cams.camera).all(axis=(-1, -2))
     rows = np.flatnonzero(obs.present & obs.face_present() & cam_known)
-    frames = grid_index(obs.time[rows], float(take.times[0]), motion.fps, n)
-    order = np.argsort(frames, kind="stable")
+    t0 = float(take.times[0])
+    frames = grid_index(obs.time[rows], t0, motion.fps, n)
+    order = np.argsort(obs.time[rows], kind="stable")
     rows, frames = rows[order], frames[order]
     world_q, pos = motion.world()
-    solved = solve_head_rows(
+    world, good, clamped, rejected = observed_rows(
         world_q[frames, parent],
-        motion.rotations[frames][:, chain],
         pos[frames, chain[-1]],
         cams.camera[rows],
         obs.face_angles[rows],
         obs.orientation[rows],
         obs.face_confidence[rows],
-        obs.time[rows],
     )
+    t_good, w_good, f_good = obs.time[rows][good], world[good], frames[good]
+    # the frames the evidence covers: each good image's own, and every frame between two
+    # of them at most BRIDGE_S apart; there the head follows the face's track in the world
+    # (not the chain's local rotation: ARKit's torso jitters from frame to frame)
+    cover = [f_good]
+    for a, b, ta, tb in zip(f_good[:-1], f_good[1:], t_good[:-1], t_good[1:]):
+        if tb - ta <= BRIDGE_S and b - a > 1:
+            cover.append(np.arange(a + 1, b))
+    cover_f = np.unique(np.concatenate(cover)) if len(f_good) else np.zeros(0, np.int64)
+    if len(cover_f):
+        fitted, _ = track_rotations(t_good, w_good, t0 + cover_f / motion.fps, HEAD_SMOOTH_S)
+        solved = chain_from_world(world_q[cover_f, parent], motion.rotations[cover_f][:, chain], fitted)
+    else:
+        solved = np.zeros((0, len(chain), 4))
     captured = motion.rotations[:, chain]
-    ok = np.broadcast_to(solved.ok[:, None], (len(rows), len(chain)))
-    q, src = spread(frames, solved.q, ok, captured, motion.fps)
+    q, src = spread(cover_f, solved, np.ones((len(cover_f), len(chain)), bool), captured, motion.fps)
     motion.rotations[:, chain] = q
     report = {
         "observed": int(len(rows)),
-        "solved": int(solved.ok.sum()),
-        "rejected": int(solved.rejected.sum()),
-        "clamped": int(solved.clamped.sum()),
+        "solved": int(good.sum()),
+        "rejected": int(rejected.sum()),
+        "clamped": int(clamped.sum()),
     }
     return src[:, -1].astype(np.int8) if len(chain) else np.full(n, SOURCE_ARKIT, np.int8), report
+
+
+class LiveHead:
+    """The head and neck a frame at a time, causally (serve's path): each good face
+    updates an alpha-beta filter of the head's world rotation and its rate (LIVE_ALPHA,
+    LIVE_BETA) at its image's time; every frame while the newest face is at most
+    evidence.BRIDGE_S old shows that rotation, carried forward by the rate for at most
+    LIVE_EXTRAPOLATE_S, made relative to this frame's spine_7, clamped and shared over
+    the chain (``chain_from_world``); after that the last solution is held, then fades
+    (``evidence.HoldFade``). fps: the stream's nominal rate."""
+
+    def __init__(self, fps: float):
+        self.hold = HoldFade(len(NECK_CHAIN), fps)
+        self.track: tuple[float, np.ndarray, np.ndarray] | None = None  # (image time s, quat, rate rad/s)
+
+    def add(self, t_obs, parent_q, head_pos, camera, angles, orientation: int, confidence: float) -> bool:
+        """A face seen at ``t_obs`` seconds: ``parent_q`` (4,) spine_7's world rotation
+        and ``head_pos`` (3,) the head's position then (metres), ``camera`` (4, 4) the
+        image's world from camera, ``angles`` (3,) roll, yaw, pitch radians. Returns
+        whether it was evidence (see ``observed_rows``)."""
+        world, good, _, _ = observed_rows(
+            np.asarray(parent_q, float)[None],
+            np.asarray(head_pos, float)[None],
+            np.asarray(camera, float)[None],
+            np.asarray(angles, float)[None],
+            np.array([orientation]),
+            np.array([confidence]),
+        )
+        if not good[0] or (self.track is not None and t_obs <= self.track[0]):
+            return False  # (an image older than the newest one: the track only moves forward)
+        z = world[0]
+        if self.track is None or t_obs - self.track[0] > BRIDGE_S:
+            self.track = (float(t_obs), z, np.zeros(3))  # a new track starts still, at the face
+            return True
+        t_prev, q, rate = self.track
+        dt = t_obs - t_prev
+        # alpha-beta: predict with the rate, correct by a share of the innovation
+        pred = quat_multiply_rows(q[None], quat_from_rotvec_rows(rate[None] * dt))
+        innov = quat_to_rotvec_rows(quat_multiply_rows(quat_inverse_rows(pred), z[None]))[0]
+        q = quat_multiply_rows(pred, quat_from_rotvec_rows(LIVE_ALPHA * innov[None]))[0]
+        self.track = (float(t_obs), q, rate + LIVE_BETA * innov / dt)
+        return True
+
+    def step(self, t: float, parent_q: np.ndarray, chain_q: np.ndarray) -> tuple[np.ndarray, int]:
+        """This frame (``t`` seconds, spine_7's world rotation ``parent_q`` (4,), the
+        captured chain ``chain_q`` (5, 4)) -> the chain's rotations and source code."""
+        if self.track is not None and t - self.track[0] <= BRIDGE_S:
+            t_face, q, rate = self.track
+            ahead = min(max(t - t_face, 0.0), LIVE_EXTRAPOLATE_S)
+            world = quat_multiply_rows(q[None], quat_from_rotvec_rows(rate[None] * ahead))
+            self.hold.solved(chain_from_world(np.asarray(parent_q, float)[None], np.asarray(chain_q)[None], world)[0])
+        return self.hold.step(chain_q)

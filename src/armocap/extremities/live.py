@@ -1,7 +1,8 @@
 """The extremities a frame at a time, causally: what ``armocap serve`` and ``--preset
 live`` add to each pose. The same solvers as offline on one row: the head from each
-face observation as it arrives (with the torso at the image's own time, from a short
-history of the poses shown), held then faded (``evidence.HoldFade``); the feet by
+face observation as it arrives (checked with the torso at the image's own time, from a
+short history of the poses shown) into a causal track of the head in the world that
+each frame follows, held then faded once the faces stop (``head.LiveHead``); the feet by
 ``feet.LiveFeet``; the hands by the hand helper's per-frame class when it is there.
 
 ``mode`` "auto" stays inactive - the pose passes untouched - until the first frame that
@@ -17,14 +18,10 @@ import numpy as np
 from ..frame_kernels import FRAME_OPS
 from ..skeleton import FrameFK, Skeleton
 from ..vision import VisionObservations
-from ..transforms import quat_slerp
-from .evidence import BRIDGE_S, HoldFade, resolve_camera
+from .evidence import resolve_camera
 from .feet import LiveFeet
-from .head import NECK_CHAIN, chain_indices, solve_head_rows
+from .head import LiveHead, chain_indices
 
-# Live, each face moves the head this fraction of the way from the last solution (when
-# that is under evidence.BRIDGE_S old): the causal counterpart of head.HEAD_SMOOTH_S.
-LIVE_HEAD_GAIN = 0.5
 # How far back the torso's poses are kept for observations that lag their frame
 # (Vision's 12-30 Hz queue: up to a few frames).
 HISTORY_S = 0.5
@@ -55,7 +52,7 @@ class LiveExtremities:
         if self.chain is not None:
             need += [self.chain[0], *self.chain[1].tolist()]
         self.fk = FrameFK(skeleton.parents, skeleton.offsets, need or [0])
-        self.head = HoldFade(len(NECK_CHAIN), fps)
+        self.head = LiveHead(fps)
         from . import solvers_for
 
         run = solvers_for(mode)
@@ -105,7 +102,8 @@ class LiveExtremities:
             )
             while self.pending and self.pending[0][0] <= t + 0.5 / self.fps:
                 self._solve(*self.pending.popleft())
-            q[chain], sources["head"] = self.head.step(q[chain])  # (the legs' FK does not depend on the neck)
+            # (the legs' FK does not depend on the neck)
+            q[chain], sources["head"] = self.head.step(t, self.history[-1][1], q[chain])
         if self.hands is not None:
             own_k = self._obs.intrinsics[0] if self._obs is not None else None
             k = own_k if own_k is not None and np.isfinite(own_k).all() else None
@@ -121,21 +119,8 @@ class LiveExtremities:
         return q, sources
 
     def _solve(self, t_obs: float, angles, orientation: int, confidence: float, camera: np.ndarray) -> None:
-        """A face seen at ``t_obs``: solved with the torso of the pose nearest that time."""
+        """A face seen at ``t_obs``: checked with the torso of the pose nearest that time."""
         times = np.array([h[0] for h in self.history])
         k = int(np.argmin(np.abs(times - t_obs)))
-        _, parent_q, chain_q, head_pos = self.history[k]
-        rows = solve_head_rows(
-            parent_q[None],
-            chain_q[None],
-            head_pos[None],
-            camera[None],
-            np.asarray(angles, float)[None],
-            np.array([orientation]),
-            np.array([confidence]),
-        )
-        if rows.ok[0]:
-            q = rows.q[0]
-            if 0 <= self.head.age <= BRIDGE_S * self.fps:  # causal smoothing: half-way from the last one
-                q = quat_slerp(self.head.q, q, np.full(len(q), LIVE_HEAD_GAIN))
-            self.head.solved(q)
+        _, parent_q, _, head_pos = self.history[k]
+        self.head.add(t_obs, parent_q, head_pos, camera, angles, orientation, confidence)
