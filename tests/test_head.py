@@ -264,3 +264,97 @@ def test_noisy_faces_are_averaged_offline(base):
     m1.rotations[frames[:, None], chain] = alone.q
     single = _angle_deg(_head_world(m1, frames), want)
     assert np.median(smoothed) < 0.75 * np.median(single), (np.median(smoothed), np.median(single))
+
+
+def test_between_images_the_head_follows_the_face_not_the_torso_jitter(base):
+    """ARKit's torso jitters by several degrees from frame to frame; faces every 4
+    frames of a head held still in the world: every frame between two images keeps the
+    head where the faces put it (interpolating the chain's local rotations would carry
+    the torso's jitter into it)."""
+    take, motion0 = base
+    motion = motion0.replace(motion0.rotations.copy())
+    s1 = motion.skeleton.index("spine_1_joint")
+    jitter = Rotation.from_rotvec(np.random.default_rng(4).normal(0, np.radians(4.0), (motion.n_frames, 3)))
+    motion.rotations[:, s1] = (Rotation.from_quat(motion.rotations[:, s1]) * jitter).as_quat()
+    rows = np.arange(8, take.n_frames - 8, 4)
+    want = _steady(motion, take.times[rows], Rotation.from_euler("Y", 25, degrees=True).as_matrix(), 0.0)
+    obs = face_observations(take.n_frames, rows, take.times[rows], want, np.tile(np.eye(4), (len(rows), 1, 1)))
+    solve_head(motion, take, obs)
+    frames = grid_index(take.times[rows], take.times[0], motion.fps, motion.n_frames)
+    every = np.arange(frames[0], frames[-1] + 1)
+    assert _angle_deg(_head_world(motion, every), np.broadcast_to(want[0], (len(every), 3, 3))).max() < 1.0
+
+
+def _live_heads(take, obs):
+    """The live pipeline (serve's path, no cleaning, root in ARKit's world) on ``take``
+    with ``obs``: (F, 3, 3) head world rotations and (F,) head source codes."""
+    from armocap.extremities import ExtremityOptions
+    from armocap.live.pipeline import run_live
+
+    take = _copy_take(take)
+    take.vision = obs
+    live = run_live(take, "none", joints="all", root="world", floor="none", extremities=ExtremityOptions("auto"))
+    return _head_world(live, np.arange(live.n_frames)), live.info["extremities"]["source"]["head"], live
+
+
+def test_live_follows_a_steady_turn_through_the_delay(base):
+    """Live: images at 15 Hz carried one cycle (4 frames) later, of a head turning
+    steadily at 15 degrees a second: once the filter has the rate (2 s), every frame's
+    head is within 1 degree of the truth at the frame's own time - the filter neither
+    lags the turn nor shows the image's (older) rotation."""
+    take = sample_take(seconds=5.0)
+    motion = take_to_motion(take, ConvertOptions.as_captured("all"))
+    image_rows = np.arange(4, take.n_frames - 8, 4)
+    start = Rotation.from_euler("Y", -45, degrees=True).as_matrix()  # turning from -45 to +45 degrees
+    want_at = lambda t: _steady(motion, t, start, 15.0, t_start=0.0)  # noqa: E731
+    obs = face_observations(
+        take.n_frames,
+        image_rows + 4,
+        take.times[image_rows],
+        want_at(take.times[image_rows]),
+        np.tile(np.eye(4), (len(image_rows), 1, 1)),
+    )
+    heads, src, _ = _live_heads(take, obs)
+    late = np.arange(int(2.0 * motion.fps), image_rows[-1] + 4)
+    err = _angle_deg(heads[late], want_at(take.times[late]))
+    assert (src[late] == SOURCE_CAMERA).all()
+    assert err.max() < 1.0, err.max()
+    # showing each image's rotation as it arrives (no rate) would be at least a cycle behind
+    shown = image_rows[np.searchsorted(image_rows + 4, late, "right") - 1]
+    stale = _angle_deg(want_at(take.times[shown]), want_at(take.times[late]))
+    assert np.median(stale) > 2 * np.median(err), (np.median(stale), np.median(err))
+
+
+def test_live_and_offline_agree_on_the_same_frames(base):
+    """The same noisy faces (5 degrees an angle) offline and live: both put the head
+    near the truth, the live median within 1.5x of the offline's."""
+    take = sample_take(seconds=5.0)
+    motion = take_to_motion(take, ConvertOptions.as_captured("all"))
+    rows = np.arange(4, take.n_frames - 4, 4)
+    truth = _steady(motion, take.times, np.eye(3), 15.0, t_start=0.0)
+    obs = face_observations(take.n_frames, rows, take.times[rows], truth[rows], np.tile(np.eye(4), (len(rows), 1, 1)))
+    obs.face_angles[rows] += np.random.default_rng(8).normal(0, np.radians(5.0), (len(rows), 3))
+    live_heads, _, _ = _live_heads(take, obs)
+    offline = motion.replace(motion.rotations.copy())
+    solve_head(offline, take, obs)
+    span = np.arange(rows[0] + 60, rows[-1])
+    off_err = np.median(_angle_deg(_head_world(offline, span), truth[span]))
+    live_err = np.median(_angle_deg(live_heads[span], truth[span]))
+    single = np.median(np.linalg.norm(np.radians(5.0) * np.random.default_rng(8).normal(size=(4000, 3)), axis=1))
+    assert off_err < 0.6 * np.degrees(single), (off_err, np.degrees(single))
+    assert live_err < 1.5 * off_err, (live_err, off_err)
+
+
+def test_live_without_observations_passes_the_poses_untouched():
+    """No observations: serve's path with the extremities "auto" gives exactly the poses
+    it gives with them off (the head stage never runs)."""
+    from armocap.extremities import ExtremityOptions
+    from armocap.live.pipeline import run_live
+
+    take = sample_take(seconds=2.0)
+    out = {
+        m: run_live(take, "none", joints="all", root="world", floor="none", extremities=ExtremityOptions(m))
+        for m in ("off", "auto")
+    }
+    assert np.array_equal(out["off"].rotations, out["auto"].rotations)
+    assert np.array_equal(out["off"].translations, out["auto"].translations)

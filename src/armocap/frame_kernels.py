@@ -800,3 +800,29 @@ def _foot_rows(leg, foot, toes, shin, height, weight, shape, lim, toe_lim, out_f
         ox, oy, oz, ow, _ = _clamp_yxz(ox, oy, oz, ow, toe_lim)
         out_toes[n, 0], out_toes[n, 1], out_toes[n, 2], out_toes[n, 3] = ox, oy, oz, ow
     return out_foot
+
+
+@compiled
+def _share_rows(chain_q, wanted, weights, out):
+    """head.share_over_chain's loop: per row, the residual wanted * inverse(product of
+    the chain) split along its axis by ``weights``, each piece acting in the chain
+    parent's frame (conjugated through the new chain above the joint)."""
+    for n in range(chain_q.shape[0]):
+        tx, ty, tz, tw = 0.0, 0.0, 0.0, 1.0
+        for j in range(chain_q.shape[1]):
+            tx, ty, tz, tw = _hamilton(
+                tx, ty, tz, tw, chain_q[n, j, 0], chain_q[n, j, 1], chain_q[n, j, 2], chain_q[n, j, 3]
+            )
+        dx, dy, dz, dw = _hamilton(wanted[n, 0], wanted[n, 1], wanted[n, 2], wanted[n, 3], -tx, -ty, -tz, tw)
+        vx, vy, vz = _log(dx, dy, dz, dw)
+        px, py, pz, pw = 0.0, 0.0, 0.0, 1.0  # the new chain down to joint j's parent
+        for j in range(chain_q.shape[1]):
+            sx, sy, sz, sw = _exp(weights[j] * vx, weights[j] * vy, weights[j] * vz)
+            ax, ay, az, aw = _hamilton(-px, -py, -pz, pw, sx, sy, sz, sw)
+            ax, ay, az, aw = _hamilton(ax, ay, az, aw, px, py, pz, pw)
+            ax, ay, az, aw = _hamilton(
+                ax, ay, az, aw, chain_q[n, j, 0], chain_q[n, j, 1], chain_q[n, j, 2], chain_q[n, j, 3]
+            )
+            out[n, j, 0], out[n, j, 1], out[n, j, 2], out[n, j, 3] = ax, ay, az, aw
+            px, py, pz, pw = _hamilton(px, py, pz, pw, ax, ay, az, aw)
+    return out

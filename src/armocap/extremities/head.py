@@ -124,23 +124,14 @@ def share_over_chain(chain_q: np.ndarray, wanted: np.ndarray, weights=NECK_WEIGH
         (N, K, 4): the residual D = wanted @ inverse(captured total), expressed in the
         parent's frame, split along its one axis into K turns (which commute), joint k
         taking ``weights[k]`` of it, conjugated into its own parent's frame: the
-        product of the result is exactly ``wanted``. (Compiled row kernels: the live
-        path solves one row at a time.)
+        product of the result is exactly ``wanted``. (One compiled loop,
+        frame_kernels._share_rows: the live path solves a row every frame.)
     """
-    mul, inv = quat_multiply_rows, quat_inverse_rows
-    n, k = chain_q.shape[:2]
-    total = np.ascontiguousarray(chain_q[:, 0])
-    for j in range(1, k):
-        total = mul(total, chain_q[:, j])
-    v = quat_to_rotvec_rows(mul(wanted, inv(total)))
-    out = np.empty_like(chain_q)
-    prefix_new = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))  # the new chain down to joint j's parent
-    for j in range(k):
-        piece = quat_from_rotvec_rows(weights[j] * v)
-        # q'_j = P'^-1 piece P' q_j: the piece acts in the chain parent's frame
-        out[:, j] = mul(mul(inv(prefix_new), mul(piece, prefix_new)), chain_q[:, j])
-        prefix_new = mul(prefix_new, out[:, j])
-    return out
+    from ..frame_kernels import _share_rows
+
+    q = np.ascontiguousarray(chain_q, dtype=np.float64)
+    w = np.ascontiguousarray(wanted, dtype=np.float64).reshape(-1, 4)
+    return _share_rows(q, w, np.asarray(weights, dtype=np.float64), np.empty_like(q))
 
 
 def observed_rows(
