@@ -79,14 +79,19 @@ HEAD_SMOOTH_S = 0.1
 TRACK_DEGREE = 1
 # Live (causal), an alpha-beta filter on the face's world rotation: each face corrects
 # the predicted rotation by LIVE_ALPHA of the difference and the rate by LIVE_BETA of it
-# (per the time since the last face) - a steady turn is followed without lag, the faces'
-# jitter (several degrees an image, docs/accuracy-lab.md) is cut to about half; each
-# frame shows the filtered face carried forward by its rate for at most
-# LIVE_EXTRAPOLATE_S (Vision's results land about one analysis cycle, 1/15 s, after
-# their image). Tuned on the lab's bench (bench/extremities.py; docs/extremities.md).
-LIVE_ALPHA = 0.3
-LIVE_BETA = 0.03
-LIVE_EXTRAPOLATE_S = 0.067
+# (per the time since the last face): a steady turn is followed without lag, the faces'
+# jitter (several degrees an image, docs/accuracy-lab.md) is cut down. Each frame shows
+# the filtered face carried forward by its rate for at most LIVE_EXTRAPOLATE_S (Vision's
+# results land one analysis cycle, about 1/15 s, after their image). Measured on the
+# lab's bench (bench/extremities.py, 18 clips, 8 s, live head median tripod / hand-held):
+# alpha 0.3, beta 0.03: 8.1 / 8.9 carried 0.067 s, 7.9 / 8.7 not carried; alpha 0.4,
+# beta 0.01, not carried: 7.75 / 8.3 (0.35: 7.75 / 8.4; 0.5: 8.0 / 8.5; 0.2: 8.7 / 9.2):
+# with these faces the rate's noise costs more than the delay it would make up. A
+# Kalman filter weighing each face by its box's size (the observation model's noise
+# law) did worse (8.8 / 9.6 at its best).
+LIVE_ALPHA = 0.4
+LIVE_BETA = 0.01
+LIVE_EXTRAPOLATE_S = 0.0
 # The face's axes -> the head's rest frame (see the module's docstring).
 FACE_TO_HEAD = np.eye(3)
 
