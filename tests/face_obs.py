@@ -1,13 +1,16 @@
 """Synthetic face observations at a known head rotation, for the head solver's tests:
 the face angles Vision would report for a head whose world rotation is given, by the
-inverse of ``vision.face_rotation`` (its round trip is vision's doctest)."""
+inverse of ``vision.face_rotation`` (its round trip is vision's doctest). The face's
+axes are the head's own, as vision.face_rotation and the world-aligned rest frames
+define them (+X left, +Y up, +Z out of the face; a frontal face at rest is the neutral
+head), written here rather than taken from the solver's calibration, so a wrong
+calibration there fails the tests."""
 
 from __future__ import annotations
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from armocap.extremities.head import FACE_TO_HEAD
 from armocap.vision import VisionObservations, face_angles
 
 IMAGE = (1920.0, 1440.0)
@@ -32,7 +35,7 @@ def face_observations(
     obs.time[frames] = times
     obs.image_size[frames] = IMAGE
     obs.orientation[frames] = orientation
-    in_camera = np.swapaxes(cameras[:, :3, :3], -1, -2) @ head_world @ FACE_TO_HEAD.T
+    in_camera = np.swapaxes(cameras[:, :3, :3], -1, -2) @ head_world
     obs.face_angles[frames] = face_angles(in_camera, orientation)
     obs.face_box[frames] = (0.45, 0.6, 0.08, 0.1)
     obs.face_confidence[frames] = 0.9

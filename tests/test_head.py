@@ -179,6 +179,27 @@ def test_back_turned_face_gives_no_head_update():
     assert len(frames)
 
 
+def test_face_seen_from_behind_is_rejected(base):
+    """The phone behind the performer's head, the head within its limits: a face that
+    claims to be seen from there (Vision finds none from behind) looks away from the
+    camera and is rejected, whatever its angles say; the head keeps the captured pose."""
+    take, motion0 = base
+    motion = motion0.replace(motion0.rotations.copy())
+    captured = motion.rotations.copy()
+    rows = np.arange(10, 110, 5)
+    frames = grid_index(take.times[rows], take.times[0], motion.fps, motion.n_frames)
+    want = _truth(motion, frames, Rotation.from_euler("Y", 20, degrees=True).as_matrix())
+    head = motion.positions()[frames, motion.skeleton.index("head_joint")]
+    cams = np.tile(np.eye(4), (len(rows), 1, 1))
+    cams[:, :3, :3] = want @ Rotation.from_euler("Y", 180, degrees=True).as_matrix()  # looking at the back of the head
+    cams[:, :3, 3] = head - 2.0 * want[:, :, 2]
+    obs = face_observations(take.n_frames, rows, take.times[rows], want, cams, own_camera=True)
+    src, report = solve_head(motion, take, obs)
+    assert report["rejected"] == len(rows) and report["solved"] == 0
+    assert (src == SOURCE_ARKIT).all()
+    assert np.array_equal(motion.rotations, captured)
+
+
 @pytest.mark.parametrize(
     "ypr,limited",
     [
