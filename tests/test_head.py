@@ -385,3 +385,34 @@ def test_live_without_observations_passes_the_poses_untouched():
     }
     assert np.array_equal(out["off"].rotations, out["auto"].rotations)
     assert np.array_equal(out["off"].translations, out["auto"].translations)
+
+
+@pytest.mark.parametrize("compiled", [True, False])
+def test_share_over_chain_against_scipy(compiled):
+    """The compiled share (frame_kernels._share_rows; and its plain-Python form, as it
+    runs without numba) against the definition in scipy: the residual's rotation vector
+    v in the chain parent's frame, joint k turned by weights[k] v conjugated through the
+    new chain above it; the product is the wanted rotation."""
+    from armocap.extremities.head import share_over_chain
+    from armocap.frame_kernels import _share_rows
+
+    rng = np.random.default_rng(11)
+    n, k = 40, len(NECK_WEIGHTS)
+    chain = Rotation.from_rotvec(rng.normal(0, 0.3, (n * k, 3))).as_quat().reshape(n, k, 4)
+    wanted = Rotation.from_rotvec(rng.normal(0, 0.8, (n, 3))).as_quat()
+    if compiled:
+        out = share_over_chain(chain, wanted)
+    else:
+        out = _share_rows.py_func(chain, wanted, np.array(NECK_WEIGHTS), np.empty_like(chain))
+    for r in range(n):
+        total = Rotation.identity()
+        for j in range(k):
+            total = total * Rotation.from_quat(chain[r, j])
+        v = (Rotation.from_quat(wanted[r]) * total.inv()).as_rotvec()
+        prefix = Rotation.identity()
+        for j in range(k):
+            piece = Rotation.from_rotvec(NECK_WEIGHTS[j] * v)
+            want_j = prefix.inv() * piece * prefix * Rotation.from_quat(chain[r, j])
+            assert np.degrees((want_j.inv() * Rotation.from_quat(out[r, j])).magnitude()) < 1e-9
+            prefix = prefix * Rotation.from_quat(out[r, j])
+        assert np.degrees((prefix.inv() * Rotation.from_quat(wanted[r])).magnitude()) < 1e-9
