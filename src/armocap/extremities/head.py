@@ -188,14 +188,18 @@ def observed_rows(
     return world_q, good, clamped, have & ~good
 
 
-def chain_from_world(parent_world: np.ndarray, chain_q: np.ndarray, world_q: np.ndarray) -> np.ndarray:
+def chain_from_world(
+    parent_world: np.ndarray, chain_q: np.ndarray, world_q: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """(N, 5, 4) NECK_CHAIN's local rotations putting the head at ``world_q`` (N, 4)
     (world rotations) under spine_7 at ``parent_world`` (N, 4): the head relative to
     spine_7, clamped to HEAD_LIMITS_DEG, shared over the captured chain ``chain_q``
-    (N, 5, 4) by ``share_over_chain``."""
+    (N, 5, 4) by ``share_over_chain``; and (N,) ``sound``: the clamp took at most
+    REJECT_BEYOND_DEG off (further, the torso there is not the one the face's head sits
+    on - ARKit's heading flips and body jumps - and the frame is no solution)."""
     relative = quat_multiply_rows(quat_inverse_rows(parent_world), world_q)
-    wanted, _ = clamp_yxz(relative, _LIMITS_RAD)
-    return share_over_chain(np.asarray(chain_q, float), wanted)
+    wanted, beyond = clamp_yxz(relative, _LIMITS_RAD)
+    return share_over_chain(np.asarray(chain_q, float), wanted), beyond <= np.radians(REJECT_BEYOND_DEG)
 
 
 def solve_head_rows(
@@ -219,7 +223,7 @@ def solve_head_rows(
     world_q, ok, clamped, rejected = observed_rows(parent_world, head_pos, camera, angles, orientation, confidence)
     q = np.array(chain_q, float)
     if ok.any():
-        q[ok] = chain_from_world(parent_world[ok], q[ok], world_q[ok])
+        q[ok], _ = chain_from_world(parent_world[ok], q[ok], world_q[ok])
     return HeadRows(q, ok, clamped, rejected, world_q)
 
 
@@ -365,11 +369,12 @@ def solve_head(motion: Motion, take: Take, obs: VisionObservations) -> tuple[np.
     cover_f = np.unique(np.concatenate(cover)) if len(f_good) else np.zeros(0, np.int64)
     if len(cover_f):
         fitted, _ = track_rotations(t_good, w_good, t0 + cover_f / motion.fps, HEAD_SMOOTH_S)
-        solved = chain_from_world(world_q[cover_f, parent], motion.rotations[cover_f][:, chain], fitted)
+        solved, sound = chain_from_world(world_q[cover_f, parent], motion.rotations[cover_f][:, chain], fitted)
     else:
-        solved = np.zeros((0, len(chain), 4))
+        solved, sound = np.zeros((0, len(chain), 4)), np.zeros(0, bool)
     captured = motion.rotations[:, chain]
-    q, src = spread(cover_f, solved, np.ones((len(cover_f), len(chain)), bool), captured, motion.fps)
+    # (a frame whose torso the face's head cannot sit on holds the last sound one)
+    q, src = spread(cover_f, solved, np.broadcast_to(sound[:, None], (len(cover_f), len(chain))), captured, motion.fps)
     motion.rotations[:, chain] = q
     report = {
         "observed": int(len(rows)),
@@ -392,10 +397,12 @@ class LiveHead:
     def __init__(self, fps: float):
         self.hold = HoldFade(len(NECK_CHAIN), fps)
         self.track: tuple[float, np.ndarray, np.ndarray] | None = None  # (image time s, quat, rate rad/s)
+        self.kept = np.tile([0.0, 0.0, 0.0, 1.0], (len(NECK_CHAIN), 1))  # see _keep
 
-    def add(self, t_obs, parent_q, head_pos, camera, angles, orientation: int, confidence: float) -> bool:
-        """A face seen at ``t_obs`` seconds: ``parent_q`` (4,) spine_7's world rotation
-        and ``head_pos`` (3,) the head's position then (metres), ``camera`` (4, 4) the
+    def add(self, t_obs, parent_q, chain_q, head_pos, camera, angles, orientation: int, confidence: float) -> bool:
+        """A face seen at ``t_obs`` seconds: ``parent_q`` (4,) spine_7's world rotation,
+        ``chain_q`` (5, 4) the captured chain and ``head_pos`` (3,) the head's position
+        then (metres), ``camera`` (4, 4) the
         image's world from camera, ``angles`` (3,) roll, yaw, pitch radians. Returns
         whether it was evidence (see ``observed_rows``)."""
         world, good, _, _ = observed_rows(
@@ -411,6 +418,7 @@ class LiveHead:
         z = world[0]
         if self.track is None or t_obs - self.track[0] > BRIDGE_S:
             self.track = (float(t_obs), z, np.zeros(3))  # a new track starts still, at the face
+            self._keep(parent_q, chain_q)
             return True
         t_prev, q, rate = self.track
         dt = t_obs - t_prev
@@ -419,7 +427,18 @@ class LiveHead:
         innov = quat_to_rotvec_rows(quat_multiply_rows(quat_inverse_rows(pred), z[None]))[0]
         q = quat_multiply_rows(pred, quat_from_rotvec_rows(LIVE_ALPHA * innov[None]))[0]
         self.track = (float(t_obs), q, rate + LIVE_BETA * innov / dt)
+        self._keep(parent_q, chain_q)
         return True
+
+    def _keep(self, parent_q, chain_q) -> None:
+        """What a hold keeps once the faces stop: the newest face's head on the torso of
+        its own image (whose torso passed ``observed_rows``' check), not the last frame's,
+        whose torso may be one of ARKit's heading flips."""
+        assert self.track is not None
+        q, _ = chain_from_world(
+            np.asarray(parent_q, float)[None], np.asarray(chain_q, float)[None], self.track[1][None]
+        )
+        self.kept = q[0]
 
     def step(self, t: float, parent_q: np.ndarray, chain_q: np.ndarray) -> tuple[np.ndarray, int]:
         """This frame (``t`` seconds, spine_7's world rotation ``parent_q`` (4,), the
@@ -428,5 +447,10 @@ class LiveHead:
             t_face, q, rate = self.track
             ahead = min(max(t - t_face, 0.0), LIVE_EXTRAPOLATE_S)
             world = quat_multiply_rows(q[None], quat_from_rotvec_rows(rate[None] * ahead))
-            self.hold.solved(chain_from_world(np.asarray(parent_q, float)[None], np.asarray(chain_q)[None], world)[0])
+            q, sound = chain_from_world(np.asarray(parent_q, float)[None], np.asarray(chain_q)[None], world)
+            if sound[0]:  # (else the last sound solution holds: see chain_from_world)
+                self.hold.solved(q[0])
+            shown = self.hold.step(chain_q)
+            self.hold.q = self.kept
+            return shown
         return self.hold.step(chain_q)

@@ -122,5 +122,5 @@ class LiveExtremities:
         """A face seen at ``t_obs``: checked with the torso of the pose nearest that time."""
         times = np.array([h[0] for h in self.history])
         k = int(np.argmin(np.abs(times - t_obs)))
-        _, parent_q, _, head_pos = self.history[k]
-        self.head.add(t_obs, parent_q, head_pos, camera, angles, orientation, confidence)
+        _, parent_q, chain_q, head_pos = self.history[k]
+        self.head.add(t_obs, parent_q, chain_q, head_pos, camera, angles, orientation, confidence)
