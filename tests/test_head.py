@@ -8,7 +8,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from armocap import ConvertOptions, sample_take, take_to_motion
-from armocap.extremities.evidence import SOURCE_ARKIT, SOURCE_CAMERA, grid_index
+from armocap.extremities.evidence import SOURCE_ARKIT, SOURCE_CAMERA, SOURCE_HELD, grid_index
 from armocap.extremities.head import (
     HEAD_LIMITS_DEG,
     LIVE_EXTRAPOLATE_S,
@@ -416,3 +416,35 @@ def test_share_over_chain_against_scipy(compiled):
             assert np.degrees((want_j.inv() * Rotation.from_quat(out[r, j])).magnitude()) < 1e-9
             prefix = prefix * Rotation.from_quat(out[r, j])
         assert np.degrees((prefix.inv() * Rotation.from_quat(wanted[r])).magnitude()) < 1e-9
+
+
+def test_live_hold_keeps_the_faces_own_torso():
+    """Live: the faces stop while ARKit's torso is turned 90 degrees on the last frames
+    that still show them (a heading flip); once the hold starts, the head sits on the
+    (restored) torso as the faces saw it - yaw 30 degrees - not as that frame's clamp
+    against the flipped torso left it."""
+    from armocap.extremities.head import LiveHead
+    from armocap.vision import face_angles
+
+    live = LiveHead(60.0)
+    still = np.array([0.0, 0.0, 0.0, 1.0])
+    chain = np.tile(still, (len(NECK_CHAIN), 1))
+    head_pos = np.array([0.0, 1.5, 0.0])
+    cam = np.eye(4)
+    cam[:3, 3] = (0.0, 1.5, 2.0)  # in front of the performer, looking at the face (-Z)
+    head = Rotation.from_euler("Y", 30, degrees=True)
+    angles = face_angles(head.as_matrix(), 1)
+    flipped = Rotation.from_euler("Y", 90, degrees=True).as_quat()
+    t = 0.0
+    for i in range(12):
+        t = i / 15.0
+        assert live.add(t, still, chain, head_pos, cam, angles, 1, 0.9)
+        live.step(t + 1 / 60, still, chain)
+    _, src = live.step(t + 0.1, flipped, chain)  # the last frame the face's track still covers
+    assert src == SOURCE_CAMERA
+    q, src = live.step(t + 0.3, still, chain)  # stale: held
+    assert src == SOURCE_HELD
+    product = Rotation.identity()
+    for k in range(len(NECK_CHAIN)):
+        product = product * Rotation.from_quat(q[k])
+    assert np.degrees((product.inv() * head).magnitude()) < 1e-6

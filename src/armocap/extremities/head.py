@@ -86,7 +86,9 @@ TRACK_DEGREE = 1
 # lab's bench (bench/extremities.py, 18 clips, 8 s, live head median tripod / hand-held):
 # alpha 0.3, beta 0.03: 8.1 / 8.9 carried 0.067 s, 7.9 / 8.7 not carried; alpha 0.4,
 # beta 0.01, not carried: 7.75 / 8.3 (0.35: 7.75 / 8.4; 0.5: 8.0 / 8.5; 0.2: 8.7 / 9.2):
-# with these faces the rate's noise costs more than the delay it would make up. A
+# with these faces the rate's noise costs more than the delay it would make up (7.9 /
+# 7.9 since a hold keeps the face's own torso, LiveHead._keep; 0.35 or 0.45, beta 0.02
+# or carried 0.033 s: within 0.06 of it). A
 # Kalman filter weighing each face by its box's size (the observation model's noise
 # law) did worse (8.8 / 9.6 at its best).
 LIVE_ALPHA = 0.4
