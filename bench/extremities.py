@@ -13,6 +13,10 @@ Angles, each against the truth's same measure (degrees):
   relative to spine_7 (the neck chain's product), which carries ARKit's torso error;
 - ankles during contact: the foot relative to the shin, on the truth's contact frames
   (the cleaning feet stage's contact test on the truth) (median);
+  beside it, without targets, the foot's world rotation against the truth's, the
+  oracle (the truth's world foot made local against the motion's shin: what a foot
+  right in the world scores with that shin) and the truth's own foot pitch over the
+  horizontal on its contacts (0 for a foot flat as ARKit's neutral is);
 - MPJPE: the lab's (``lab.evaluate``, root-relative after aligning the worlds) over
   all 91 joints;
 - fingers: per finger the curl (the summed rotation angles of its three joints), the
@@ -49,6 +53,8 @@ from armocap.lab.simulate import SimParams, simulate
 from armocap.live.pipeline import run_live
 
 SIDES = ("left", "right")
+# the figures that explain the ankle's (measure's comments)
+EXPLAIN_ANKLE = ("ankle world (contact)", "ankle oracle (contact)", "truth foot pitch (contact)")
 FINGERS = ("Thumb", "Index", "Mid", "Ring", "Pinky")
 TARGETS = {  # issue 27's table
     "wrist median": 12.0,
@@ -149,6 +155,19 @@ def measure(m, truth, contact) -> dict[str, float]:
     ankle = np.concatenate(
         [_angle(_local(m, f"{s}_foot_joint"), _local(truth, f"{s}_foot_joint"))[contact[s][:n]] for s in SIDES]
     )
+    # what explains it (no targets): the foot's world rotation against the truth's; the
+    # oracle - the truth's world foot made local against this motion's shin, the best a
+    # foot right in the world can score with the shin it has; the truth's own foot pitch
+    # over the horizontal (YXZ, + toes down) on its contacts, where a foot flat by ARKit's
+    # neutral has 0
+    feet = {s: (m.skeleton.index(f"{s}_foot_joint"), m.skeleton.index(f"{s}_leg_joint")) for s in SIDES}
+    ankle_world, ankle_oracle, truth_pitch = [], [], []
+    for s, (a, k) in feet.items():
+        c = contact[s][:n]
+        t_foot, t_local = Rotation.from_quat(r_q[c, a]), _local(truth, f"{s}_foot_joint")[c]
+        ankle_world.append(_angle(Rotation.from_quat(c_q[c, a]), t_foot))
+        ankle_oracle.append(_angle(Rotation.from_quat(c_q[c, k]).inv() * t_foot, t_local))
+        truth_pitch.append(t_foot.as_euler("YXZ", degrees=True)[:, 1])
     curl = np.concatenate([np.abs(_curls(m, s) - _curls(truth, s)).ravel() for s in SIDES])
     mpjpe = evaluate(m, truth, joints="all").values["mpjpe_mm"]  # the lab's: root-relative, world aligned
     return {
@@ -157,6 +176,14 @@ def measure(m, truth, contact) -> dict[str, float]:
         "head median": float(np.median(head)),
         "head vs spine_7 median": float(np.median(head_rel)),
         "ankle (contact) median": float(np.median(ankle)) if len(ankle) else float("nan"),
+        **{
+            k: float(np.median(np.concatenate(v))) if len(np.concatenate(v)) else float("nan")
+            for k, v in (
+                ("ankle world (contact)", ankle_world),
+                ("ankle oracle (contact)", ankle_oracle),
+                ("truth foot pitch (contact)", truth_pitch),
+            )
+        },
         "finger curl median": float(np.median(curl)),
         "MPJPE all 91 (mm)": float(mpjpe),
     }
@@ -255,7 +282,7 @@ def main() -> int:
     if args.live_cost and last is not None:
         live_cost(last)
     print("finger figures are against the lab's procedural finger truth (no real finger truth exists)")
-    keys = list(TARGETS) + ["head vs spine_7 median", "MPJPE all 91 (mm)"]
+    keys = list(TARGETS) + ["head vs spine_7 median", *EXPLAIN_ANKLE, "MPJPE all 91 (mm)"]
     for rig in ("tripod", "hand-held"):
         print(f"\n{rig}: {len(rows[(rig, 'frozen')])} capture(s)")
         print(f"  {'figure':26s} {'frozen':>8s} {'offline':>8s} {'live':>8s}  target")

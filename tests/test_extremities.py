@@ -14,6 +14,7 @@ from armocap import ConvertOptions, sample_take, take_to_motion
 from armocap.api import convert_file, clean_file, make_motion
 from armocap.clean.pipeline import CleanOptions
 from armocap.extremities import GROUPS, ExtremityOptions, joint_group, solve_extremities
+from armocap.extremities.feet import HEEL_DEAD_BAND_M
 from armocap.extremities.evidence import SOURCE_ARKIT, SOURCE_CAMERA, SOURCE_FLOOR, SOURCE_LEG, grid_index
 from armocap.live.pipeline import run_live
 
@@ -149,9 +150,11 @@ def test_on_solves_the_feet_of_a_take_without_observations():
     src = motion.info["extremities"]["source"]
     assert (src["left foot"] == SOURCE_FLOOR).any() and (src["right foot"] == SOURCE_LEG).any()
     assert (src["head"] == SOURCE_ARKIT).all()
-    # root and floor placed as clean_take does: the solved feet's floor at y = 0
+    # root and floor placed as clean_take does: the solved feet's floor at y = 0 (the toes
+    # at most the heel's dead band above it - a foot pivots once its heel is that high -
+    # plus the few millimetres the raw ankle lies from the averaged one the heel reads)
     toes = motion.positions()[:, motion.skeleton.index("left_toes_joint"), 1]
-    assert abs(np.median(toes[src["left foot"] == SOURCE_FLOOR])) < 0.01
+    assert abs(np.median(toes[src["left foot"] == SOURCE_FLOOR])) < HEEL_DEAD_BAND_M + 0.003
     before = take_to_motion(take, ConvertOptions(joints="body"))
     assert np.allclose(motion.translations[0, 0, [0, 2]], before.translations[0, 0, [0, 2]])
 

@@ -178,10 +178,12 @@ def test_only_feet_change(walk):
     assert not np.allclose(m.rotations[:, feet], walk.rotations[:, feet])
 
 
-def test_live_feet_agree_with_offline_in_contact(walk):
+def test_live_feet_agree_with_offline_in_contact():
     """Frame by frame, causally: flat in the middle of the contacts the offline solve
-    finds (live, a contact starts once its test has held min_contact_s, then ramps in
-    over blend_frames: 6 + 5 frames late at 60 Hz)."""
+    finds (live, a contact starts once its test has held min_contact_s on ankles
+    averaged over the last smooth_frames, then ramps in over blend_frames: 6 + 3 + 5
+    frames late at 60 Hz, against the offline test's centred average)."""
+    walk = synthetic_walk(8.0)
     m = walk.replace(walk.rotations.copy())
     report = solve_feet(walk.replace(walk.rotations.copy()))
     live = LiveFeet(m.skeleton.names, m.skeleton.rest_positions(), m.fps)
@@ -192,7 +194,7 @@ def test_live_feet_agree_with_offline_in_contact(walk):
     pitch = _foot_pitch_deg(m, "left")
     inner = np.zeros(m.n_frames, bool)
     for a, b in true_runs(report["left"] == SOURCE_FLOOR):
-        inner[a + 12 : b - 3] = True
+        inner[a + 16 : b - 3] = True
     inner &= _foot_pitch_deg(walk, "left") > ANKLE_LIMITS_DEG["pitch"][0] + 0.5  # the ankle can bend that far
     assert inner.sum() > 30
     assert np.abs(pitch[inner]).max() < 1.0

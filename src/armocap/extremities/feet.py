@@ -16,6 +16,15 @@ every swing of the shin - through the floor while the foot stands on it. Here:
   body (toe-off: the ankle pushes off, ``SWING_PLANTAR_GAIN`` of the shin's backward
   lean), blended smoothly into and out of the contacts.
 - Everything within the ankle's and toes' limits (ANKLE_LIMITS_DEG, TOE_LIMITS_DEG).
+- Only a frozen foot is solved: a side whose captured ankle or toes move (a source
+  that measured them, a flawless capture) is left as it is (``is_frozen``).
+
+The contact test and the heel's height read the ankles and toes averaged over
+``ANKLE_SMOOTH_S`` (``smooth_frames``): ARKit's ankle wanders by centimetres from frame
+to frame (the leg's rotation noise over its length), which over the contact test's tenth
+of a second reads as more than its 0.6 m/s and as a heel that lifts; on the lab's
+captures the raw test found about 60 % of the truth's contact frames, the averaged one
+about 90 % (bench/extremities.py).
 
 The rows functions work on N frames at once: the offline solve gives them every frame,
 the live one (``LiveFeet``) one frame, with a causal contact.
@@ -38,7 +47,7 @@ from ..clean.feet import (
     speed_span,
 )
 from ..motion import Motion
-from .evidence import SOURCE_FLOOR, SOURCE_LEG
+from .evidence import SOURCE_ARKIT, SOURCE_FLOOR, SOURCE_LEG
 
 # The foot relative to the shin and the toes relative to the foot, degrees, intrinsic
 # YXZ about the rest frame's axes: yaw about +Y (ab/adduction), pitch about +X
@@ -56,6 +65,37 @@ SWING_PLANTAR_GAIN = 0.3
 # The heel counts as raised once the ankle is this far above its planted height (ARKit's
 # ankle heights jitter by about a centimetre).
 HEEL_DEAD_BAND_M = 0.01
+# The span the ankles and toes are averaged over before the contact test and the heel's
+# height (see the module's docstring): centred offline, the last frames live.
+ANKLE_SMOOTH_S = 0.1
+# A captured foot whose local rotation stays within this of its first frame's over the
+# take is frozen (ARKit's: "not a single float bit" in the device's own numbers; float32
+# model transforms made local again leave ~1e-5 deg).
+FROZEN_TOLERANCE_DEG = 0.01
+
+
+def smooth_frames(fps: float) -> int:
+    """Frames (odd) the ankles and toes are averaged over: ANKLE_SMOOTH_S at ``fps``."""
+    return 2 * max(0, round(0.5 * ANKLE_SMOOTH_S * fps)) + 1
+
+
+def smoothed(x: np.ndarray, fps: float) -> np.ndarray:
+    """(F, ...) positions (metres) averaged over ``smooth_frames`` centred on each frame
+    (the take's ends repeated): the offline side of LiveFeet's trailing mean."""
+    from scipy.ndimage import uniform_filter1d  # here: see clean/smooth.py
+
+    return uniform_filter1d(np.asarray(x, float), smooth_frames(fps), axis=0, mode="nearest")
+
+
+def is_frozen(q: np.ndarray, first: np.ndarray | None = None) -> bool:
+    """Whether the (F, 4) local rotations stay within FROZEN_TOLERANCE_DEG of ``first``
+    ((4,), default the first row), either sign of each quaternion."""
+    q = np.asarray(q, float)
+    if not len(q):
+        return True
+    ref = q[0] if first is None else np.asarray(first, float)
+    cos_half = np.abs(q @ ref) / (np.linalg.norm(q, axis=-1) * np.linalg.norm(ref))
+    return bool(np.all(cos_half >= np.cos(np.radians(FROZEN_TOLERANCE_DEG) / 2)))
 
 
 def foot_rows(
@@ -122,7 +162,9 @@ def solve_feet(motion: Motion, params: FeetParams | None = None) -> dict | None:
     Returns:
         None without ARKit's leg names; else {"floor_m": the fitted floor's height
         (metres, the motion's world), "left"/"right": (F,) int8 source codes
-        (SOURCE_FLOOR in contact, SOURCE_LEG between), "contact_frames": per side}.
+        (SOURCE_FLOOR in contact, SOURCE_LEG between; SOURCE_ARKIT throughout on a
+        side whose captured foot or toes move, which is left as it is),
+        "contact_frames": per side, "moving": the sides left as they are}.
     """
     p = params or FeetParams()
     p.check()
@@ -134,21 +176,30 @@ def solve_feet(motion: Motion, params: FeetParams | None = None) -> dict | None:
     rest = motion.skeleton.rest_positions()
     left, right = legs["left"], legs["right"]
     assert left is not None and right is not None
+    # the ankles and toes the contacts and the heel read (see the module's docstring)
+    feet = [left[2], right[2], left[3], right[3]]
+    calm = pos.copy()
+    calm[:, feet] = smoothed(pos[:, feet], motion.fps)
     floor = ankle_floor(pos[:, [left[2], right[2]]], rest_ankle_height(rest, left[2], left[3]))
     q = motion.rotations
-    out: dict = {"floor_m": floor, "contact_frames": {}}
+    out: dict = {"floor_m": floor, "contact_frames": {}, "moving": []}
     for side, joints in legs.items():
         assert joints is not None
         _hip, knee, ankle, toe = joints
+        if not (is_frozen(q[:, ankle]) and is_frozen(q[:, toe])):
+            out[side] = np.full(motion.n_frames, SOURCE_ARKIT, np.int8)
+            out["contact_frames"][side] = 0
+            out["moving"].append(side)
+            continue
         planted = rest_ankle_height(rest, ankle, toe)
-        contact = foot_contacts(pos[:, ankle], pos[:, toe], motion.fps, floor, planted, p)
+        contact = foot_contacts(calm[:, ankle], calm[:, toe], motion.fps, floor, planted, p)
         weight = _blend(contact, p.blend_frames)
         q[:, ankle], q[:, toe] = foot_rows(
             world_q[:, knee],
             q[:, ankle],
             q[:, toe],
             pos[:, ankle] - pos[:, knee],
-            pos[:, ankle, 1] - floor,
+            calm[:, ankle, 1] - floor,
             weight,
             planted,
             rest[toe] - rest[ankle],
@@ -160,12 +211,15 @@ def solve_feet(motion: Motion, params: FeetParams | None = None) -> dict | None:
 
 class LiveFeet:
     """The ankles and toes a frame at a time, causally: the cleaning stage's raw contact
-    test (``contact_candidates``) on each frame, the ankle's speed over the same tenth
-    of a second ending at the frame (not centred on it: nothing after it is known), a
-    contact starting once the test has held for ``min_contact_s`` (the causal side of
-    ``foot_contacts``' opening) and ending when it fails; the blend weight ramps in and
-    out over ``blend_frames``; the floor is the one under the ankles of the last
-    seconds (``ankle_floor``, refitted once a second)."""
+    test (``contact_candidates``) on each frame's ankles and toes averaged over the last
+    ``smooth_frames`` (the trailing side of the offline ``smoothed``), the ankle's speed
+    over the tenth of a second ending at the frame (not centred on it: nothing after it
+    is known), a contact starting once the test has held for ``min_contact_s`` (the
+    causal side of ``foot_contacts``' opening) and ending when it fails; the blend
+    weight ramps in and out over ``blend_frames``; the floor is the one under the
+    ankles of the last seconds (``ankle_floor``, refitted once a second). A side whose
+    captured foot or toes move away from their first frame's (``is_frozen``) is left as
+    it is from that frame on."""
 
     def __init__(self, names: list[str], rest: np.ndarray, fps: float, params: FeetParams | None = None):
         self.p = params or FeetParams()
@@ -174,11 +228,14 @@ class LiveFeet:
         self.ok = all(v is not None for v in self.legs.values())
         self.rest = rest
         self.span = 2 * speed_span(fps)
-        self.recent: deque = deque(maxlen=self.span + 1)  # (2, 3) ankles of the last frames
+        self.raw: deque = deque(maxlen=smooth_frames(fps))  # (4, 3) ankles and toes of the last frames
+        self.recent: deque = deque(maxlen=self.span + 1)  # (2, 3) averaged ankles of the last frames
         self.ankles: deque = deque(maxlen=int(4 * fps))
         self.need = max(1, int(self.p.min_contact_s * fps))
         self.held = {s: 0 for s in self.legs}
         self.weight = {s: 0.0 for s in self.legs}
+        self.first: dict[str, np.ndarray] = {}  # each side's captured foot and toes on the first frame
+        self.moving: set[str] = set()
         self.floor: float | None = None
         self._since_fit = 0
         if self.ok:
@@ -194,7 +251,17 @@ class LiveFeet:
         if not self.ok:
             return {}
         legs = {s: j for s, j in self.legs.items() if j is not None}
-        ankles = pos[[legs["left"][2], legs["right"][2]]]
+        (_, lk, la, lt), (_, rk, ra, rt) = legs["left"], legs["right"]
+        knees, ank, toe = [lk, rk], [la, ra], [lt, rt]
+        for k, side in enumerate(legs):
+            if side not in self.moving:
+                now = q[[ank[k], toe[k]]]
+                first = self.first.setdefault(side, now.copy())
+                if not (is_frozen(now[:1], first[0]) and is_frozen(now[1:], first[1])):
+                    self.moving.add(side)
+        self.raw.append(pos[ank + toe])
+        calm = np.mean(self.raw, axis=0)  # (4, 3): ankles, toes
+        ankles = calm[:2]
         self.recent.append(ankles)
         self.ankles.append(ankles)
         self._since_fit += 1
@@ -205,8 +272,7 @@ class LiveFeet:
         speed = np.zeros(2)
         if span:
             speed = np.linalg.norm(self.recent[-1] - self.recent[0], axis=-1) * self.fps / span
-        toes_y = pos[[legs["left"][3], legs["right"][3]], 1]
-        raw = contact_candidates(ankles[:, 1], toes_y, speed, self.floor, self.planted, self.p)
+        raw = contact_candidates(ankles[:, 1], calm[2:, 1], speed, self.floor, self.planted, self.p)
         out = {}
         step = 1.0 / (self.p.blend_frames + 1)
         weights = np.empty(2)
@@ -215,18 +281,20 @@ class LiveFeet:
             contact = self.held[side] >= self.need
             weights[k] = self.weight[side] = min(max(self.weight[side] + (step if contact else -step), 0.0), 1.0)
             out[side] = SOURCE_FLOOR if contact else SOURCE_LEG
-        (_, lk, la, lt), (_, rk, ra, rt) = legs["left"], legs["right"]
-        knees, ank, toe = [lk, rk], [la, ra], [lt, rt]
         # both feet in one call (the ball's y and z, all the kernel reads, are alike on both sides)
         foot, toes = foot_rows(
             world_q[knees],
             q[ank],
             q[toe],
             pos[ank] - pos[knees],
-            pos[ank, 1] - self.floor,
+            ankles[:, 1] - self.floor,
             weights,
             self.planted,
             self.ball,
         )
-        q[ank], q[toe] = foot, toes
+        for k, side in enumerate(legs):
+            if side in self.moving:
+                out[side] = SOURCE_ARKIT
+            else:
+                q[ank[k]], q[toe[k]] = foot[k], toes[k]
         return out
