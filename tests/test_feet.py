@@ -9,8 +9,8 @@ from scipy.spatial.transform import Rotation
 
 from armocap import ConvertOptions, sample_take, take_to_motion
 from armocap.clean.feet import FeetParams, fit_floor, foot_contacts, rest_ankle_height
-from armocap.extremities.evidence import SOURCE_FLOOR, SOURCE_LEG
-from armocap.extremities.feet import ANKLE_LIMITS_DEG, LiveFeet, solve_feet
+from armocap.extremities.evidence import SOURCE_ARKIT, SOURCE_FLOOR, SOURCE_LEG
+from armocap.extremities.feet import ANKLE_LIMITS_DEG, LiveFeet, is_frozen, solve_feet
 from armocap.intervals import true_runs
 from armocap.motion import Motion
 
@@ -198,3 +198,178 @@ def test_live_feet_agree_with_offline_in_contact():
     inner &= _foot_pitch_deg(walk, "left") > ANKLE_LIMITS_DEG["pitch"][0] + 0.5  # the ankle can bend that far
     assert inner.sum() > 30
     assert np.abs(pitch[inner]).max() < 1.0
+
+
+def standing(seconds: float = 2.0, hip_yaw_deg: float = 30.0, hip_deg: float = 15.0, knee_deg: float = -35.0) -> Motion:
+    """A hand-made contact: ARKit's body skeleton standing still for ``seconds``, each
+    thigh turned ``hip_yaw_deg`` about +Y (out to its side) and swung ``hip_deg`` forward
+    about +X, each knee bent ``knee_deg``; the feet rigid to the shins (ARKit's frozen
+    ankles), so far from flat."""
+    base = take_to_motion(sample_take(seconds=0.5), ConvertOptions.as_captured("body"))
+    sk = base.skeleton
+    n = int(seconds * FPS)
+    q = np.zeros((n, sk.n_joints, 4))
+    q[..., 3] = 1.0
+    tr = np.broadcast_to(sk.offsets, (n, sk.n_joints, 3)).copy()
+    tr[:, 0] = [0.0, 1.0, 0.0]
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        up, knee = sk.index(f"{side}_upLeg_joint"), sk.index(f"{side}_leg_joint")
+        q[:, up] = Rotation.from_euler("YX", [sign * hip_yaw_deg, -hip_deg], degrees=True).as_quat()
+        q[:, knee] = Rotation.from_euler("X", -knee_deg, degrees=True).as_quat()
+    return Motion(sk, FPS, q, tr)
+
+
+def _tilted(m: Motion, turn: Rotation) -> Motion:
+    """``m`` with its whole world turned by ``turn`` (about the origin)."""
+    q, tr = m.rotations.copy(), m.translations.copy()
+    q[:, 0] = (turn * Rotation.from_quat(q[:, 0])).as_quat()
+    tr[:, 0] = turn.apply(tr[:, 0])
+    return m.replace(q, tr)
+
+
+@pytest.mark.parametrize("slope_deg", [0.0, 12.0])
+def test_a_planted_foot_lies_flat_on_a_known_floor(slope_deg):
+    """On a level floor and on a sloped one (the whole world turned by 12 deg about +Z
+    and 4.8 about +X, its normal given): the sole's normal (the foot's +Y) within 1 deg of the floor's normal, the
+    toes flat on it too, on every frame of the contact; ARKit's rigid feet were 20+ deg
+    off. Solved as level, the sloped floor's feet are off by the slope."""
+    turn = Rotation.from_euler("ZX", [slope_deg, 0.4 * slope_deg], degrees=True)
+    normal = turn.apply([0.0, 1.0, 0.0])
+    rigid = _tilted(standing(), turn)
+    for given in (normal, None):
+        if given is None and slope_deg == 0:
+            continue
+        m = rigid.replace(rigid.rotations.copy())
+        report = solve_feet(m, normal=given)
+        wq, _ = m.world()
+        for side in ("left", "right"):
+            assert (report[side] == SOURCE_FLOOR).all()
+            for j in ("foot", "toes"):
+                up = Rotation.from_quat(wq[:, m.skeleton.index(f"{side}_{j}_joint")]).apply([0.0, 1.0, 0.0])
+                off = np.degrees(np.arccos(np.clip(up @ normal, -1, 1)))
+                if given is None:  # solved level (and within the ankle's limits): not on the slope
+                    assert off.min() > 5.0, (side, j)
+                else:
+                    assert off.max() < 1.0, (side, j, off.max())
+    before = Rotation.from_quat(rigid.world()[0][:, rigid.skeleton.index("left_foot_joint")]).apply([0.0, 1.0, 0.0])
+    assert np.degrees(np.arccos(np.clip(before @ normal, -1, 1))).min() > 15
+
+
+@pytest.mark.parametrize("hip_yaw_deg", [-20.0, 0.0, 35.0])
+def test_a_planted_foots_heading_follows_the_leg(hip_yaw_deg):
+    """The flat foot points where the shin heads (its world YXZ yaw, scipy's): the leg
+    turned out by 35 deg or in by 20 turns the planted foot with it, within 1e-6 deg."""
+    m = standing(hip_yaw_deg=hip_yaw_deg)
+    shin_wq, _ = m.world()
+    solve_feet(m)
+    wq, _ = m.world()
+    for side in ("left", "right"):
+        shin = Rotation.from_quat(shin_wq[:, m.skeleton.index(f"{side}_leg_joint")]).as_euler("YXZ", degrees=True)
+        foot = Rotation.from_quat(wq[:, m.skeleton.index(f"{side}_foot_joint")]).as_euler("YXZ", degrees=True)
+        assert np.abs(foot[:, 0] - shin[:, 0]).max() < 1e-6
+        assert np.abs(foot[:, 1:]).max() < 1e-6  # flat: no pitch, no roll
+        assert abs(shin[0, 0]) > abs(hip_yaw_deg) - 5 and np.sign(shin[0, 0]) * np.sign(hip_yaw_deg) >= 0 or side == "right"
+
+
+def test_between_contacts_the_foot_is_the_swing_model_faded_in_and_out(walk):
+    """Away from contacts the foot is ARKit's rigid foot turned down by
+    SWING_PLANTAR_GAIN of the shin's lean behind (computed here with scipy from the
+    shin's vector); within blend_frames of a contact the SLERP of that and the flat
+    foot by the ramp 1 - k / (blend_frames + 1), k frames out."""
+    from scipy.spatial.transform import Slerp
+
+    from armocap.clean.feet import _blend
+    from armocap.extremities.feet import SWING_PLANTAR_GAIN
+
+    m = walk.replace(walk.rotations.copy())
+    wq, pos = walk.world()
+    report = solve_feet(m)
+    names = m.skeleton.names
+    p = FeetParams()
+    for side in ("left", "right"):
+        knee, ankle = names.index(f"{side}_leg_joint"), names.index(f"{side}_foot_joint")
+        contact = report[side] == SOURCE_FLOOR
+        w = _blend(contact, p.blend_frames)
+        leg = Rotation.from_quat(wq[:, knee])
+        rigid = leg * Rotation.from_quat(walk.rotations[:, ankle])
+        psi = rigid.as_euler("YXZ")[:, 0]
+        shin = pos[:, ankle] - pos[:, knee]
+        lean = np.arctan2(shin[:, 0] * np.sin(psi) + shin[:, 2] * np.cos(psi), -shin[:, 1])
+        swing = rigid * Rotation.from_euler("X", SWING_PLANTAR_GAIN * np.maximum(-lean, 0)[:, None])
+        got = Rotation.from_quat(m.rotations[:, ankle])
+        pitch = np.degrees(got.as_euler("YXZ")[:, 1])
+        free = (pitch > ANKLE_LIMITS_DEG["pitch"][0] + 0.1) & (pitch < ANKLE_LIMITS_DEG["pitch"][1] - 0.1)
+        away = (w == 0) & free
+        assert away.sum() > 0.2 * m.n_frames
+        err = np.degrees((got[away].inv() * (leg[away].inv() * swing[away])).magnitude())
+        assert err.max() < 1e-6
+        ramp = (w > 0) & (w < 1) & free
+        assert ramp.sum() >= 4 * p.blend_frames
+        flat = Rotation.from_euler("Y", psi[:, None])
+        want = [Slerp([0, 1], Rotation.concatenate([swing[k], flat[k]]))(w[k]) for k in np.flatnonzero(ramp)]
+        # (in the ramp the heel may be up: only frames where the flat target is flat, ankle at its planted height)
+        err = np.degrees((got[ramp].inv() * (leg[ramp].inv() * Rotation.concatenate(want))).magnitude())
+        assert np.median(err) < 1e-6
+
+
+def test_live_equals_offline_on_a_standing_contact():
+    """Standing still, every frame a contact: once the live contact has opened and ramped
+    in (min_contact_s + blend_frames), live and offline give the same rotations."""
+    m = standing(seconds=2.0)
+    off = m.replace(m.rotations.copy())
+    solve_feet(off)
+    live = m.replace(m.rotations.copy())
+    feet = LiveFeet(m.skeleton.names, m.skeleton.rest_positions(), m.fps)
+    wq, pos = m.world()
+    for f in range(m.n_frames):
+        feet.step(live.rotations[f], wq[f], pos[f])
+    p = FeetParams()
+    start = int(p.min_contact_s * FPS) + p.blend_frames + 1
+    joints = [m.skeleton.index(f"{s}_{j}_joint") for s in ("left", "right") for j in ("foot", "toes")]
+    assert np.abs(live.rotations[start:, joints] - off.rotations[start:, joints]).max() < 1e-12
+    assert not np.allclose(live.rotations[:, joints], m.rotations[:, joints])
+
+
+def test_feet_that_move_are_left_as_they_are():
+    """No harm: a side whose captured ankle moves (a source that measured it, a flawless
+    capture) is not solved, offline or live, to the bit; the frozen side still is."""
+    m = standing()
+    ankle = m.skeleton.index("left_foot_joint")
+    t = np.arange(m.n_frames) / FPS
+    m.rotations[:, ankle] = Rotation.from_euler("X", 10 * np.sin(t)[:, None], degrees=True).as_quat()
+    before = m.rotations.copy()
+    report = solve_feet(m)
+    assert report["moving"] == ["left"] and (report["left"] == SOURCE_ARKIT).all()
+    left = [ankle, m.skeleton.index("left_toes_joint")]
+    assert np.array_equal(m.rotations[:, left], before[:, left])
+    right = m.skeleton.index("right_foot_joint")
+    assert not np.allclose(m.rotations[:, right], before[:, right])
+    live = m.replace(before.copy())
+    feet = LiveFeet(m.skeleton.names, m.skeleton.rest_positions(), m.fps)
+    wq, pos = live.world()
+    codes = [feet.step(live.rotations[f], wq[f], pos[f])["left"] for f in range(m.n_frames)]
+    assert np.array_equal(live.rotations[1:, left], before[1:, left]) and set(codes[1:]) == {SOURCE_ARKIT}
+    # ARKit's float32 transforms made local again stay frozen
+    assert is_frozen(np.round(before[:, m.skeleton.index("right_foot_joint")] + 1e-7, 6))
+
+
+def test_a_jittery_capture_keeps_its_contacts_and_stays_flat():
+    """Regression (the lab's captures): ARKit's ankle jitters by centimetres a frame and
+    now and then a leg is thrown down. On a standing take with the root shaken by 2 cm
+    white noise and dropped 12 cm for 4 frames each second, the contact holds on nearly
+    every frame away from the drops and the feet stay flat there. Before, the raw speed test
+    missed the shaken frames and the floor, fitted to the lowest ankles, lay under the
+    drops: every contact pivoted on the toes."""
+    m = standing(seconds=4.0)
+    rng = np.random.default_rng(3)
+    m.translations[:, 0] += rng.normal(0.0, 0.02, (m.n_frames, 3))
+    drops = (np.arange(m.n_frames) % int(FPS)) < 4
+    m.translations[drops, 0, 1] -= 0.12
+    report = solve_feet(m)
+    wq, _ = m.world()
+    calm = ~np.convolve(drops, np.ones(2 * 7 + 1), "same").astype(bool)  # away from the drops
+    for side in ("left", "right"):
+        assert (report[side] == SOURCE_FLOOR)[calm].mean() > 0.95
+        up = Rotation.from_quat(wq[:, m.skeleton.index(f"{side}_foot_joint")]).apply([0.0, 1.0, 0.0])
+        tilt = np.degrees(np.arccos(np.clip(up[:, 1], -1, 1)))
+        assert np.median(tilt[calm]) < 1.0

@@ -47,6 +47,7 @@ from ..clean.feet import (
     speed_span,
 )
 from ..motion import Motion
+from ..transforms import quat_apply, quat_between, quat_multiply
 from .evidence import SOURCE_ARKIT, SOURCE_FLOOR, SOURCE_LEG
 
 # The foot relative to the shin and the toes relative to the foot, degrees, intrinsic
@@ -152,16 +153,48 @@ def ankle_floor(ankles: np.ndarray, planted: float) -> float:
     return fit_floor(ankles) - planted
 
 
-def solve_feet(motion: Motion, params: FeetParams | None = None) -> dict | None:
+def planted_floor(ankle_y: np.ndarray, contact: np.ndarray, planted: float, first_guess: float) -> float:
+    """The floor where the ankles stand at their planted height on their contacts: the
+    median of ``ankle_y`` (N, 2) metres over the ``contact`` (N, 2) frames less
+    ``planted``; ``first_guess`` (the contacts' floor, ``ankle_floor``) without any.
+
+    ``ankle_floor`` takes the lowest ankles of each second, and on a capture those are
+    ARKit's glitches (a leg thrown down for a few frames) and the low side of its jitter:
+    on the lab's captures the planted ankles stood 4-8 cm above it (bench/extremities.py),
+    so every contact read as a heel raised and the foot pivoted 13-45 deg (median) on its
+    toes. Found with that floor, the contacts say where the ankles stand."""
+    on = np.asarray(ankle_y)[np.asarray(contact, bool)]
+    return float(np.median(on)) - planted if len(on) else first_guess
+
+
+def to_floor_frame(normal: np.ndarray | None) -> np.ndarray | None:
+    """(4,) the rotation taking the world onto a frame whose +Y is the floor's unit
+    ``normal`` (3,), the shortest turn; None for a level floor (None or +Y). A sloped
+    floor is a level one in that frame: the feet are solved there (the joints' local
+    rotations do not depend on the world's frame)."""
+    if normal is None:
+        return None
+    n = np.asarray(normal, float)
+    if n.shape != (3,) or not np.isfinite(n).all() or np.linalg.norm(n) < 1e-9:
+        raise ValueError(f"a floor normal is a finite, non-zero 3-vector, not {normal!r}")
+    n = n / np.linalg.norm(n)
+    if n[1] > 1.0 - 1e-15:
+        return None
+    return quat_between(n, np.array([0.0, 1.0, 0.0]))
+
+
+def solve_feet(motion: Motion, params: FeetParams | None = None, normal: np.ndarray | None = None) -> dict | None:
     """Solve the ankles and toes of ``motion`` in place (see the module's docstring).
 
     Args:
         motion: any world (metres, +Y up); ARKit's leg names (upLeg, leg, foot, toes).
         params: the cleaning feet stage's contact settings (clean.feet.FeetParams).
+        normal: (3,) the floor's normal in the motion's world, None: level (+Y; ARKit's
+            world is gravity-aligned). The floor's height is fitted along it.
 
     Returns:
         None without ARKit's leg names; else {"floor_m": the fitted floor's height
-        (metres, the motion's world), "left"/"right": (F,) int8 source codes
+        (metres, the motion's world; along ``normal`` when given), "left"/"right": (F,) int8 source codes
         (SOURCE_FLOOR in contact, SOURCE_LEG between; SOURCE_ARKIT throughout on a
         side whose captured foot or toes move, which is left as it is),
         "contact_frames": per side, "moving": the sides left as they are}.
@@ -173,6 +206,10 @@ def solve_feet(motion: Motion, params: FeetParams | None = None) -> dict | None:
     if any(v is None for v in legs.values()):
         return None
     world_q, pos = motion.world()
+    turn = to_floor_frame(normal)
+    if turn is not None:
+        world_q = quat_multiply(np.broadcast_to(turn, world_q.shape), world_q)
+        pos = quat_apply(turn, pos)
     rest = motion.skeleton.rest_positions()
     left, right = legs["left"], legs["right"]
     assert left is not None and right is not None
@@ -180,7 +217,10 @@ def solve_feet(motion: Motion, params: FeetParams | None = None) -> dict | None:
     feet = [left[2], right[2], left[3], right[3]]
     calm = pos.copy()
     calm[:, feet] = smoothed(pos[:, feet], motion.fps)
-    floor = ankle_floor(pos[:, [left[2], right[2]]], rest_ankle_height(rest, left[2], left[3]))
+    planted = rest_ankle_height(rest, left[2], left[3])
+    guess = ankle_floor(calm[:, [left[2], right[2]]], planted)
+    first = [foot_contacts(calm[:, j[2]], calm[:, j[3]], motion.fps, guess, planted, p) for j in (left, right)]
+    floor = planted_floor(calm[:, [left[2], right[2]], 1], np.stack(first, axis=1), planted, guess)
     q = motion.rotations
     out: dict = {"floor_m": floor, "contact_frames": {}, "moving": []}
     for side, joints in legs.items():
@@ -217,7 +257,7 @@ class LiveFeet:
     is known), a contact starting once the test has held for ``min_contact_s`` (the
     causal side of ``foot_contacts``' opening) and ending when it fails; the blend
     weight ramps in and out over ``blend_frames``; the floor is the one under the
-    ankles of the last seconds (``ankle_floor``, refitted once a second). A side whose
+    ankles of the last seconds (``_fit_floor``, refitted once a second). A side whose
     captured foot or toes move away from their first frame's (``is_frozen``) is left as
     it is from that frame on."""
 
@@ -230,7 +270,7 @@ class LiveFeet:
         self.span = 2 * speed_span(fps)
         self.raw: deque = deque(maxlen=smooth_frames(fps))  # (4, 3) ankles and toes of the last frames
         self.recent: deque = deque(maxlen=self.span + 1)  # (2, 3) averaged ankles of the last frames
-        self.ankles: deque = deque(maxlen=int(4 * fps))
+        self.ankles: deque = deque(maxlen=int(4 * fps))  # (averaged ankles, toes' heights, speeds)
         self.need = max(1, int(self.p.min_contact_s * fps))
         self.held = {s: 0 for s in self.legs}
         self.weight = {s: 0.0 for s in self.legs}
@@ -263,15 +303,15 @@ class LiveFeet:
         calm = np.mean(self.raw, axis=0)  # (4, 3): ankles, toes
         ankles = calm[:2]
         self.recent.append(ankles)
-        self.ankles.append(ankles)
-        self._since_fit += 1
-        if self.floor is None or self._since_fit >= self.fps:  # it changes slowly
-            self.floor = ankle_floor(np.array(self.ankles), self.planted)
-            self._since_fit = 0
         span = len(self.recent) - 1
         speed = np.zeros(2)
         if span:
             speed = np.linalg.norm(self.recent[-1] - self.recent[0], axis=-1) * self.fps / span
+        self.ankles.append((ankles, calm[2:, 1], speed))
+        self._since_fit += 1
+        if self.floor is None or self._since_fit >= self.fps:  # it changes slowly
+            self.floor = self._fit_floor()
+            self._since_fit = 0
         raw = contact_candidates(ankles[:, 1], calm[2:, 1], speed, self.floor, self.planted, self.p)
         out = {}
         step = 1.0 / (self.p.blend_frames + 1)
@@ -298,3 +338,13 @@ class LiveFeet:
             else:
                 q[ank[k]], q[toe[k]] = foot[k], toes[k]
         return out
+
+    def _fit_floor(self) -> float:
+        """``planted_floor`` of the last seconds: the raw contact test on the floor
+        ``ankle_floor`` finds there, then the median of those frames' ankles."""
+        ankles = np.array([a for a, _, _ in self.ankles])  # (N, 2, 3)
+        toes_y = np.array([t for _, t, _ in self.ankles])
+        speed = np.array([v for _, _, v in self.ankles])
+        guess = ankle_floor(ankles, self.planted)
+        cand = contact_candidates(ankles[..., 1], toes_y, speed, guess, self.planted, self.p)
+        return planted_floor(ankles[..., 1], cand, self.planted, guess)
