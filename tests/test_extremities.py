@@ -79,6 +79,28 @@ def test_a_take_without_observations_is_byte_identical(tmp_path, how):
         assert (tmp_path / "today.bvh").read_bytes() == outs["auto"]
 
 
+@pytest.mark.parametrize("how", ["convert", "clean live"])
+def test_with_the_feet_solver_off_a_take_is_byte_identical(tmp_path, how):
+    """``enable="on"`` with ``feet=False`` on a take without observations runs no solver:
+    the same bytes as "off" (and with the feet on, not: the switch is what differs)."""
+    take = sample_take(seconds=3.0)
+    conv = ConvertOptions(joints="body")
+    outs = {}
+    for name, ext in (
+        ("off", ExtremityOptions(enable="off")),
+        ("feet off", ExtremityOptions(enable="on", feet=False)),
+        ("feet on", ExtremityOptions(enable="on")),
+    ):
+        out = tmp_path / f"{name}.bvh"
+        if how == "convert":
+            convert_file(take, out, conv, extremities=ext)
+        else:
+            clean_file(take, out, CleanOptions(preset="live"), conv, extremities=ext)
+        outs[name] = out.read_bytes()
+    assert outs["feet off"] == outs["off"]
+    assert outs["feet on"] != outs["off"]
+
+
 def test_cli_extremities_flag_keeps_bytes(tmp_path):
     """Through the command line (in process: click's runner), on a take file: off and
     auto agree byte for byte; a mode that is not one is a usage error (status 2)."""

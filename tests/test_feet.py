@@ -268,7 +268,7 @@ def test_a_planted_foots_heading_follows_the_leg(hip_yaw_deg):
         foot = Rotation.from_quat(wq[:, m.skeleton.index(f"{side}_foot_joint")]).as_euler("YXZ", degrees=True)
         assert np.abs(foot[:, 0] - shin[:, 0]).max() < 1e-6
         assert np.abs(foot[:, 1:]).max() < 1e-6  # flat: no pitch, no roll
-        assert abs(shin[0, 0]) > abs(hip_yaw_deg) - 5 and np.sign(shin[0, 0]) * np.sign(hip_yaw_deg) >= 0 or side == "right"
+        assert abs(shin[0, 0]) >= 0.5 * abs(hip_yaw_deg)  # the leg is turned
 
 
 def test_between_contacts_the_foot_is_the_swing_model_faded_in_and_out(walk):

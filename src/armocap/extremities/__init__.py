@@ -65,9 +65,19 @@ class ExtremityOptions:
             raise ArmocapError(f"--extremities must be one of {', '.join(EXTREMITY_MODES)}, not {self.enable!r}")
         self.feet_params.check()
 
+    def solvers(self) -> frozenset[str]:
+        """The solvers this mode runs with their switches on (``solvers_for`` narrowed)."""
+        on = {"hands": self.hands, "head": self.head, "feet": self.feet}
+        return frozenset(s for s in solvers_for(self.enable) if on[s])
+
     def wanted(self, take: Take) -> bool:
-        """Whether the stage runs on ``take``."""
-        return self.enable == "on" or (self.enable == "auto" and observations_of(take) is not None)
+        """Whether the stage runs on ``take``: with "on", only when one of its switched-on
+        solvers can (the feet on any take, the camera's solvers on observations), so a
+        take it would leave alone keeps today's conversion, byte for byte."""
+        seen = observations_of(take) is not None
+        if self.enable == "on":
+            return self.feet or (seen and (self.hands or self.head))
+        return self.enable == "auto" and seen
 
 
 def _hands_solver():
@@ -100,8 +110,8 @@ def solve_extremities(motion: Motion, take: Take, options: ExtremityOptions | No
     o.check()
     if not o.wanted(take):
         return motion
-    run = solvers_for(o.enable)
-    with_hands, with_head, with_feet = (o.hands and "hands" in run, o.head and "head" in run, o.feet and "feet" in run)
+    run = o.solvers()
+    with_hands, with_head, with_feet = ("hands" in run, "head" in run, "feet" in run)
     out = motion.replace(motion.rotations.copy())
     n = out.n_frames
     sources = {g: np.full(n, SOURCE_ARKIT, np.int8) for g in GROUPS}

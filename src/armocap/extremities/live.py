@@ -42,23 +42,24 @@ def _live_hands(skeleton: Skeleton, fps: float):
 
 class LiveExtremities:
     """skeleton: the live pipeline's; fps: the stream's nominal rate; mode: see the
-    module's docstring."""
+    module's docstring; solvers: the mode's solvers narrowed to these (the switches of
+    ExtremityOptions.solvers), None: all of the mode's."""
 
-    def __init__(self, skeleton: Skeleton, fps: float, mode: str = "auto"):
+    def __init__(self, skeleton: Skeleton, fps: float, mode: str = "auto", solvers: frozenset[str] | None = None):
         self.mode = mode
         self.active = mode == "on"
         names = skeleton.names
         self.fps = fps
-        self.chain = chain_indices(names)
+        from . import solvers_for
+
+        run = solvers_for(mode) if solvers is None else solvers_for(mode) & solvers
+        self.chain = chain_indices(names) if "head" in run else None
         self.feet = LiveFeet(names, skeleton.rest_positions(), fps)
         need = [j for leg in self.feet.legs.values() if leg for j in leg]
         if self.chain is not None:
             need += [self.chain[0], *self.chain[1].tolist()]
         self.fk = FrameFK(skeleton.parents, skeleton.offsets, need or [0])
         self.head = HoldFade(len(NECK_CHAIN), fps)
-        from . import solvers_for
-
-        run = solvers_for(mode)
         self.hands = _live_hands(skeleton, fps) if "hands" in run else None
         self.solve_feet = "feet" in run
         self._obs: VisionObservations | None = None  # this frame's row, for the hands

@@ -104,7 +104,8 @@ class LivePipeline:
     joints: "all" or "body" (as ConvertOptions); root: "start" (relative to the origin),
     "world" or "in-place"; floor: "auto" (the origin frame's lowest foot at y = 0) or
     "none"; extremities: the joints ARKit freezes, solved frame by frame
-    (extremities.live: "auto" once observations arrive, "on", "off")."""
+    (extremities.live: "auto" once observations arrive, "on", "off"); solvers: those
+    of the mode to run (ExtremityOptions.solvers), None: all of them."""
 
     def __init__(
         self,
@@ -116,13 +117,14 @@ class LivePipeline:
         root: str = "start",
         floor: str = "auto",
         extremities: str = "auto",
+        solvers: frozenset[str] | None = None,
     ):
         if preset not in PRESETS:
             raise ArmocapError(f"--preset must be one of {', '.join(PRESETS)} for live use, not {preset!r}")
         self.header, self.preset, self.params = header, preset, params or LiveParams()
         self.params.check()
         self.rig_spec, self.root_mode, self.floor_mode = rig, root, floor
-        self.extremities_mode = extremities
+        self.extremities_mode, self.solvers = extremities, solvers
         self.extremities: LiveExtremities | None = None
         self._proto = take_of_header(header)  # one frame: the conversion's functions run on it
         warnings: list[str] = []
@@ -194,7 +196,7 @@ class LivePipeline:
         if self.extremities_mode != "off":
             from ..extremities.live import LiveExtremities
 
-            self.extremities = LiveExtremities(self.skeleton, self.header.fps, self.extremities_mode)
+            self.extremities = LiveExtremities(self.skeleton, self.header.fps, self.extremities_mode, self.solvers)
         if self.rig_spec not in (None, "arkit"):
             from ..rigs import RigMap
 
@@ -326,8 +328,10 @@ def run_live(
     the take's nominal rate (or ``fps``): what ``--preset live`` does to a file.
     ``extremities``: an extremities.ExtremityOptions (None: "auto"); the per-group
     sources of the poses go into ``info["extremities"]``."""
-    mode = "auto" if extremities is None else extremities.enable
-    pipe = LivePipeline(header_of(take), preset, params, None, joints, root, floor, mode)
+    mode, solvers = "auto", None
+    if extremities is not None:  # (a take the stage would leave alone: as with "off", byte for byte)
+        mode, solvers = (extremities.enable if extremities.wanted(take) else "off"), extremities.solvers()
+    pipe = LivePipeline(header_of(take), preset, params, None, joints, root, floor, mode, solvers)
     poses = [p for k in range(take.n_frames) if (p := pipe.step(frame_of(take, k))) is not None]
     poses += pipe.flush()
     if not poses:
