@@ -32,8 +32,6 @@ the live one (``LiveFeet``) one frame, with a causal contact.
 
 from __future__ import annotations
 
-from collections import deque
-
 import numpy as np
 
 from ..clean.feet import (
@@ -249,6 +247,27 @@ def solve_feet(motion: Motion, params: FeetParams | None = None, normal: np.ndar
     return out
 
 
+class _Ring:
+    """The last ``size`` rows of shape ``row`` in a preallocated array (a deque of arrays
+    costs a conversion each frame): ``push`` one, ``rows()`` the kept ones oldest first,
+    ``last(k)`` the k-th newest (0: the newest)."""
+
+    def __init__(self, size: int, row: tuple[int, ...]):
+        self.a = np.zeros((size, *row))
+        self.n = self.i = 0
+
+    def push(self, x) -> None:
+        self.a[self.i] = x
+        self.i = (self.i + 1) % len(self.a)
+        self.n = min(self.n + 1, len(self.a))
+
+    def rows(self) -> np.ndarray:
+        return self.a[: self.n] if self.n < len(self.a) else np.roll(self.a, -self.i, axis=0)
+
+    def last(self, k: int = 0) -> np.ndarray:
+        return self.a[(self.i - 1 - k) % len(self.a)]
+
+
 class LiveFeet:
     """The ankles and toes a frame at a time, causally: the cleaning stage's raw contact
     test (``contact_candidates``) on each frame's ankles and toes averaged over the last
@@ -268,21 +287,24 @@ class LiveFeet:
         self.ok = all(v is not None for v in self.legs.values())
         self.rest = rest
         self.span = 2 * speed_span(fps)
-        self.raw: deque = deque(maxlen=smooth_frames(fps))  # (4, 3) ankles and toes of the last frames
-        self.recent: deque = deque(maxlen=self.span + 1)  # (2, 3) averaged ankles of the last frames
-        self.ankles: deque = deque(maxlen=int(4 * fps))  # (averaged ankles, toes' heights, speeds)
+        self.raw = _Ring(smooth_frames(fps), (4, 3))  # ankles and toes of the last frames
+        self.recent = _Ring(self.span + 1, (2, 3))  # averaged ankles of the last frames
+        # the last seconds, for the floor: averaged ankles (2, 3), toes' heights (2), speeds (2)
+        self.window = _Ring(int(4 * fps), (10,))
         self.need = max(1, int(self.p.min_contact_s * fps))
         self.held = {s: 0 for s in self.legs}
         self.weight = {s: 0.0 for s in self.legs}
-        self.first: dict[str, np.ndarray] = {}  # each side's captured foot and toes on the first frame
+        self.first: np.ndarray | None = None  # (4, 4) the captured feet and toes on the first frame
         self.moving: set[str] = set()
         self.floor: float | None = None
         self._since_fit = 0
+        self._cos_frozen = np.cos(np.radians(FROZEN_TOLERANCE_DEG) / 2)
         if self.ok:
-            left = self.legs["left"]
-            assert left is not None
+            left, right = self.legs["left"], self.legs["right"]
+            assert left is not None and right is not None
             self.planted = rest_ankle_height(rest, left[2], left[3])
             self.ball = rest[left[3]] - rest[left[2]]
+            self.knees, self.ank, self.toe = [left[1], right[1]], [left[2], right[2]], [left[3], right[3]]
 
     def step(self, q: np.ndarray, world_q: np.ndarray, pos: np.ndarray) -> dict[str, int]:
         """Solve one frame in place: ``q`` (J, 4) local rotations, ``world_q`` (J, 4) and
@@ -290,24 +312,27 @@ class LiveFeet:
         rows are read). Returns each side's source code."""
         if not self.ok:
             return {}
-        legs = {s: j for s, j in self.legs.items() if j is not None}
-        (_, lk, la, lt), (_, rk, ra, rt) = legs["left"], legs["right"]
-        knees, ank, toe = [lk, rk], [la, ra], [lt, rt]
-        for k, side in enumerate(legs):
-            if side not in self.moving:
-                now = q[[ank[k], toe[k]]]
-                first = self.first.setdefault(side, now.copy())
-                if not (is_frozen(now[:1], first[0]) and is_frozen(now[1:], first[1])):
+        knees, ank, toe = self.knees, self.ank, self.toe
+        sides = ("left", "right")
+        if len(self.moving) < 2:  # is_frozen against the first frame, both sides at once
+            now = q[ank + toe]
+            if self.first is None:
+                self.first = now.copy()
+            cos = np.abs(np.sum(now * self.first, axis=-1)) / (
+                np.linalg.norm(now, axis=-1) * np.linalg.norm(self.first, axis=-1)
+            )
+            for k, side in enumerate(sides):
+                if cos[k] < self._cos_frozen or cos[k + 2] < self._cos_frozen:
                     self.moving.add(side)
-        self.raw.append(pos[ank + toe])
-        calm = np.mean(self.raw, axis=0)  # (4, 3): ankles, toes
+        self.raw.push(pos[ank + toe])
+        calm = self.raw.a[: self.raw.n].mean(axis=0)  # (4, 3): ankles, toes (a mean: in any order)
         ankles = calm[:2]
-        self.recent.append(ankles)
-        span = len(self.recent) - 1
+        self.recent.push(ankles)
+        span = self.recent.n - 1
         speed = np.zeros(2)
         if span:
-            speed = np.linalg.norm(self.recent[-1] - self.recent[0], axis=-1) * self.fps / span
-        self.ankles.append((ankles, calm[2:, 1], speed))
+            speed = np.linalg.norm(self.recent.last() - self.recent.last(span), axis=-1) * self.fps / span
+        self.window.push(np.concatenate([ankles.ravel(), calm[2:, 1], speed]))
         self._since_fit += 1
         if self.floor is None or self._since_fit >= self.fps:  # it changes slowly
             self.floor = self._fit_floor()
@@ -316,7 +341,7 @@ class LiveFeet:
         out = {}
         step = 1.0 / (self.p.blend_frames + 1)
         weights = np.empty(2)
-        for k, side in enumerate(legs):
+        for k, side in enumerate(sides):
             self.held[side] = self.held[side] + 1 if raw[k] else 0
             contact = self.held[side] >= self.need
             weights[k] = self.weight[side] = min(max(self.weight[side] + (step if contact else -step), 0.0), 1.0)
@@ -332,7 +357,7 @@ class LiveFeet:
             self.planted,
             self.ball,
         )
-        for k, side in enumerate(legs):
+        for k, side in enumerate(sides):
             if side in self.moving:
                 out[side] = SOURCE_ARKIT
             else:
@@ -342,9 +367,8 @@ class LiveFeet:
     def _fit_floor(self) -> float:
         """``planted_floor`` of the last seconds: the raw contact test on the floor
         ``ankle_floor`` finds there, then the median of those frames' ankles."""
-        ankles = np.array([a for a, _, _ in self.ankles])  # (N, 2, 3)
-        toes_y = np.array([t for _, t, _ in self.ankles])
-        speed = np.array([v for _, _, v in self.ankles])
+        rows = self.window.rows()
+        ankles, toes_y, speed = rows[:, :6].reshape(-1, 2, 3), rows[:, 6:8], rows[:, 8:]
         guess = ankle_floor(ankles, self.planted)
         cand = contact_candidates(ankles[..., 1], toes_y, speed, guess, self.planted, self.p)
         return planted_floor(ankles[..., 1], cand, self.planted, guess)
