@@ -15,8 +15,10 @@ Angles, each against the truth's same measure (degrees):
   (the cleaning feet stage's contact test on the truth) (median);
   beside it, without targets, the foot's world rotation against the truth's, the
   oracle (the truth's world foot made local against the motion's shin: what a foot
-  right in the world scores with that shin) and the truth's own foot pitch over the
-  horizontal on its contacts (0 for a foot flat as ARKit's neutral is);
+  right in the world scores with that shin), the truth's own foot pitch over the
+  horizontal on its contacts (0 for a foot flat as ARKit's neutral is) and the ankle
+  figure against the truth's foot turned by the constant that undoes that pitch (a truth
+  whose flat foot is ARKit's);
 - MPJPE: the lab's (``lab.evaluate``, root-relative after aligning the worlds) over
   all 91 joints;
 - fingers: per finger the curl (the summed rotation angles of its three joints), the
@@ -54,7 +56,12 @@ from armocap.live.pipeline import run_live
 
 SIDES = ("left", "right")
 # the figures that explain the ankle's (measure's comments)
-EXPLAIN_ANKLE = ("ankle world (contact)", "ankle oracle (contact)", "truth foot pitch (contact)")
+EXPLAIN_ANKLE = (
+    "ankle world (contact)",
+    "ankle oracle (contact)",
+    "truth foot pitch (contact)",
+    "ankle vs level truth",
+)
 FINGERS = ("Thumb", "Index", "Mid", "Ring", "Pinky")
 TARGETS = {  # issue 27's table
     "wrist median": 12.0,
@@ -158,16 +165,23 @@ def measure(m, truth, contact) -> dict[str, float]:
     # what explains it (no targets): the foot's world rotation against the truth's; the
     # oracle - the truth's world foot made local against this motion's shin, the best a
     # foot right in the world can score with the shin it has; the truth's own foot pitch
-    # over the horizontal (YXZ, + toes down) on its contacts, where a foot flat by ARKit's
-    # neutral has 0
     feet = {s: (m.skeleton.index(f"{s}_foot_joint"), m.skeleton.index(f"{s}_leg_joint")) for s in SIDES}
-    ankle_world, ankle_oracle, truth_pitch = [], [], []
+    # over the horizontal (YXZ, + toes down) on its contacts, where a foot flat by ARKit's
+    # neutral has 0; and the ankle figure against the truth's foot turned by the constant
+    # that undoes that pitch (its median over the contacts, per foot): a truth whose flat
+    # foot is ARKit's
+    ankle_world, ankle_oracle, truth_pitch, ankle_level = [], [], [], []
     for s, (a, k) in feet.items():
         c = contact[s][:n]
+        if not c.any():
+            continue
         t_foot, t_local = Rotation.from_quat(r_q[c, a]), _local(truth, f"{s}_foot_joint")[c]
         ankle_world.append(_angle(Rotation.from_quat(c_q[c, a]), t_foot))
         ankle_oracle.append(_angle(Rotation.from_quat(c_q[c, k]).inv() * t_foot, t_local))
-        truth_pitch.append(t_foot.as_euler("YXZ", degrees=True)[:, 1])
+        pitch = t_foot.as_euler("YXZ", degrees=True)[:, 1]
+        truth_pitch.append(pitch)
+        level = t_local * Rotation.from_euler("X", -np.median(pitch), degrees=True)
+        ankle_level.append(_angle(_local(m, f"{s}_foot_joint")[c], level))
     curl = np.concatenate([np.abs(_curls(m, s) - _curls(truth, s)).ravel() for s in SIDES])
     mpjpe = evaluate(m, truth, joints="all").values["mpjpe_mm"]  # the lab's: root-relative, world aligned
     return {
@@ -177,11 +191,12 @@ def measure(m, truth, contact) -> dict[str, float]:
         "head vs spine_7 median": float(np.median(head_rel)),
         "ankle (contact) median": float(np.median(ankle)) if len(ankle) else float("nan"),
         **{
-            k: float(np.median(np.concatenate(v))) if len(np.concatenate(v)) else float("nan")
+            k: float(np.median(np.concatenate(v))) if v else float("nan")
             for k, v in (
                 ("ankle world (contact)", ankle_world),
                 ("ankle oracle (contact)", ankle_oracle),
                 ("truth foot pitch (contact)", truth_pitch),
+                ("ankle vs level truth", ankle_level),
             )
         },
         "finger curl median": float(np.median(curl)),

@@ -23,8 +23,8 @@ The contact test and the heel's height read the ankles and toes averaged over
 ``ANKLE_SMOOTH_S`` (``smooth_frames``): ARKit's ankle wanders by centimetres from frame
 to frame (the leg's rotation noise over its length), which over the contact test's tenth
 of a second reads as more than its 0.6 m/s and as a heel that lifts; on the lab's
-captures the raw test found about 60 % of the truth's contact frames, the averaged one
-about 90 % (bench/extremities.py).
+walks the raw test found 58 % of the truth's contact frames, the averaged one 81 %
+(medians over 12 feet, tripod; docs/extremities.md).
 
 The rows functions work on N frames at once: the offline solve gives them every frame,
 the live one (``LiveFeet``) one frame, with a causal contact.
