@@ -348,7 +348,8 @@ def test_feet_that_move_are_left_as_they_are():
     feet = LiveFeet(m.skeleton.names, m.skeleton.rest_positions(), m.fps)
     wq, pos = live.world()
     codes = [feet.step(live.rotations[f], wq[f], pos[f])["left"] for f in range(m.n_frames)]
-    assert np.array_equal(live.rotations[1:, left], before[1:, left]) and set(codes[1:]) == {SOURCE_ARKIT}
+    assert np.array_equal(live.rotations[:, left], before[:, left]) and set(codes) == {SOURCE_ARKIT}
+    assert not np.allclose(live.rotations[:, right], before[:, right])
     # ARKit's float32 transforms made local again stay frozen
     assert is_frozen(np.round(before[:, m.skeleton.index("right_foot_joint")] + 1e-7, 6))
 

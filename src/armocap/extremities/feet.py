@@ -71,6 +71,9 @@ ANKLE_SMOOTH_S = 0.1
 # take is frozen (ARKit's: "not a single float bit" in the device's own numbers; float32
 # model transforms made local again leave ~1e-5 deg).
 FROZEN_TOLERANCE_DEG = 0.01
+# Live, a side is solved once its captured foot has stayed frozen this long (nothing later
+# is known: a foot that a source measures moves within it and is never touched).
+FROZEN_WAIT_S = 0.1
 
 
 def smooth_frames(fps: float) -> int:
@@ -278,7 +281,8 @@ class LiveFeet:
     weight ramps in and out over ``blend_frames``; the floor is the one under the
     ankles of the last seconds (``_fit_floor``, refitted once a second). A side whose
     captured foot or toes move away from their first frame's (``is_frozen``) is left as
-    it is from that frame on."""
+    it is from that frame on; none is solved before they have stayed frozen for
+    FROZEN_WAIT_S."""
 
     def __init__(self, names: list[str], rest: np.ndarray, fps: float, params: FeetParams | None = None):
         self.p = params or FeetParams()
@@ -299,6 +303,8 @@ class LiveFeet:
         self.floor: float | None = None
         self._since_fit = 0
         self._cos_frozen = np.cos(np.radians(FROZEN_TOLERANCE_DEG) / 2)
+        self._wait = max(1, round(FROZEN_WAIT_S * fps))  # frames a side must stay frozen first
+        self._seen = 0
         if self.ok:
             left, right = self.legs["left"], self.legs["right"]
             assert left is not None and right is not None
@@ -357,8 +363,9 @@ class LiveFeet:
             self.planted,
             self.ball,
         )
+        self._seen += 1
         for k, side in enumerate(sides):
-            if side in self.moving:
+            if side in self.moving or self._seen <= self._wait:
                 out[side] = SOURCE_ARKIT
             else:
                 q[ank[k]], q[toe[k]] = foot[k], toes[k]
