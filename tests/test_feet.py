@@ -374,3 +374,46 @@ def test_a_jittery_capture_keeps_its_contacts_and_stays_flat():
         up = Rotation.from_quat(wq[:, m.skeleton.index(f"{side}_foot_joint")]).apply([0.0, 1.0, 0.0])
         tilt = np.degrees(np.arccos(np.clip(up[:, 1], -1, 1)))
         assert np.median(tilt[calm]) < 1.0
+
+
+def test_a_rising_heel_pivots_the_foot_on_its_ball_and_bends_the_toes():
+    """A contact whose ankle rises slowly by 4 cm (the heel lifting before toe-off, the
+    floor fitted under the standing part): the foot pitches down about the ball just so
+    far that the toes joint stays the heel's dead band above the floor (the angle found
+    here by root-finding on the rest geometry), and the toes stay flat, bent at the ball
+    by the same angle."""
+    from scipy.optimize import brentq
+
+    from armocap.extremities.feet import HEEL_DEAD_BAND_M
+
+    m = standing(seconds=3.0, hip_yaw_deg=0.0, hip_deg=0.0, knee_deg=0.0)
+    rise = np.clip((np.arange(m.n_frames) / FPS - 2.0) / 0.8, 0.0, 1.0) * 0.04  # 5 cm/s at most
+    m.translations[:, 0, 1] += rise
+    report = solve_feet(m)
+    wq, pos = m.world()
+    names = m.skeleton.names
+    rest = m.skeleton.rest_positions()
+    ankle, toe = names.index("left_foot_joint"), names.index("left_toes_joint")
+    ball = rest[toe] - rest[ankle]
+    planted = rest_ankle_height(rest, ankle, toe)
+    t = np.arange(m.n_frames) / FPS
+    kinks = (np.abs(t - 2.0) < 0.07) | (np.abs(t - 2.8) < 0.07)  # where the solver's 0.1 s average bends the ramp
+    up = (report["left"] == SOURCE_FLOOR) & (rise > HEEL_DEAD_BAND_M + 0.01) & ~kinks
+    assert up.sum() > 10
+    foot = Rotation.from_quat(wq[up, ankle])
+    pitch = foot.as_euler("YXZ")[:, 1]
+    height = pos[up, ankle, 1] - report["floor_m"]
+
+    def toes_above_band(angle: float, h: float) -> float:
+        return h + Rotation.from_euler("X", angle).apply(ball)[1] - HEEL_DEAD_BAND_M
+
+    for k in range(len(pitch)):
+        want = brentq(toes_above_band, 0.0, np.pi / 2, args=(height[k],))
+        assert abs(pitch[k] - want) < np.radians(0.2), (k, np.degrees(pitch[k]), np.degrees(want))
+    assert np.degrees(pitch).max() > 10  # a real pivot
+    assert np.abs(pos[up, toe, 1] - report["floor_m"] - HEEL_DEAD_BAND_M).max() < 0.002
+    toes_fwd = Rotation.from_quat(wq[up, toe]).apply([0.0, 0.0, 1.0])
+    assert np.abs(toes_fwd[:, 1]).max() < 0.01  # flat
+    bend = Rotation.from_quat(m.rotations[up, toe]).as_euler("YXZ")[:, 1]
+    assert np.allclose(bend, -pitch, atol=np.radians(0.6))
+    assert abs(planted - (rest[ankle, 1] - rest[toe, 1])) < 1e-12
