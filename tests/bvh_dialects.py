@@ -44,14 +44,25 @@ def bvh_files(draw, max_joints: int = 7, max_frames: int = 4):
         else:
             channels = rot
         zero = draw(st.integers(0, 5)) == 0 and k > 0
-        offset = [0.0, 0.0, 0.0] if zero else draw(st.lists(st.floats(-30, 30, allow_nan=False, width=32), min_size=3, max_size=3))
-        joints.append({"name": f"J{k}_{draw(st.sampled_from(['a', 'Hips', 'mixamorig:Arm', 'x.L']))}",
-                       "parent": parents[k], "offset": offset, "channels": channels})
+        offset = (
+            [0.0, 0.0, 0.0]
+            if zero
+            else draw(st.lists(st.floats(-30, 30, allow_nan=False, width=32), min_size=3, max_size=3))
+        )
+        joints.append(
+            {
+                "name": f"J{k}_{draw(st.sampled_from(['a', 'Hips', 'mixamorig:Arm', 'x.L']))}",
+                "parent": parents[k],
+                "offset": offset,
+                "channels": channels,
+            }
+        )
     n_frames = draw(st.integers(1, max_frames))
     n_channels = sum(len(j["channels"]) for j in joints)
     angle = st.floats(-179.0, 179.0, allow_nan=False, width=32)
-    values = np.array(draw(st.lists(angle, min_size=n_frames * n_channels, max_size=n_frames * n_channels)),
-                      float).reshape(n_frames, n_channels)
+    values = np.array(
+        draw(st.lists(angle, min_size=n_frames * n_channels, max_size=n_frames * n_channels)), float
+    ).reshape(n_frames, n_channels)
     values[values == 0] = -0.0  # written "-0.000000"
     style = draw(st.sampled_from(["fixed", "exp3", "short", "four"]))
     indent = draw(st.sampled_from(["\t", "  ", "    ", " \t"]))
@@ -72,8 +83,14 @@ def bvh_files(draw, max_joints: int = 7, max_frames: int = 4):
         for c in children[k]:
             emit(c, depth + 1)
         if not children[k] and end_sites[k]:
-            lines.extend([f"{ind}{indent}End Site", f"{ind}{indent}{{", f"{ind}{indent}{indent}OFFSET 0.0 1.5 0.0",
-                          f"{ind}{indent}}}"])
+            lines.extend(
+                [
+                    f"{ind}{indent}End Site",
+                    f"{ind}{indent}{{",
+                    f"{ind}{indent}{indent}OFFSET 0.0 1.5 0.0",
+                    f"{ind}{indent}}}",
+                ]
+            )
         lines.append(ind + "}")
 
     emit(0, 0)

@@ -41,17 +41,38 @@ def tyrax_messages(take, code=CODE, vision=None):
     local = take.local_transforms()
     rest = take.neutral_local
     rest_q = Rotation.from_matrix(rest[:, :3, :3]).as_quat()
-    hello = message({"t": "hello", "proto": 1, "code": code, "name": "test phone", "model": "iPhone", "client": "test",
-                     "body": True})
-    bodyrest = message({"t": "bodyrest", "joints": take.names, "parents": [int(p) for p in take.parents]},
-                       np.concatenate([rest[:, :3, 3].ravel(), rest_q.ravel()]).astype("<f4").tobytes())
+    hello = message(
+        {
+            "t": "hello",
+            "proto": 1,
+            "code": code,
+            "name": "test phone",
+            "model": "iPhone",
+            "client": "test",
+            "body": True,
+        }
+    )
+    bodyrest = message(
+        {"t": "bodyrest", "joints": take.names, "parents": [int(p) for p in take.parents]},
+        np.concatenate([rest[:, :3, 3].ravel(), rest_q.ravel()]).astype("<f4").tobytes(),
+    )
     frames = []
     for k in range(take.n_frames):
         q = Rotation.from_matrix(local[k, :, :3, :3]).as_quat().astype("<f4")
         anchor_q = Rotation.from_matrix(take.anchors[k, :3, :3]).as_quat()
         keys = {"cq": [0, 0, 0, 1], "ia": 0.75} if vision is None else vision[k]
-        frames.append(message({"t": "body", "ts": float(take.times[k]), "h": take.anchors[k, :3, 3].tolist(),
-                               "r": anchor_q.tolist(), **keys}, q.tobytes()))
+        frames.append(
+            message(
+                {
+                    "t": "body",
+                    "ts": float(take.times[k]),
+                    "h": take.anchors[k, :3, 3].tolist(),
+                    "r": anchor_q.tolist(),
+                    **keys,
+                },
+                q.tobytes(),
+            )
+        )
     return [hello, bodyrest], frames
 
 
@@ -59,20 +80,47 @@ def v1_messages(take, code=CODE, camera=None, vision=None):
     """armocap v1: hello with the skeleton, then fixed-size frames; ``vision`` (F,) the
     frames' ``vision`` objects (None: none)."""
     n = take.n_joints
-    hello = message({"t": "hello", "proto": "armocap", "version": 1, "code": code, "client": "test", "fps": take.fps,
-                     "joints": take.names, "parents": [int(p) for p in take.parents], "device": {"model": "test"}},
-                    col_major(take.neutral_local).astype("<f4").tobytes())
+    hello = message(
+        {
+            "t": "hello",
+            "proto": "armocap",
+            "version": 1,
+            "code": code,
+            "client": "test",
+            "fps": take.fps,
+            "joints": take.names,
+            "parents": [int(p) for p in take.parents],
+            "device": {"model": "test"},
+        },
+        col_major(take.neutral_local).astype("<f4").tobytes(),
+    )
     model = take.model_transforms()
     frames = []
     pad = (-n) % 4
     for k in range(take.n_frames):
         cam = np.zeros(16) if camera is None else col_major(camera[k])
-        trailer = (col_major(take.anchors[k]).astype("<f4").tobytes() + cam.astype("<f4").tobytes()
-                   + np.zeros(9, "<f4").tobytes() + col_major(model[k]).astype("<f4").tobytes()
-                   + np.ones(n, np.uint8).tobytes() + bytes(pad))
+        trailer = (
+            col_major(take.anchors[k]).astype("<f4").tobytes()
+            + cam.astype("<f4").tobytes()
+            + np.zeros(9, "<f4").tobytes()
+            + col_major(model[k]).astype("<f4").tobytes()
+            + np.ones(n, np.uint8).tobytes()
+            + bytes(pad)
+        )
         extra = {} if vision is None or vision[k] is None else {"vision": vision[k]}
-        frames.append(message({"t": "frame", "seq": k, "ts": float(take.times[k]), "tracked": bool(take.tracked[k]),
-                               "scale": 1.0, **extra}, trailer))
+        frames.append(
+            message(
+                {
+                    "t": "frame",
+                    "seq": k,
+                    "ts": float(take.times[k]),
+                    "tracked": bool(take.tracked[k]),
+                    "scale": 1.0,
+                    **extra,
+                },
+                trailer,
+            )
+        )
     return [hello], frames
 
 

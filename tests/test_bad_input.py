@@ -43,7 +43,10 @@ CASES = {
     "bad-version": (lambda d: d.update(version=7), ["version"]),
     "bad-fps": (lambda d: d.update(fps=-1), ["fps"]),
     "parent-after-child": (lambda d: d["skeleton"]["parents"].__setitem__(3, 10), ["skeleton.parents[3]"]),
-    "duplicate-joint": (lambda d: d["skeleton"]["joints"].__setitem__(4, d["skeleton"]["joints"][3]), ["skeleton.joints[4]"]),
+    "duplicate-joint": (
+        lambda d: d["skeleton"]["joints"].__setitem__(4, d["skeleton"]["joints"][3]),
+        ["skeleton.joints[4]"],
+    ),
     "short-neutral": (lambda d: d["skeleton"]["neutral_local"].pop(), ["skeleton.neutral_local"]),
     "frame-missing-joint": (lambda d: d["frames"][3]["model"].pop(), ["frame 3", "field 'model'"]),
     "string-in-matrix": (lambda d: d["frames"][2]["model"][20].__setitem__(5, "x"), ["frame 2", "left_arm_joint"]),
@@ -59,8 +62,10 @@ CASES = {
     "neutral-huge": (lambda d: d["skeleton"]["neutral_local"][2].__setitem__(13, 3e38), ["neutral_local"]),
     "parent-huge": (lambda d: d["skeleton"]["parents"].__setitem__(2, 2**70), ["skeleton.parents[2]"]),
     "number-beyond-float": (lambda d: d["frames"][2]["anchor"].__setitem__(3, 10**400), ["frame 2", "anchor"]),
-    "neutral-beyond-float": (lambda d: d["skeleton"]["neutral_local"][1].__setitem__(0, -(10**400)),
-                             ["skeleton.neutral_local"]),
+    "neutral-beyond-float": (
+        lambda d: d["skeleton"]["neutral_local"][1].__setitem__(0, -(10**400)),
+        ["skeleton.neutral_local"],
+    ),
     "bad-tracked": (lambda d: d["frames"][6].update(tracked="yes"), ["frame 6", "tracked"]),
     "no-frames": (lambda d: d.update(frames=[]), ["frames"]),
     "model-and-local": (lambda d: d["frames"][2].update(local=d["frames"][2]["model"]), ["frame 2"]),
@@ -166,7 +171,6 @@ def test_damaged_time_stamp_in_binary_take(tmp_path, where):
     """A .take.bin with a huge time stamp once asked numpy for 50 TiB in resampling."""
     import numpy as np
 
-
     take = sample_take(seconds=0.5)
     src = tmp_path / "in.take.bin"
     save_take(take, src)
@@ -220,24 +224,36 @@ def _gltf(nodes, joints):
 RIG_CASES = {  # found by the fuzzer (fuzz/run.py): each was a traceback
     "json-not-utf8": ("rig.json", b'{"format": "armocap.rig", "name": "\xe6\x28"}', "byte"),
     "json-a-list": ("rig.json", b"[1, 2]", "format"),
-    "json-bad-source": ("rig.json", json.dumps({"format": "armocap.rig", "joints": [
-        {"name": "a", "position": [0, 0, 0], "source": "elbow"}]}).encode(), "joints[0]"),
+    "json-bad-source": (
+        "rig.json",
+        json.dumps(
+            {"format": "armocap.rig", "joints": [{"name": "a", "position": [0, 0, 0], "source": "elbow"}]}
+        ).encode(),
+        "joints[0]",
+    ),
     "gltf-cycle": ("rig.gltf", _gltf([{"children": [1]}, {"children": [0]}], [0, 1]).encode(), "cycle"),
     "gltf-self-child": ("rig.gltf", _gltf([{"children": [0]}], [0]).encode(), "nodes[0]"),
     "gltf-joint-out-of-range": ("rig.gltf", _gltf([{}], [3]).encode(), "skins[0].joints"),
     "gltf-bad-rotation": ("rig.gltf", _gltf([{"rotation": [0, 0, "x", 1]}], [0]).encode(), "nodes[0].rotation"),
-    "gltf-deep-chain": ("rig.gltf", _gltf([{"children": [k + 1]} for k in range(5000)] + [{}],
-                                          list(range(5001))).encode(), "match"),
+    "gltf-deep-chain": (
+        "rig.gltf",
+        _gltf([{"children": [k + 1]} for k in range(5000)] + [{}], list(range(5001))).encode(),
+        "match",
+    ),
 }
 
 
 def _bvh_with_joints(n: int, frames_line: str | None = None) -> str:
     """A flat BVH: a root with n - 1 children, one frame of zeros."""
-    body = "".join(f"JOINT j{k}\n{{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Xrotation Yrotation\nEnd Site\n{{\nOFFSET 0 1 0\n}}\n}}\n"
-                   for k in range(1, n))
+    body = "".join(
+        f"JOINT j{k}\n{{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Xrotation Yrotation\nEnd Site\n{{\nOFFSET 0 1 0\n}}\n}}\n"
+        for k in range(1, n)
+    )
     values = " ".join(["0"] * (6 + 3 * (n - 1)))
-    return (f"HIERARCHY\nROOT r\n{{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
-            f"{body}}}\nMOTION\n{frames_line or 'Frames: 1'}\nFrame Time: 0.1\n{values}\n")
+    return (
+        f"HIERARCHY\nROOT r\n{{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
+        f"{body}}}\nMOTION\n{frames_line or 'Frames: 1'}\nFrame Time: 0.1\n{values}\n"
+    )
 
 
 RESOURCE_CASES = {  # inputs that once cost seconds, gigabytes or a traceback; each is a clear error now
@@ -245,8 +261,11 @@ RESOURCE_CASES = {  # inputs that once cost seconds, gigabytes or a traceback; e
     "jsonl-nested-deep": ("in.take.jsonl", "[" * 200_000 + "]" * 200_000, "line 1"),
     "bvh-too-many-joints": ("in.bvh", _bvh_with_joints(10_001), "more than 10000 joints"),
     "bvh-frames-beyond-the-file": ("in.bvh", _bvh_with_joints(3, "Frames: 1000000000"), "1000000000 frames"),
-    "bvh-frame-time-absurd": ("in.bvh", _bvh_with_joints(3).replace("Frame Time: 0.1", "Frame Time: 1e-12"),
-                              "Frame Time"),
+    "bvh-frame-time-absurd": (
+        "in.bvh",
+        _bvh_with_joints(3).replace("Frame Time: 0.1", "Frame Time: 1e-12"),
+        "Frame Time",
+    ),
 }
 
 

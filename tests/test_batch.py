@@ -38,7 +38,9 @@ def _takes(folder: Path, n: int, seconds: float = 1.0, broken: bool = True) -> l
     if broken:
         (folder / "a" / "empty.take.json").write_text("")
         (folder / "b" / "cut.bvh").write_text("HIERARCHY\nROOT x\n{\nOFFSET 0 0 0\n")
-        (folder / "a" / "badtime.take.jsonl").write_bytes(_damaged_time((folder / "a" / "take01.take.jsonl").read_bytes()))
+        (folder / "a" / "badtime.take.jsonl").write_bytes(
+            _damaged_time((folder / "a" / "take01.take.jsonl").read_bytes())
+        )
     for clip in ("bandai1_bow_normal_001.bvh", "cmu_131_01_start_walk_stop.bvh"):
         if (MOCAP / clip).exists():
             (folder / "mocap").mkdir(exist_ok=True)
@@ -58,8 +60,11 @@ def _outputs(folder: Path) -> dict:
     """Every output file's bytes, by path relative to folder (not the manifest, lock
     or index, whose contents carry times)."""
     skip = ("armocap-batch.", "index.html")
-    return {p.relative_to(folder).as_posix(): p.read_bytes() for p in sorted(folder.rglob("*"))
-            if p.is_file() and not p.name.startswith(skip)}
+    return {
+        p.relative_to(folder).as_posix(): p.read_bytes()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file() and not p.name.startswith(skip)
+    }
 
 
 def _manifest(outdir: Path) -> dict:
@@ -103,8 +108,9 @@ def test_mixed_folder_failures_rerun_and_force(tmp_path):
     assert all(p.stat().st_mtime_ns != t for p, t in before.items())
 
 
-@pytest.mark.parametrize("options", [["--clean", "--rig", "unity-humanoid", "--units", "cm"], ["--fps", "30"]],
-                         ids=["clean-rig-cm", "fps"])
+@pytest.mark.parametrize(
+    "options", [["--clean", "--rig", "unity-humanoid", "--units", "cm"], ["--fps", "30"]], ids=["clean-rig-cm", "fps"]
+)
 def test_results_equal_convert_file_by_file(tmp_path, options):
     src = tmp_path / "in"
     made = _takes(src, 3, broken=False)
@@ -172,9 +178,14 @@ def test_killed_mid_run_then_rerun_completes(tmp_path, sig):
     out = tmp_path / "out"
     # SIGINT as a terminal's Ctrl-C delivers it: a test run started in the background (``pytest &``
     # without job control) ignores SIGINT, and its children would inherit that
-    proc = subprocess.Popen([sys.executable, "-m", "armocap", "batch", str(src), "-o", str(out), "--jobs", "2",
-                             "--clean"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "armocap", "batch", str(src), "-o", str(out), "--jobs", "2", "--clean"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     journal = out / "armocap-batch.jsonl"
     deadline = time.monotonic() + 60
     while time.monotonic() < deadline:
@@ -205,7 +216,9 @@ def test_killed_mid_run_then_rerun_completes(tmp_path, sig):
 
 
 def test_dask_worker_killed_while_holding_tasks(tmp_path):
-    distributed = pytest.importorskip("distributed", reason="Dask's distributed is not installed: pip install 'armocap[dask]'")
+    distributed = pytest.importorskip(
+        "distributed", reason="Dask's distributed is not installed: pip install 'armocap[dask]'"
+    )
     from armocap.batch import Settings, run_batch
     from armocap.convert import ConvertOptions
 
@@ -216,15 +229,20 @@ def test_dask_worker_killed_while_holding_tasks(tmp_path):
     assert not run_batch([str(src)], settings, jobs=1).failed
     out = tmp_path / "out"
     settings = Settings((".bvh",), ConvertOptions(), None, None, None, "m", None, False, str(out))
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None
+        ) as cluster,
+        distributed.Client(cluster) as client,
+    ):
         pids = list(client.run(os.getpid).values())
         records = []
         done = threading.Event()
 
         def batch():
-            records.append(run_batch([str(src)], settings, scheduler=cluster.scheduler_address,
-                                     progress=lambda d, t, r: None))
+            records.append(
+                run_batch([str(src)], settings, scheduler=cluster.scheduler_address, progress=lambda d, t, r: None)
+            )
             done.set()
 
         thread = threading.Thread(target=batch)
@@ -303,8 +321,20 @@ def test_outputs_to_a_url(tmp_path, jobs):
     _takes(src, 3, broken=False)
     local, remote, state = tmp_path / "local", tmp_path / "remote", tmp_path / "state"
     assert run("batch", src, "-o", local, "--to", "bvh,glb", "--report", "--clean").returncode == 0
-    args = ("batch", src, "-o", f"file://{remote}", "--to", "bvh,glb", "--report", "--clean", "--jobs", jobs,
-            "--state", state)
+    args = (
+        "batch",
+        src,
+        "-o",
+        f"file://{remote}",
+        "--to",
+        "bvh,glb",
+        "--report",
+        "--clean",
+        "--jobs",
+        jobs,
+        "--state",
+        state,
+    )
     r = run(*args)
     assert r.returncode == 0, r.stderr
     want = {k: v for k, v in _outputs(local).items() if not k.endswith(".report.html")}

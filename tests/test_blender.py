@@ -8,7 +8,9 @@ import pytest
 from armocap import ConvertOptions, read_bvh, sample_take, take_to_motion, write_bvh
 from conftest import mocap_files
 
-bpy = pytest.importorskip("bpy", reason="bpy (Blender as a Python module) is not installed: pip install 'armocap[blender]'")
+bpy = pytest.importorskip(
+    "bpy", reason="bpy (Blender as a Python module) is not installed: pip install 'armocap[blender]'"
+)
 pytestmark = pytest.mark.blender
 
 
@@ -22,8 +24,16 @@ def blender_positions(path, frames, target="OBJECT"):
     a bone's length on bones near its axes.
     """
     bpy.ops.wm.read_factory_settings(use_empty=True)
-    bpy.ops.import_anim.bvh(filepath=str(path), target=target, global_scale=1.0, rotate_mode="NATIVE",
-                            axis_forward="-Z", axis_up="Y", update_scene_fps=True, update_scene_duration=True)
+    bpy.ops.import_anim.bvh(
+        filepath=str(path),
+        target=target,
+        global_scale=1.0,
+        rotate_mode="NATIVE",
+        axis_forward="-Z",
+        axis_up="Y",
+        update_scene_fps=True,
+        update_scene_duration=True,
+    )
     scene = bpy.context.scene
     if target == "ARMATURE":
         arm = next(o for o in scene.objects if o.type == "ARMATURE")

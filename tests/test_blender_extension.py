@@ -20,7 +20,9 @@ from armocap.api import make_motion
 from armocap.clean.pipeline import CleanOptions
 from armocap.io.formats import load
 
-bpy = pytest.importorskip("bpy", reason="bpy (Blender as a Python module) is not installed: pip install 'armocap[blender]'")
+bpy = pytest.importorskip(
+    "bpy", reason="bpy (Blender as a Python module) is not installed: pip install 'armocap[blender]'"
+)
 pytestmark = pytest.mark.blender
 
 REPO = Path(__file__).resolve().parents[1]
@@ -132,8 +134,17 @@ def test_built_zip_installs_through_blenders_extension_installer(tmp_path):
     wheels = list(WHEELHOUSE.glob("scipy-*.whl"))
     if not wheels:
         pytest.skip(f"no scipy wheel in {WHEELHOUSE} to bundle (.ci/run downloads it): the zip is not built")
-    build = [sys.executable, str(REPO / "tools" / "build_blender_extension.py"), "--platforms", "linux-x64",
-             "--out", str(tmp_path / "dist"), "--wheelhouse", str(WHEELHOUSE), "--offline"]
+    build = [
+        sys.executable,
+        str(REPO / "tools" / "build_blender_extension.py"),
+        "--platforms",
+        "linux-x64",
+        "--out",
+        str(tmp_path / "dist"),
+        "--wheelhouse",
+        str(WHEELHOUSE),
+        "--offline",
+    ]
     r = subprocess.run(build, capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr
     (zip_path,) = (tmp_path / "dist").glob("armocap-*-linux-x64.zip")
@@ -275,8 +286,11 @@ def test_map_exports_as_a_rig_file_armocap_reads(addon, tmp_path):
     back = load_rig(str(out))
     assert dict(zip(back.names, back.sources)) == dict(zip(rig.names, rig.sources))
     assert all(back.names.index(back.names[p]) < k for k, p in enumerate(back.parents) if p >= 0)  # parents first
-    np.testing.assert_allclose(back.positions[back.names.index("mixamorig:LeftArm")],
-                               rig.positions[rig.names.index("mixamorig:LeftArm")] * 1.15 + [0, 1.0, 0], atol=1e-5)
+    np.testing.assert_allclose(
+        back.positions[back.names.index("mixamorig:LeftArm")],
+        rig.positions[rig.names.index("mixamorig:LeftArm")] * 1.15 + [0, 1.0, 0],
+        atol=1e-5,
+    )
 
 
 def _tiny_movie(path, frames=6):

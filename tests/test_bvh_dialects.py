@@ -14,8 +14,10 @@ import reference_bvh
 from bvh_dialects import bvh_files
 
 EXAMPLES = 300
-_SETTINGS = dict(deadline=None, suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large,
-                                                        HealthCheck.function_scoped_fixture])
+_SETTINGS = dict(
+    deadline=None,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large, HealthCheck.function_scoped_fixture],
+)
 
 
 def _write(tmp_path, text: str, name: str = "d.bvh"):
@@ -53,7 +55,9 @@ def test_every_dialect_reads_and_rewrites(tmp_path, drawn, other_order, unit):
 @settings(max_examples=12, **_SETTINGS)
 @given(bvh_files(max_joints=5, max_frames=3))
 def test_a_sample_of_dialects_agrees_with_blender(tmp_path, drawn):
-    pytest.importorskip("bpy", reason="bpy (Blender as a Python module) is not installed: pip install 'armocap[blender]'")
+    pytest.importorskip(
+        "bpy", reason="bpy (Blender as a Python module) is not installed: pip install 'armocap[blender]'"
+    )
     from test_blender import blender_positions
 
     text, names = drawn

@@ -61,8 +61,16 @@ def test_large_regular_motion_block_parses_as_numpy_does(tmp_path, monkeypatch):
     n_frames, n_ch = 6000, 3 + 3 * 20
     header = "HIERARCHY\nROOT r\n{\n\tOFFSET 0 0 0\n\tCHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n"
     for k in range(19):
-        header += "\t" * (k + 1) + f"JOINT j{k}\n" + "\t" * (k + 1) + "{\n" + "\t" * (k + 2) + "OFFSET 0 1 0\n" \
-            + "\t" * (k + 2) + "CHANNELS 3 Zrotation Xrotation Yrotation\n"
+        header += (
+            "\t" * (k + 1)
+            + f"JOINT j{k}\n"
+            + "\t" * (k + 1)
+            + "{\n"
+            + "\t" * (k + 2)
+            + "OFFSET 0 1 0\n"
+            + "\t" * (k + 2)
+            + "CHANNELS 3 Zrotation Xrotation Yrotation\n"
+        )
     header += "\t" * 20 + "End Site\n" + "\t" * 20 + "{\n" + "\t" * 21 + "OFFSET 0 1 0\n" + "\t" * 20 + "}\n"
     for k in range(19, -1, -1):
         header += "\t" * k + "}\n"

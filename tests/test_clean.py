@@ -308,8 +308,15 @@ def test_depth_stage_needs_the_phone_in_front(motion):
     reflections however its limbs point, and the report says why."""
     at_origin = motion.translations.copy()
     at_origin[:, 0] -= np.median(at_origin[:, 0], axis=0)
-    m = Motion(motion.skeleton, motion.fps, motion.rotations, at_origin, motion.position_channels,
-               motion.rotation_order, dict(motion.info))
+    m = Motion(
+        motion.skeleton,
+        motion.fps,
+        motion.rotations,
+        at_origin,
+        motion.position_channels,
+        motion.rotation_order,
+        dict(motion.info),
+    )
     out = clean(m, camera=np.zeros(3))
     assert "skipped" in str(out.info["cleaning"]["depth_reflected"])
     far = clean(motion, camera=np.median(motion.translations[:, 0], axis=0) + [0.0, 0.0, 3.0])
@@ -409,7 +416,9 @@ def test_live_filter_turns_a_joint_by_its_taps_convolution(motion, delay):
     for f in range(1, n):
         if lost[f] or f == spike:
             kept[f] = kept[f - 1]
-    taps = wiener.group_taps(arkit.filter_group(names[j]), motion.fps, p.past_frames, delay, p.steadiness[arkit.filter_group(names[j])])
+    taps = wiener.group_taps(
+        arkit.filter_group(names[j]), motion.fps, p.past_frames, delay, p.steadiness[arkit.filter_group(names[j])]
+    )
     padded = np.r_[np.full(len(taps), kept[0]), kept, np.full(delay, kept[-1])]
     want = np.convolve(padded, taps)[len(taps) + delay : len(taps) + delay + n]
     got = (Rotation.from_quat(outs[:, j]) * Rotation.from_quat(still[j]).inv()).as_rotvec()

@@ -18,8 +18,13 @@ TOL_M = 1e-5  # 0.01 mm
 
 
 @settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 2**31), n_joints=st.integers(2, 14), n_frames=st.integers(1, 6),
-       order=st.sampled_from(ROTATION_ORDERS), space=st.sampled_from(["model", "local"]))
+@given(
+    seed=st.integers(0, 2**31),
+    n_joints=st.integers(2, 14),
+    n_frames=st.integers(1, 6),
+    order=st.sampled_from(ROTATION_ORDERS),
+    space=st.sampled_from(["model", "local"]),
+)
 def test_bvh_fk_reproduces_capture(tmp_path_factory, seed, n_joints, n_frames, order, space):
     take, expected = random_take(seed, n_joints, n_frames, space)
     motion = take_to_motion(take, EXACT)
@@ -60,8 +65,13 @@ def test_seed_formula_is_wrong_for_non_identity_rest():
 
 
 @settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 2**31), n_joints=st.integers(2, 14), n_frames=st.integers(1, 6),
-       order=st.sampled_from(ROTATION_ORDERS), space=st.sampled_from(["model", "local"]))
+@given(
+    seed=st.integers(0, 2**31),
+    n_joints=st.integers(2, 14),
+    n_frames=st.integers(1, 6),
+    order=st.sampled_from(ROTATION_ORDERS),
+    space=st.sampled_from(["model", "local"]),
+)
 def test_bvh_fk_reproduces_capture_with_scaled_bases(tmp_path_factory, seed, n_joints, n_frames, order, space):
     """ARKit's matrices carry scale in their bases (automatic skeleton scale estimation):
     a uniform scale per joint and frame in 0.8-1.25, and a scaled anchor. The joints

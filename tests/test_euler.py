@@ -33,8 +33,11 @@ def test_continuous_through_gimbal_lock_and_full_turns(order):
 def test_bvh_channel_order_is_intrinsic():
     # ZXY channels (z, x, y) mean R = Rz @ Rx @ Ry
     z, x, y = 30.0, 20.0, 10.0
-    expected = (Rotation.from_euler("z", z, degrees=True) * Rotation.from_euler("x", x, degrees=True)
-                * Rotation.from_euler("y", y, degrees=True))
+    expected = (
+        Rotation.from_euler("z", z, degrees=True)
+        * Rotation.from_euler("x", x, degrees=True)
+        * Rotation.from_euler("y", y, degrees=True)
+    )
     q = euler_to_quats(np.array([[z, x, y]]), "ZXY")[0]
     assert (Rotation.from_quat(q).inv() * expected).magnitude() < 1e-12
 
@@ -55,10 +58,16 @@ def test_kernels_agree_with_scipy(order):
     from armocap.euler import principal_euler
 
     rng = np.random.default_rng(5)
-    angles = np.concatenate([rng.uniform(-720, 720, (20000, 3)),
-                             np.c_[rng.uniform(-180, 180, (400, 1)),
-                                   rng.choice([90.0, -90.0, 90 - 1e-9, -90 + 1e-9, 89.99, 0.0], (400, 1)),
-                                   rng.uniform(-180, 180, (400, 1))]])
+    angles = np.concatenate(
+        [
+            rng.uniform(-720, 720, (20000, 3)),
+            np.c_[
+                rng.uniform(-180, 180, (400, 1)),
+                rng.choice([90.0, -90.0, 90 - 1e-9, -90 + 1e-9, 89.99, 0.0], (400, 1)),
+                rng.uniform(-180, 180, (400, 1)),
+            ],
+        ]
+    )
     q = euler_to_quats(angles, order)
     np.testing.assert_allclose(q, Rotation.from_euler(order, angles, degrees=True).as_quat(), rtol=0, atol=1e-15)
     quats = np.concatenate([q, -q[:500], 3.0 * Rotation.random(5000, random_state=2).as_quat()])

@@ -134,8 +134,10 @@ def test_on_solves_the_feet_and_hands_of_an_observed_take(path):
     take, frames = observed_take()
     conv = ConvertOptions(joints="body")
     on = ExtremityOptions(enable="on")
-    motion = make_motion(take, conv, extremities=on) if path == "convert" else run_live(
-        take, "live", joints="body", extremities=on
+    motion = (
+        make_motion(take, conv, extremities=on)
+        if path == "convert"
+        else run_live(take, "live", joints="body", extremities=on)
     )
     feet = motion.info["extremities"]["source"]["left foot"]
     if path == "live":  # live starts with the first observation

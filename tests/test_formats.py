@@ -74,8 +74,9 @@ def test_joint_tracked_flags_hold_the_joint(take, plain):
 def test_local_only_take_converts_like_model_take(tmp_path, plain):
     take = plain
     local = take.local_transforms()
-    t2 = type(take)(take.names, take.parents, take.neutral_local, take.fps, take.times, take.anchors, local, "local",
-                    take.tracked)
+    t2 = type(take)(
+        take.names, take.parents, take.neutral_local, take.fps, take.times, take.anchors, local, "local", take.tracked
+    )
     a = take_to_motion(take, ConvertOptions(joints="all"))
     b = take_to_motion(t2, ConvertOptions(joints="all"))
     assert np.abs(a.positions() - b.positions()).max() < 1e-9
@@ -85,10 +86,13 @@ def _cut_into_last_line(data):
     return data[: data.rfind(b"\n", 0, len(data) - 1) + 200]
 
 
-@pytest.mark.parametrize("ext,cut,warning", [
-    (".take.jsonl", _cut_into_last_line, "cut off"),          # into the middle of the last line
-    (".take.bin", lambda data: data[:-1000], "ends inside frame"),  # into the last record
-])
+@pytest.mark.parametrize(
+    "ext,cut,warning",
+    [
+        (".take.jsonl", _cut_into_last_line, "cut off"),  # into the middle of the last line
+        (".take.bin", lambda data: data[:-1000], "ends inside frame"),  # into the last record
+    ],
+)
 def test_truncated_file_keeps_complete_frames(tmp_path, take, ext, cut, warning):
     path = tmp_path / f"t{ext}"
     save_take(take, path)
@@ -196,5 +200,6 @@ def test_camera_fields_round_trip(tmp_path, plain):
         assert np.allclose(np.nan_to_num(back.camera, nan=9.0), np.nan_to_num(cam, nan=9.0), atol=1e-6), ext
         assert np.allclose(back.intrinsics, intrinsics) and back.intrinsics[0, 0, 2] == 960.0
         assert back.tracking_state[3] == "limited" and back.tracking_reason[3] == "excessiveMotion"
-        assert np.allclose(back.camera_positions()[4], cam[3, :3, 3]) or np.allclose(back.camera_positions()[4],
-                                                                                     cam[5, :3, 3])
+        assert np.allclose(back.camera_positions()[4], cam[3, :3, 3]) or np.allclose(
+            back.camera_positions()[4], cam[5, :3, 3]
+        )

@@ -16,8 +16,12 @@ RUNS = 30  # inputs per target
 
 
 def test_fuzz_smoke(tmp_path):
-    r = subprocess.run([sys.executable, str(REPO / "fuzz" / "run.py"), "--runs", str(RUNS), "--work", str(tmp_path)],
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [sys.executable, str(REPO / "fuzz" / "run.py"), "--runs", str(RUNS), "--work", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     print(r.stdout)
     assert r.returncode == 0, r.stdout + r.stderr[-3000:]
     rows = [line.split() for line in r.stdout.splitlines()[1:-1]]

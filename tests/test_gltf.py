@@ -40,8 +40,13 @@ def test_khronos_validator_reports_no_errors(tmp_path, motion, ext, rig):
         motion = retarget(motion, rig)
     path = tmp_path / f"t.{ext}"
     write_gltf(motion, path)
-    r = subprocess.run([node, str(REPO / "tests" / "js" / "validate_gltf.js"), str(path)], capture_output=True,
-                       text=True, env={**os.environ, "NODE_PATH": modules}, timeout=120)
+    r = subprocess.run(
+        [node, str(REPO / "tests" / "js" / "validate_gltf.js"), str(path)],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "NODE_PATH": modules},
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr
     report = json.loads(r.stdout)
     assert report["issues"]["numErrors"] == 0, report["issues"]["messages"][:5]
@@ -55,8 +60,13 @@ def test_validator_sees_a_broken_file(tmp_path, motion):
     doc = json.loads(path.read_text())
     doc["accessors"][0]["count"] += 1000  # points past the end of its buffer view
     path.write_text(json.dumps(doc))
-    r = subprocess.run([node, str(REPO / "tests" / "js" / "validate_gltf.js"), str(path)], capture_output=True,
-                       text=True, env={**os.environ, "NODE_PATH": modules}, timeout=120)
+    r = subprocess.run(
+        [node, str(REPO / "tests" / "js" / "validate_gltf.js"), str(path)],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "NODE_PATH": modules},
+        timeout=120,
+    )
     assert json.loads(r.stdout)["issues"]["numErrors"] > 0
 
 

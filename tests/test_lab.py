@@ -64,8 +64,11 @@ def test_retarget_turns_bones_like_the_reference(path):
     def line(p, a, b):
         return p[:n, a] - p[:n, b]
 
-    want = line(r_pos, ref.skeleton.names.index(chains["left_arm_joint"][0]),
-                ref.skeleton.names.index(chains["right_arm_joint"][0]))
+    want = line(
+        r_pos,
+        ref.skeleton.names.index(chains["left_arm_joint"][0]),
+        ref.skeleton.names.index(chains["right_arm_joint"][0]),
+    )
     have = line(pos, names.index("left_shoulder_1_joint"), names.index("right_shoulder_1_joint"))
     cos = np.sum(want * have, -1) / np.linalg.norm(want, axis=-1) / np.linalg.norm(have, axis=-1)
     assert np.degrees(np.arccos(np.clip(cos, -1, 1))).mean() < 6.0
@@ -134,6 +137,7 @@ def test_labels_round_trip(truth):
 
 # --- metrics on hand-computed cases ---------------------------------------------------
 
+
 def _chain(positions_root, angles_deg, fps=10.0):
     """A two-bone chain along +X: root at positions_root (F, 3), joint 1 rotated about
     +Z by angles_deg (F,)."""
@@ -199,8 +203,11 @@ def test_evaluate_cli_json_keys(tmp_path):
     a, b = tmp_path / "a.take.json", tmp_path / "b.take.json"
     save_take(sample_take(seconds=1.0), a)
     save_take(sample_take(seconds=1.0, seed=9), b)
-    r = subprocess.run([sys.executable, "-m", "armocap", "evaluate", str(a), "--reference", str(b), "--json"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "armocap", "evaluate", str(a), "--reference", str(b), "--json"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout)
     for key in ("mpjpe_mm", "pa_mpjpe_mm", "mpjae_deg", "accel_error", "jitter", "foot_skate_mm", "frames"):
@@ -253,7 +260,7 @@ def test_handheld_phone_pose_is_in_the_take_and_the_depth_stage_uses_it(truth, t
     travel = np.linalg.norm(pos - pos[0], axis=-1).max()
     assert 0.2 < travel < 4.0
     # each frame's camera looks at the performer: the root is ahead, along its -Z
-    root = (cap.anchors[:, :3, 3] + np.einsum("fij,fj->fi", cap.anchors[:, :3, :3], cap.transforms[:, 0, :3, 3]))
+    root = cap.anchors[:, :3, 3] + np.einsum("fij,fj->fi", cap.anchors[:, :3, :3], cap.transforms[:, 0, :3, 3])
     to_root = root - pos
     forward = -cap.camera[:, :3, 2]
     cos = np.sum(forward * to_root, -1) / np.linalg.norm(to_root, axis=-1)
@@ -279,8 +286,11 @@ def test_simulate_cli_handheld(truth, tmp_path):
 
     src = MOCAP / "bandai1_kick_normal_001.bvh"
     out = tmp_path / "h.take.jsonl"
-    r = subprocess.run([sys.executable, "-m", "armocap", "simulate", str(src), "-o", str(out), "--handheld"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "armocap", "simulate", str(src), "-o", str(out), "--handheld"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     cap = load(out)
     assert cap.camera is not None and np.ptp(cap.camera[:, :3, 3], axis=0).max() > 0.1

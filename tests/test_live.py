@@ -170,8 +170,14 @@ def test_malformed_flood_does_not_disturb_a_good_client(take, tmp_path):
         good_first, good_frames = tyrax_messages(long_take)
 
         def flood():
-            junk = [b"", b"\x05\x00\x00\x00\x00\x00\x00\x00{bad}", b"\xff" * 9, b'\x02\x00\x00\x00\x00\x00\x00\x00{}',
-                    bytes(8) + b"x", "text, not binary"]
+            junk = [
+                b"",
+                b"\x05\x00\x00\x00\x00\x00\x00\x00{bad}",
+                b"\xff" * 9,
+                b"\x02\x00\x00\x00\x00\x00\x00\x00{}",
+                bytes(8) + b"x",
+                "text, not binary",
+            ]
             t0 = time.perf_counter()
             for i in range(10_000):
                 due = t0 + i / 600.0
@@ -221,9 +227,26 @@ def start_serve(rec):
     from armocap import compiled
 
     port = free_port()
-    proc = subprocess.Popen([sys.executable, "-m", "armocap", "serve", "--port", str(port), "--bind", "127.0.0.1",
-                             "--code", CODE, "--record", str(rec), "--no-vmc"], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "armocap",
+            "serve",
+            "--port",
+            str(port),
+            "--bind",
+            "127.0.0.1",
+            "--code",
+            CODE,
+            "--record",
+            str(rec),
+            "--no-vmc",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     assert "pairing code:         123456" in "".join(proc.stdout.readline() for _ in range(3))
     while compiled.COMPILED and "fast kernels ready" not in (line := proc.stdout.readline()):
         assert line, "serve ended: " + proc.stderr.read()
@@ -244,8 +267,9 @@ def test_kill_9_mid_recording_leaves_a_take_that_converts(take, tmp_path):
             proc.kill()
     (path,) = rec.glob("*.take.jsonl")
     out = tmp_path / "out.bvh"
-    r = subprocess.run([sys.executable, "-m", "armocap", "convert", str(path), "-o", str(out)], capture_output=True,
-                       text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "armocap", "convert", str(path), "-o", str(out)], capture_output=True, text=True
+    )
     assert r.returncode == 0, r.stderr
     assert load(path).n_frames >= 100 - 6  # at most 100 ms (6 frames at 60 fps) lost
 
@@ -257,14 +281,45 @@ def test_stream_command_plays_a_take_file(take, tmp_path):
     write_take_jsonl(take, path)
     with running_server(record=str(tmp_path / "rec")) as server:
         for protocol in ("armocap", "tyrax"):
-            r = subprocess.run([sys.executable, "-m", "armocap", "stream", str(path), "--to", f"127.0.0.1:{server.port}",
-                                "--code", CODE, "--protocol", protocol, "--speed", "8"], capture_output=True, text=True,
-                               timeout=60)
+            r = subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "armocap",
+                    "stream",
+                    str(path),
+                    "--to",
+                    f"127.0.0.1:{server.port}",
+                    "--code",
+                    CODE,
+                    "--protocol",
+                    protocol,
+                    "--speed",
+                    "8",
+                ],
+                capture_output=True,
+                text=True,
+                timeout=60,
+            )
             assert r.returncode == 0, r.stderr
             assert f"sent {take.n_frames} frames" in r.stdout
             assert wait_for(lambda: not server.performers)
-        r = subprocess.run([sys.executable, "-m", "armocap", "stream", str(path), "--to", f"127.0.0.1:{server.port}",
-                            "--code", "999999"], capture_output=True, text=True, timeout=60)
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "armocap",
+                "stream",
+                str(path),
+                "--to",
+                f"127.0.0.1:{server.port}",
+                "--code",
+                "999999",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+        )
         assert r.returncode == 2 and "wrong pairing code" in r.stderr and "Traceback" not in r.stderr
     assert sorted(load(p).n_frames for p in (tmp_path / "rec").glob("*.jsonl")) == [take.n_frames] * 2
 
@@ -312,8 +367,9 @@ def test_monitor_page_draws_and_updates(take, tmp_path):
             thread.start()
             page.wait_for_function("() => Number(document.getElementById('canvas').dataset.drawn) > 20", timeout=10000)
             first_count = int(page.inner_text("#frames"))
-            page.wait_for_function(f"() => Number(document.getElementById('frames').textContent) > {first_count + 30}",
-                                   timeout=10000)
+            page.wait_for_function(
+                f"() => Number(document.getElementById('frames').textContent) > {first_count + 30}", timeout=10000
+            )
             assert "streaming" in page.inner_text("#state")
             assert float(page.inner_text("#fps").split()[0]) > 30
             # the pairing QR code as the browser shows it, read by an independent decoder
@@ -336,6 +392,7 @@ def test_pairing_qr_leaves_the_code_out_for_other_computers(take):
     from types import SimpleNamespace
 
     with running_server(vmc=[]) as server:
+
         def svg(remote, host=f"127.0.0.1:{server.port}"):
             request = SimpleNamespace(path="/pairing.svg", headers={"Host": host})
             return server.process_request(SimpleNamespace(remote_address=remote), request).body.decode()

@@ -61,8 +61,13 @@ def test_a_foreign_origin_is_refused_at_the_handshake(take):
     is refused (HTTP 403) on the monitor's WebSocket (with or without the token) and on
     the phones'; serve's own origins and none (a phone app) are let in."""
     with running_server(vmc=[]) as server:
-        foreign = ["http://evil.example", f"http://evil.example:{server.port}", "null",
-                   f"http://127.0.0.1:{server.port}.evil.example", f"https://127.0.0.1:{server.port + 1}"]
+        foreign = [
+            "http://evil.example",
+            f"http://evil.example:{server.port}",
+            "null",
+            f"http://127.0.0.1:{server.port}.evil.example",
+            f"https://127.0.0.1:{server.port + 1}",
+        ]
         for path in ("/monitor", f"/monitor?token={server.o.token}", "/"):
             for origin in foreign:
                 with pytest.raises(InvalidStatus) as e:
@@ -193,7 +198,9 @@ def test_a_first_frame_that_makes_no_skeleton_is_dropped(take, tmp_path):
     zero = frame({"t": "frame", "seq": 0, "ts": -2.0, "tracked": True}, bytes(size))
     eye = np.tile(np.eye(4).ravel(), 2 + n)
     point = np.concatenate([eye[:32], np.zeros(9), eye[32:]]).astype("<f4").tobytes()
-    dot = frame({"t": "frame", "seq": 0, "ts": -1.0, "tracked": True}, point + bytes([1] * n) + bytes(size - len(point) - n))
+    dot = frame(
+        {"t": "frame", "seq": 0, "ts": -1.0, "tracked": True}, point + bytes([1] * n) + bytes(size - len(point) - n)
+    )
     vmc = VmcReceiver()
     try:
         with running_server(vmc=[("127.0.0.1", vmc.port)], record=str(tmp_path)) as server:
@@ -236,8 +243,10 @@ def test_each_performer_gets_its_own_vmc_target_and_recording(tmp_path):
             (fa, ma), (fb, mb) = v1_messages(a), tyrax_messages(b)
             _, wa = play(server.port, fa, ma[:1], close=False)  # A takes the first slot
             assert wait_for(lambda: server.stats.frames == 1)
-            threads = [threading.Thread(target=play, args=(server.port, fb, mb), kwargs={"pace_s": 1 / 120}),
-                       threading.Thread(target=lambda: [wa.send(m) or time.sleep(1 / 120) for m in ma[1:]])]
+            threads = [
+                threading.Thread(target=play, args=(server.port, fb, mb), kwargs={"pace_s": 1 / 120}),
+                threading.Thread(target=lambda: [wa.send(m) or time.sleep(1 / 120) for m in ma[1:]]),
+            ]
             [t.start() for t in threads]
             [t.join() for t in threads]
             assert wait_for(lambda: server.stats.frames == a.n_frames + b.n_frames)
@@ -327,9 +336,28 @@ def test_serve_listens_before_its_kernels_are_compiled(take, tmp_path):
     port = free_port()
     vmc = VmcReceiver()
     env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path / "numba-cache"))
-    proc = subprocess.Popen([sys.executable, "-m", "armocap", "serve", "--port", str(port), "--bind", "127.0.0.1",
-                             "--code", CODE, "--record", str(tmp_path / "rec"), "--vmc", f"127.0.0.1:{vmc.port}"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "armocap",
+            "serve",
+            "--port",
+            str(port),
+            "--bind",
+            "127.0.0.1",
+            "--code",
+            CODE,
+            "--record",
+            str(tmp_path / "rec"),
+            "--vmc",
+            f"127.0.0.1:{vmc.port}",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
     try:
         lines = []
         while not lines or "preparing fast kernels" not in lines[-1]:
@@ -348,7 +376,9 @@ def test_serve_listens_before_its_kernels_are_compiled(take, tmp_path):
         vmc.close()
     lines += out.splitlines(keepends=True)
     assert "Traceback" not in err, err
-    assert not any("fast kernels ready" in line for line in lines[: lines.index(next(x for x in lines if "preparing" in x))])
+    assert not any(
+        "fast kernels ready" in line for line in lines[: lines.index(next(x for x in lines if "preparing" in x))]
+    )
     if status["kernels"] == "preparing":  # (a machine that compiles in the time of a 2 s take: nothing to check)
         assert status["slow_frames"] > 0
     (path,) = (tmp_path / "rec").glob("*.take.jsonl")

@@ -64,7 +64,8 @@ def test_body_joint_set_and_end_sites(take, tmp_path):
     assert m.skeleton.names == [n for n in arkit.joint_names() if n in arkit.BODY_JOINTS]
     leaves = m.skeleton.leaves()
     assert sorted(m.skeleton.names[k] for k in leaves) == sorted(
-        ["left_toes_joint", "right_toes_joint", "left_hand_joint", "right_hand_joint", "head_joint"])
+        ["left_toes_joint", "right_toes_joint", "left_hand_joint", "right_hand_joint", "head_joint"]
+    )
     assert all(k in m.skeleton.end_sites for k in leaves)
     path = tmp_path / "b.bvh"
     write_bvh(m, path)
@@ -118,8 +119,8 @@ def test_untracked_joints_reported_and_frozen(take, tmp_path):
 
 def test_lost_tracking_holds_last_good_pose(take):
     m = take_to_motion(take, ConvertOptions.as_captured("body"))
-    (first, last, t0, t1), = m.info["gaps"]
-    assert not take.tracked[first:last + 1].any() and take.tracked[first - 1]
+    ((first, last, t0, t1),) = m.info["gaps"]
+    assert not take.tracked[first : last + 1].any() and take.tracked[first - 1]
     # frames inside the gap equal the pose at the last good frame
     inside = np.flatnonzero((np.arange(m.n_frames) / m.fps > t0 + 0.02) & (np.arange(m.n_frames) / m.fps < t1))
     assert len(inside) > 5
@@ -146,14 +147,23 @@ def test_bone_lengths_from_capture_scale():
     assert np.abs(m.positions()[0] - world[0]).max() < 1e-5
 
 
-@pytest.mark.parametrize("make,name", [
-    (lambda: __import__("armocap.clean.detect", fromlist=["x"]).DetectParams(window_s=0.0), "window_s"),
-    (lambda: __import__("armocap.clean.detect", fromlist=["x"]).DetectParams(return_ratio=1.5), "return_ratio"),
-    (lambda: __import__("armocap.clean.feet", fromlist=["x"]).FeetParams(contact_speed_m_s=-1.0), "contact_speed_m_s"),
-    (lambda: __import__("armocap.lab.simulate", fromlist=["x"]).SimParams(occlusion_frames=(20, 6)), "occlusion_frames"),
-    (lambda: __import__("armocap.lab.simulate", fromlist=["x"]).SimParams(camera_distance=0.1), "camera_distance"),
-    (lambda: __import__("armocap.lab.simulate", fromlist=["x"]).SimParams(depth_prob=float("nan")), "depth_prob"),
-])
+@pytest.mark.parametrize(
+    "make,name",
+    [
+        (lambda: __import__("armocap.clean.detect", fromlist=["x"]).DetectParams(window_s=0.0), "window_s"),
+        (lambda: __import__("armocap.clean.detect", fromlist=["x"]).DetectParams(return_ratio=1.5), "return_ratio"),
+        (
+            lambda: __import__("armocap.clean.feet", fromlist=["x"]).FeetParams(contact_speed_m_s=-1.0),
+            "contact_speed_m_s",
+        ),
+        (
+            lambda: __import__("armocap.lab.simulate", fromlist=["x"]).SimParams(occlusion_frames=(20, 6)),
+            "occlusion_frames",
+        ),
+        (lambda: __import__("armocap.lab.simulate", fromlist=["x"]).SimParams(camera_distance=0.1), "camera_distance"),
+        (lambda: __import__("armocap.lab.simulate", fromlist=["x"]).SimParams(depth_prob=float("nan")), "depth_prob"),
+    ],
+)
 def test_parameter_dataclasses_check_their_ranges(make, name):
     from armocap.errors import ArmocapError
 
@@ -166,8 +176,14 @@ def test_defaults_and_presets_pass_their_checks():
     from armocap.clean.feet import FeetParams
     from armocap.lab.simulate import FLAWLESS, SimParams
 
-    for p in (DetectParams(), FeetParams(), SimParams(), SimParams(**FLAWLESS), SimParams(handheld=True),
-              SimParams().scaled(2.0)):
+    for p in (
+        DetectParams(),
+        FeetParams(),
+        SimParams(),
+        SimParams(**FLAWLESS),
+        SimParams(handheld=True),
+        SimParams().scaled(2.0),
+    ):
         p.check()
 
 
@@ -180,8 +196,21 @@ def test_simulate_strength_is_checked(tmp_path):
     src = MOCAP / "bandai1_bow_normal_001.bvh"
     if not src.exists():
         pytest.skip(f"shared mocap clip not found at {src}")
-    r = subprocess.run([sys.executable, "-m", "armocap", "simulate", str(src), "-o", str(tmp_path / "x.take.json"),
-                        "--strength", "-1"], capture_output=True, text=True)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "armocap",
+            "simulate",
+            str(src),
+            "-o",
+            str(tmp_path / "x.take.json"),
+            "--strength",
+            "-1",
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and r.stderr.strip() == "armocap: error: --strength must be zero or more, not -1.0"
 
 
@@ -191,18 +220,25 @@ def test_sample_length_and_seed(tmp_path):
     from armocap import load
 
     paths = {}
-    for name, args in (("a", ["--seconds", "2.5", "--seed", "3"]), ("b", ["--seconds", "2.5", "--seed", "3"]),
-                       ("c", ["--seconds", "2.5", "--seed", "4"])):
+    for name, args in (
+        ("a", ["--seconds", "2.5", "--seed", "3"]),
+        ("b", ["--seconds", "2.5", "--seed", "3"]),
+        ("c", ["--seconds", "2.5", "--seed", "4"]),
+    ):
         paths[name] = tmp_path / f"{name}.take.bin"
-        r = subprocess.run([sys.executable, "-m", "armocap", "sample", "-o", str(paths[name]), *args],
-                           capture_output=True, text=True)
+        r = subprocess.run(
+            [sys.executable, "-m", "armocap", "sample", "-o", str(paths[name]), *args], capture_output=True, text=True
+        )
         assert r.returncode == 0, r.stderr
     a, b, c = (load(paths[k]) for k in "abc")
     assert a.n_frames == 150 and abs(a.duration - 149 / 60) < 0.01
     assert paths["a"].read_bytes() == paths["b"].read_bytes()
     assert not np.array_equal(a.times, c.times)
-    r = subprocess.run([sys.executable, "-m", "armocap", "sample", "-o", str(tmp_path / "x.take.bin"), "--seconds", "-1"],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "armocap", "sample", "-o", str(tmp_path / "x.take.bin"), "--seconds", "-1"],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 2 and not (tmp_path / "x.take.bin").exists()
 
 
@@ -233,9 +269,40 @@ def test_the_live_preset_reports_the_gaps_and_frozen_joints_as_offline_does(tmp_
     save_take(sample_take(seconds=7.0), path)  # the sample's tracking is lost at 6.0-6.25 s
     lines = {}
     for preset in ("offline", "live"):
-        r = subprocess.run([sys.executable, "-m", "armocap", "convert", str(path), "-o", str(tmp_path / f"{preset}.bvh"),
-                            "--clean", "--preset", preset], capture_output=True, text=True)
+        r = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "armocap",
+                "convert",
+                str(path),
+                "-o",
+                str(tmp_path / f"{preset}.bvh"),
+                "--clean",
+                "--preset",
+                preset,
+            ],
+            capture_output=True,
+            text=True,
+        )
         assert r.returncode == 0, r.stderr
         lines[preset] = [x for x in r.stdout.splitlines() if x.startswith(("lost tracking:", "never-moving joints:"))]
     assert len(lines["live"]) == 2 and "1 gap(s)" in lines["live"][0]
     assert lines["live"] == lines["offline"]
+
+
+def test_choice_text_names_every_choice_in_order():
+    """The Blender extension's panels are built from choices.CHOICE_TEXT: each kind lists
+    exactly the choices the CLI offers, in the same order, so a new mode shows up in both."""
+    from armocap import choices
+
+    kinds = {
+        "clean": choices.CLEAN_PRESETS,
+        "root": choices.ROOT_MODES,
+        "floor": choices.FLOOR_MODES,
+        "joints": choices.JOINT_SETS,
+        "extremities": choices.EXTREMITY_MODES,
+    }
+    assert set(choices.CHOICE_TEXT) == set(kinds)
+    for kind, offered in kinds.items():
+        assert tuple(choices.CHOICE_TEXT[kind]) == offered, kind

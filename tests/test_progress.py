@@ -55,8 +55,14 @@ def take(tmp_path_factory):
 def test_clean_names_each_stage_on_a_terminal(take, tmp_path):
     shown, _, status = _in_terminal(["clean", take, "-o", tmp_path / "c.bvh"])
     assert status == 0, shown
-    for words in ("reading walk.take.jsonl", "cleaning (offline preset)", "cleaning: finding glitches",
-                  "cleaning: smoothing", "cleaning: planting the feet", "writing c.bvh"):
+    for words in (
+        "reading walk.take.jsonl",
+        "cleaning (offline preset)",
+        "cleaning: finding glitches",
+        "cleaning: smoothing",
+        "cleaning: planting the feet",
+        "writing c.bvh",
+    ):
         assert f"{words} ..." in shown, (words, shown)
     # (no "filling gaps": a 3-second sample has nothing to fill)
     assert "\x1b[K" in shown  # each stage overwrites the last, and the line is cleared at the end
@@ -74,8 +80,11 @@ def test_json_and_pipes_stay_quiet(take, tmp_path):
     assert status == 0, shown
     assert " ..." not in shown and "\x1b[K" not in shown
     assert json.loads(out)["frames"] > 0  # stdout is one JSON document
-    r = subprocess.run([sys.executable, "-m", "armocap", "clean", str(take), "-o", str(tmp_path / "d.bvh")],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "armocap", "clean", str(take), "-o", str(tmp_path / "d.bvh")],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0 and " ..." not in r.stderr and "\x1b[K" not in r.stderr
 
 

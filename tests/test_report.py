@@ -17,10 +17,24 @@ def open_in_chromium(path, tmp_path):
     """(dumped DOM after the scripts ran, console error lines)"""
     if not CHROMIUM:
         pytest.skip("Chromium is not installed (Debian: apt-get install chromium)")
-    args = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
-            "--disable-background-networking", "--disable-component-update", "--disable-sync",
-            f"--user-data-dir={tmp_path / 'profile'}", "--enable-logging=stderr", "--v=0",
-            "--virtual-time-budget=5000", "--window-size=1280,1600", "--dump-dom", f"file://{path}"]
+    args = [
+        CHROMIUM,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-quic",
+        "--no-first-run",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        f"--user-data-dir={tmp_path / 'profile'}",
+        "--enable-logging=stderr",
+        "--v=0",
+        "--virtual-time-budget=5000",
+        "--window-size=1280,1600",
+        "--dump-dom",
+        f"file://{path}",
+    ]
     r = subprocess.run(args, capture_output=True, text=True, timeout=120)
     errors = [line for line in r.stderr.splitlines() if "CONSOLE" in line and ("Error" in line or "error" in line)]
     return r.stdout, errors
@@ -36,8 +50,9 @@ def _drawn(dom):
 def report(tmp_path_factory):
     folder = tmp_path_factory.mktemp("report")
     take = sample_take(seconds=3.0)
-    summary = lab_files.report_file(take, folder / "report.html", reference=sample_take(seconds=3.0, seed=8),
-                              png=folder / "png")
+    summary = lab_files.report_file(
+        take, folder / "report.html", reference=sample_take(seconds=3.0, seed=8), png=folder / "png"
+    )
     return folder, summary
 
 
@@ -60,7 +75,7 @@ def test_page_loads_without_errors_and_draws(report, tmp_path):
 def test_checker_sees_a_broken_page(tmp_path):
     """The console check can fail: a page with a script error is caught."""
     bad = tmp_path / "bad.html"
-    bad.write_text("<html><body data-drawn=\"0\"><script>undefinedFunction();</script></body></html>")
+    bad.write_text('<html><body data-drawn="0"><script>undefinedFunction();</script></body></html>')
     _, errors = open_in_chromium(bad, tmp_path)
     assert errors
 

@@ -171,7 +171,9 @@ def test_a_lab_capture_shows_labels_against_detections(lab_report):
         for chart in ("error-joints", "error-time", "joint-error", "angles", "jitter"):
             axes = _chart_axes(page, chart)
             assert axes["y"] and axes["legend"] and set(axes["names"]) >= {"raw", "cleaned"}, (chart, axes)
-        assert _chart_axes(page, "error-time")["x"] == "time (s)" and _chart_axes(page, "joint-error")["x"] == "time (s)"
+        assert (
+            _chart_axes(page, "error-time")["x"] == "time (s)" and _chart_axes(page, "joint-error")["x"] == "time (s)"
+        )
         # another joint: its own error over time
         page.select_option("#joint", "right_forearm_joint")
         assert "right_forearm" in page.evaluate("document.getElementById('joint-error').layout.title.text")

@@ -11,8 +11,10 @@ HEAVY = ("numpy", "scipy", "polars", "matplotlib", "websockets")
 
 @pytest.mark.parametrize("args", [["--help"], ["convert", "--help"], ["serve", "--help"], ["batch", "--help"]])
 def test_help_imports_no_heavy_module(args):
-    code = ("import sys, runpy\nsys.argv = ['armocap'] + %r\ntry:\n    runpy.run_module('armocap', run_name='__main__')\n"
-            "except SystemExit:\n    pass\nprint('IMPORTED:' + ','.join(m for m in %r if m in sys.modules))") % (args, HEAVY)
+    code = (
+        "import sys, runpy\nsys.argv = ['armocap'] + %r\ntry:\n    runpy.run_module('armocap', run_name='__main__')\n"
+        "except SystemExit:\n    pass\nprint('IMPORTED:' + ','.join(m for m in %r if m in sys.modules))"
+    ) % (args, HEAVY)
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stderr
     assert r.stdout.strip().splitlines()[-1] == "IMPORTED:", f"for {' '.join(args)}: {r.stdout.splitlines()[-1]}"

@@ -140,9 +140,17 @@ def _frame(t, vision=None):
 
 
 def _write_json(path, frames, version=3):
-    doc = {"format": "armocap.take", "version": version, "fps": 30.0,
-           "skeleton": {"joints": ["root", "hips_joint"], "parents": [-1, 0],
-                        "neutral_local": [np.eye(4).ravel().tolist()] * 2}, "frames": frames}
+    doc = {
+        "format": "armocap.take",
+        "version": version,
+        "fps": 30.0,
+        "skeleton": {
+            "joints": ["root", "hips_joint"],
+            "parents": [-1, 0],
+            "neutral_local": [np.eye(4).ravel().tolist()] * 2,
+        },
+        "frames": frames,
+    }
     path.write_text(json.dumps(doc))
 
 
@@ -152,11 +160,22 @@ def test_a_hand_written_v3_file_reads_as_the_documentation_says(tmp_path):
     points = [None] * 21
     points[0] = [0.4, 0.3, 0.9]  # wrist
     points[8] = [0.45, 0.5, 0.7]  # indexTip
-    vision = {"t": 0.01, "image": [1920, 1440], "orientation": "right", "camera": cam.T.ravel().tolist(),
-              "intrinsics": [1500, 0, 0, 0, 1400, 0, 960, 720, 1],
-              "hands": [None, {"points": points, "chirality": "right"}],
-              "face": {"box": [0.1, 0.2, 0.3, 0.4], "roll": 0.1, "yaw": -0.2, "pitch": 0.3, "confidence": 0.8,
-                       "landmarks": [[0.2, 0.3], None, [0.25, 0.35]]}}
+    vision = {
+        "t": 0.01,
+        "image": [1920, 1440],
+        "orientation": "right",
+        "camera": cam.T.ravel().tolist(),
+        "intrinsics": [1500, 0, 0, 0, 1400, 0, 960, 720, 1],
+        "hands": [None, {"points": points, "chirality": "right"}],
+        "face": {
+            "box": [0.1, 0.2, 0.3, 0.4],
+            "roll": 0.1,
+            "yaw": -0.2,
+            "pitch": 0.3,
+            "confidence": 0.8,
+            "landmarks": [[0.2, 0.3], None, [0.25, 0.35]],
+        },
+    }
     _write_json(tmp_path / "h.take.json", [_frame(0.0), _frame(1 / 30, vision), _frame(2 / 30, {"image": [640, 480]})])
     v = load(tmp_path / "h.take.json").vision
     assert v.present.tolist() == [False, True, True]
@@ -230,34 +249,55 @@ GARBAGE = [  # (the frame's vision, the reason counted)
     ({"image": [1920, 1440], "camera": [1, 2]}, "frame: bad camera or intrinsics"),
     ({"image": [1920, 1440], "hands": {"points": []}}, "hand: 'hands' not a list"),
     ({"image": [1920, 1440], "hands": [{"points": GOOD_POINTS}] * 3}, "hand: more than 2 in a frame"),
-    ({"image": [1920, 1440], "hands": [{"points": GOOD_POINTS[:20]}]}, "hand: not 21 points of [x, y, confidence] or null"),
-    ({"image": [1920, 1440], "hands": [{"points": [[0.5, 0.5]] * 21}]}, "hand: not 21 points of [x, y, confidence] or null"),
-    ({"image": [1920, 1440], "hands": [{"points": [[0.5, True, 0.9]] * 21}]},
-     "hand: not 21 points of [x, y, confidence] or null"),
+    (
+        {"image": [1920, 1440], "hands": [{"points": GOOD_POINTS[:20]}]},
+        "hand: not 21 points of [x, y, confidence] or null",
+    ),
+    (
+        {"image": [1920, 1440], "hands": [{"points": [[0.5, 0.5]] * 21}]},
+        "hand: not 21 points of [x, y, confidence] or null",
+    ),
+    (
+        {"image": [1920, 1440], "hands": [{"points": [[0.5, True, 0.9]] * 21}]},
+        "hand: not 21 points of [x, y, confidence] or null",
+    ),
     ({"image": [1920, 1440], "hands": ["hand"]}, "hand: not 21 points of [x, y, confidence] or null"),
     ({"image": [1920, 1440], "hands": [{"points": GOOD_POINTS, "chirality": "up"}]}, "hand: bad chirality"),
-    ({"image": [1920, 1440], "hands": [{"points": [[float("nan"), 0.5, 0.9]] + GOOD_POINTS[1:]}]},
-     "hand: non-finite point"),
-    ({"image": [1920, 1440], "hands": [{"points": [[1.5, 0.5, 0.9]] + GOOD_POINTS[1:]}]},
-     "hand: point outside the image"),
-    ({"image": [1920, 1440], "hands": [{"points": [[0.5, 0.5, 1.5]] + GOOD_POINTS[1:]}]},
-     "hand: confidence outside [0, 1]"),
+    (
+        {"image": [1920, 1440], "hands": [{"points": [[float("nan"), 0.5, 0.9]] + GOOD_POINTS[1:]}]},
+        "hand: non-finite point",
+    ),
+    (
+        {"image": [1920, 1440], "hands": [{"points": [[1.5, 0.5, 0.9]] + GOOD_POINTS[1:]}]},
+        "hand: point outside the image",
+    ),
+    (
+        {"image": [1920, 1440], "hands": [{"points": [[0.5, 0.5, 1.5]] + GOOD_POINTS[1:]}]},
+        "hand: confidence outside [0, 1]",
+    ),
     ({"image": [1920, 1440], "face": "smile"}, "face: wrong types"),
     ({"image": [1920, 1440], "face": {"box": [0.1, 0.1, 0.2], "confidence": 0.5}}, "face: wrong types"),
     ({"image": [1920, 1440], "face": {"confidence": 0.5}}, "face: wrong types"),
     ({"image": [1920, 1440], "face": {"box": [0.9, 0.1, 0.5, 0.2], "confidence": 0.5}}, "face: bad box"),
-    ({"image": [1920, 1440], "face": {"box": [0.1, 0.1, 0.2, 0.2], "yaw": 0.1, "confidence": 0.5}},
-     "face: bad angles"),
-    ({"image": [1920, 1440], "face": {"box": [0.1, 0.1, 0.2, 0.2], "confidence": 2}}, "face: confidence outside [0, 1]"),
-    ({"image": [1920, 1440], "face": {"box": [0.1, 0.1, 0.2, 0.2], "confidence": 0.5, "landmarks": [[3, 0.5]]}},
-     "face: landmark outside the image"),
+    ({"image": [1920, 1440], "face": {"box": [0.1, 0.1, 0.2, 0.2], "yaw": 0.1, "confidence": 0.5}}, "face: bad angles"),
+    (
+        {"image": [1920, 1440], "face": {"box": [0.1, 0.1, 0.2, 0.2], "confidence": 2}},
+        "face: confidence outside [0, 1]",
+    ),
+    (
+        {"image": [1920, 1440], "face": {"box": [0.1, 0.1, 0.2, 0.2], "confidence": 0.5, "landmarks": [[3, 0.5]]}},
+        "face: landmark outside the image",
+    ),
 ]
 
 
 @pytest.mark.parametrize("suffix", [".take.json", ".take.jsonl"])
 def test_json_garbage_of_each_kind_is_dropped_and_counted_the_rest_reads(tmp_path, suffix):
-    good = {"image": [1920, 1440], "hands": [{"points": GOOD_POINTS, "chirality": "left"}],
-            "face": {"box": [0.1, 0.1, 0.2, 0.2], "roll": 0, "yaw": 0, "pitch": 0, "confidence": 0.5}}
+    good = {
+        "image": [1920, 1440],
+        "hands": [{"points": GOOD_POINTS, "chirality": "left"}],
+        "face": {"box": [0.1, 0.1, 0.2, 0.2], "roll": 0, "yaw": 0, "pitch": 0, "confidence": 0.5},
+    }
     frames = [_frame(k / 30, good if k % 2 == 0 else GARBAGE[k // 2][0]) for k in range(2 * len(GARBAGE))]
     if suffix == ".take.json":
         _write_json(tmp_path / f"g{suffix}", frames)
@@ -366,7 +406,9 @@ def check_tyrax_rows(v: VisionObservations, n: int, times):
     assert (v.image_size == (1920, 1440)).all()
     even = np.arange(n) % 2 == 0
     assert (v.hand_present() == even[:, None]).all() and (v.chirality == -1).all()
-    assert np.allclose(v.hands[0, 0, idx["wrist"]], (0.2, 0.3)) and np.allclose(v.hands[0, 0, idx["thumbMP"]], (0.3, 0.35))
+    assert np.allclose(v.hands[0, 0, idx["wrist"]], (0.2, 0.3)) and np.allclose(
+        v.hands[0, 0, idx["thumbMP"]], (0.3, 0.35)
+    )
     assert np.allclose(v.hands[0, 1, idx["littleMCP"]], (0.66, 0.41)) and np.isnan(v.hands[0, 1, idx["thumbMP"]]).all()
     assert np.isclose(v.hand_confidence[0, 0, idx["indexMCP"]], 0.9)
     assert np.isclose(v.hand_confidence[0, 1, idx["middleMCP"]], 0.6)
@@ -391,10 +433,15 @@ def test_tyrax_vision_keys_through_decode():
     rows = [tyrax.decode_body(*unpack(f), header).vision for f in frames]
     check_tyrax_rows(VisionObservations.concatenate(rows), 12, take.times)
     # garbage in tyrax's keys: dropped and counted, the frame decodes
-    bad = tyrax.vision_of({"ia": [1920, 1440], "hl": [0.9, 1, 2], "hr": [0.5] + [5.0] * 10, "fa": "x",
-                           "cq": [0, 0, 0, 3]}, 0.0)
-    assert bad.dropped == {"hand: not 21 points of [x, y, confidence] or null": 1, "hand: point outside the image": 1,
-                           "face: wrong types": 1, "frame: bad camera or intrinsics": 1}
+    bad = tyrax.vision_of(
+        {"ia": [1920, 1440], "hl": [0.9, 1, 2], "hr": [0.5] + [5.0] * 10, "fa": "x", "cq": [0, 0, 0, 3]}, 0.0
+    )
+    assert bad.dropped == {
+        "hand: not 21 points of [x, y, confidence] or null": 1,
+        "hand: point outside the image": 1,
+        "face: wrong types": 1,
+        "frame: bad camera or intrinsics": 1,
+    }
     assert tyrax.vision_of({"cq": [0, 0, 0, 1]}, 0.0) is None
     ratio = tyrax.vision_of({"ia": 1.5}, 0.0)
     assert ratio.image_size[0].tolist() == [2160.0, 1440.0]
@@ -460,25 +507,81 @@ def test_a_version_2_recording_of_tyrax_reads_its_vision_keys(tmp_path):
 def _json_values():
     from hypothesis import strategies as st
 
-    leaf = st.none() | st.booleans() | st.integers(-3, 3000) | st.floats(allow_nan=True, allow_infinity=True) | \
-        st.sampled_from(["up", "left", "right", "x", ""])
-    return st.recursive(leaf, lambda inner: st.lists(inner, max_size=25) | st.dictionaries(
-        st.sampled_from(["t", "image", "orientation", "camera", "intrinsics", "hands", "face", "points", "chirality",
-                         "box", "roll", "yaw", "pitch", "confidence", "landmarks", "other"]), inner, max_size=8),
-        max_leaves=80)
+    leaf = (
+        st.none()
+        | st.booleans()
+        | st.integers(-3, 3000)
+        | st.floats(allow_nan=True, allow_infinity=True)
+        | st.sampled_from(["up", "left", "right", "x", ""])
+    )
+    return st.recursive(
+        leaf,
+        lambda inner: (
+            st.lists(inner, max_size=25)
+            | st.dictionaries(
+                st.sampled_from(
+                    [
+                        "t",
+                        "image",
+                        "orientation",
+                        "camera",
+                        "intrinsics",
+                        "hands",
+                        "face",
+                        "points",
+                        "chirality",
+                        "box",
+                        "roll",
+                        "yaw",
+                        "pitch",
+                        "confidence",
+                        "landmarks",
+                        "other",
+                    ]
+                ),
+                inner,
+                max_size=8,
+            )
+        ),
+        max_leaves=80,
+    )
 
 
 def _near_valid():
     """A valid vision object with one part replaced by an arbitrary JSON value."""
     from hypothesis import strategies as st
 
-    base = {"t": 0.5, "image": [1920, 1440], "orientation": "up",
-            "hands": [{"points": [[0.5, 0.5, 0.5]] * 21, "chirality": "left"}],
-            "face": {"box": [0.1, 0.1, 0.2, 0.2], "roll": 0.1, "yaw": 0.2, "pitch": 0.3, "confidence": 0.5,
-                     "landmarks": [[0.2, 0.2]]}}
-    paths = [("t",), ("image",), ("orientation",), ("hands",), ("hands", 0), ("hands", 0, "points"),
-             ("hands", 0, "points", 3), ("hands", 0, "chirality"), ("face",), ("face", "box"), ("face", "yaw"),
-             ("face", "confidence"), ("face", "landmarks"), ("face", "landmarks", 0), ("camera",)]
+    base = {
+        "t": 0.5,
+        "image": [1920, 1440],
+        "orientation": "up",
+        "hands": [{"points": [[0.5, 0.5, 0.5]] * 21, "chirality": "left"}],
+        "face": {
+            "box": [0.1, 0.1, 0.2, 0.2],
+            "roll": 0.1,
+            "yaw": 0.2,
+            "pitch": 0.3,
+            "confidence": 0.5,
+            "landmarks": [[0.2, 0.2]],
+        },
+    }
+    paths = [
+        ("t",),
+        ("image",),
+        ("orientation",),
+        ("hands",),
+        ("hands", 0),
+        ("hands", 0, "points"),
+        ("hands", 0, "points", 3),
+        ("hands", 0, "chirality"),
+        ("face",),
+        ("face", "box"),
+        ("face", "yaw"),
+        ("face", "confidence"),
+        ("face", "landmarks"),
+        ("face", "landmarks", 0),
+        ("camera",),
+    ]
 
     def put(path, value):
         doc = json.loads(json.dumps(base))
@@ -514,7 +617,6 @@ def test_any_json_as_vision_never_crashes_and_what_survives_is_clean():
     check()
 
 
-
 def test_random_bytes_as_binary_vision_blocks_never_crash_and_survivors_are_clean():
     """Vision blocks of random bytes (half of them nudged toward valid: present 1,
     orientation 1-8): no exception; what survives is garbage-free and packs back to
@@ -541,8 +643,10 @@ def test_random_bytes_as_binary_vision_blocks_never_crash_and_survivors_are_clea
 
 def test_convert_of_a_file_with_garbage_warns_once_and_writes_what_survives(tmp_path):
     good = {"image": [1920, 1440], "hands": [{"points": GOOD_POINTS}]}
-    frames = [_frame(k / 30, good if k % 2 else {"image": [1920, 1440], "hands": [{"points": GOOD_POINTS[:3]}]})
-              for k in range(6)]
+    frames = [
+        _frame(k / 30, good if k % 2 else {"image": [1920, 1440], "hands": [{"points": GOOD_POINTS[:3]}]})
+        for k in range(6)
+    ]
     _write_json(tmp_path / "g.take.json", frames)
     r = run_cli("convert", tmp_path / "g.take.json", "-o", tmp_path / "g.take.bin")
     assert r.exit_code == 0, r.output

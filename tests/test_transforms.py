@@ -9,8 +9,15 @@ import armocap.compiled
 from armocap import transforms
 from armocap.io.numtext import format_rows
 from same_bits import same_bits_every_call
-from armocap.transforms import (quat_angle, quat_apply, quat_from_matrix, quat_inverse, quat_multiply,
-                                quat_slerp, quat_to_matrix)
+from armocap.transforms import (
+    quat_angle,
+    quat_apply,
+    quat_from_matrix,
+    quat_inverse,
+    quat_multiply,
+    quat_slerp,
+    quat_to_matrix,
+)
 
 R1 = Rotation.random(5000, random_state=1)
 R2 = Rotation.random(5000, random_state=2)
@@ -55,7 +62,12 @@ def test_from_matrix(special):
     mats = np.concatenate([R1.as_matrix(), special[None]])
     assert same_rotation(quat_from_matrix(mats), Rotation.from_matrix(mats))
     # float32 matrices, as ARKit sends them
-    assert np.abs(np.abs(np.sum(quat_from_matrix(mats.astype(np.float32)) * Rotation.from_matrix(mats).as_quat(), -1)) - 1).max() < 1e-6
+    assert (
+        np.abs(
+            np.abs(np.sum(quat_from_matrix(mats.astype(np.float32)) * Rotation.from_matrix(mats).as_quat(), -1)) - 1
+        ).max()
+        < 1e-6
+    )
     assert np.abs(quat_to_matrix(R1.as_quat()) - R1.as_matrix()).max() < 1e-12
 
 

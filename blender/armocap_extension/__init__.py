@@ -20,25 +20,20 @@ import bpy
 from bpy.props import BoolProperty, CollectionProperty, EnumProperty, FloatProperty, IntProperty, StringProperty
 from bpy_extras.io_utils import ExportHelper, ImportHelper
 
+from armocap.choices import CHOICE_TEXT, MAX_FPS
+from armocap.io.formats import MOTION_READERS, TAKE_READERS
+
 from . import importer, retarget
 
-_CLEAN = [
-    ("offline", "Offline", "Whole-take cleaning: glitches rejected, gaps filled, zero-phase smoothing, feet planted"),
-    ("live", "Live", "Frame by frame, causal: as armocap serve cleans"),
-    ("none", "None", "As converted, not cleaned"),
-]
-_ROOT = [
-    ("start", "Start", "Horizontal position and heading relative to the first tracked frame"),
-    ("world", "World", "The anchor as ARKit captured it (the phone at the origin)"),
-    ("in-place", "In place", "As start, without horizontal travel"),
-]
-_FLOOR = [("auto", "Auto", "The lowest foot at height 0"), ("none", "None", "ARKit's heights")]
-_JOINTS = [("body", "Body", "The joints ARKit solves and what reaches them"), ("all", "All", "All 91 joints")]
-_EXTREMITIES = [
-    ("auto", "Auto", "Wrists, fingers, head and feet solved for takes with camera observations"),
-    ("on", "On", "Also the feet of takes without camera observations"),
-    ("off", "Off", "As ARKit froze them"),
-]
+
+def _items(kind: str) -> list[tuple[str, str, str]]:
+    """An EnumProperty's items from armocap's one list of the choices and their text."""
+    return [(key, label, text) for key, (label, text) in CHOICE_TEXT[kind].items()]
+
+
+_CLEAN, _ROOT, _FLOOR, _JOINTS, _EXTREMITIES = (_items(k) for k in ("clean", "root", "floor", "joints", "extremities"))
+# the file browser's filter: every ending armocap reads a take or a motion from
+_GLOB = ";".join(f"*{ending}" for ending in (*TAKE_READERS, *MOTION_READERS))
 
 
 def _one_line(e: Exception) -> str:
@@ -57,12 +52,12 @@ class ARMOCAP_OT_import_take(bpy.types.Operator, ImportHelper):
     bl_label = "Import ARKit take"
     bl_options = {"REGISTER", "UNDO", "PRESET"}
 
-    filter_glob: StringProperty(default="*.take.json;*.take.jsonl;*.take.bin;*.tmocap;*.bvh", options={"HIDDEN"})
+    filter_glob: StringProperty(default=_GLOB, options={"HIDDEN"})
     clean: EnumProperty(name="Clean", items=_CLEAN, default="offline")
     root: EnumProperty(name="Root", items=_ROOT, default="start")
     floor: EnumProperty(name="Floor", items=_FLOOR, default="auto")
     joints: EnumProperty(name="Joints", items=_JOINTS, default="body")
-    fps: FloatProperty(name="Frame rate", default=0.0, min=0.0, max=1000.0, description="0: the take's own rate")
+    fps: FloatProperty(name="Frame rate", default=0.0, min=0.0, max=MAX_FPS, description="0: the take's own rate")
     freeze_untracked: BoolProperty(
         name="Freeze untracked", default=False, description="Joints that never move as zero rotation"
     )

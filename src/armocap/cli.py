@@ -10,6 +10,9 @@ import click
 from typing import TYPE_CHECKING
 
 from .choices import (
+    ARKIT_FPS,
+    SERVE_PORT,
+    VMC_PORT,
     BVH_UNITS,
     CLEAN_PRESETS,
     EXTREMITY_MODES,
@@ -423,7 +426,9 @@ def sample(output, seconds, seed):
 @cli.command("retarget-reference")
 @click.argument("reference")
 @click.option("-o", "--output", required=True, help="The truth take (.take.json, .take.jsonl, .take.bin).")
-@click.option("--fps", type=float, default=60.0, show_default=True, help="Rate of the truth take (ARKit: about 60).")
+@click.option(
+    "--fps", type=float, default=ARKIT_FPS, show_default=True, help="Rate of the truth take (ARKit: about 60)."
+)
 @click.option("--input-units", default=None, help="Unit of the reference BVH [default: guessed].")
 @click.option(
     "--map",
@@ -593,7 +598,9 @@ def report(input, output, reference, cleaned, png, input_units, labels):
 
 
 @cli.command("serve")
-@click.option("--port", type=int, default=7798, show_default=True, help="The port the phone and the monitor page use.")
+@click.option(
+    "--port", type=int, default=SERVE_PORT, show_default=True, help="The port the phone and the monitor page use."
+)
 @click.option(
     "--bind", default="0.0.0.0", show_default=True, help="The address to listen on (0.0.0.0: every interface)."
 )
@@ -601,7 +608,7 @@ def report(input, output, reference, cleaned, png, input_units, labels):
     "--vmc",
     "vmc",
     multiple=True,
-    default=["127.0.0.1:39539"],
+    default=[f"127.0.0.1:{VMC_PORT}"],
     show_default=True,
     help="A VMC receiver HOST:PORT (VSeeFace, Warudo, VMC4B, EVMC4U, VMC4UE); repeat for several. With "
     "--performers N: one per performer in order, or one whose port + 2 k performer k gets.",
@@ -701,7 +708,7 @@ def stream_cmd(take, to, code, protocol, speed, loop):
     data = load(take)
     if not isinstance(data, Take):
         raise ArmocapError("stream plays takes (.take.json, .take.jsonl, .take.bin, .tmocap), not BVH", take)
-    to = to if ":" in to else f"{to}:7798"
+    to = to if ":" in to else f"{to}:{SERVE_PORT}"
     result = asyncio.run(stream_take(data, to, code, protocol, speed, loops=10**9 if loop else 1))
     click.echo(f"sent {result['frames']} frames in {result['seconds']:.1f} s to {to}")
 

@@ -14,6 +14,7 @@ from . import arkit
 from .euler import euler_to_quats
 from .synth import take_from_rotations
 from .take import Take
+from .choices import ARKIT_FPS
 
 
 def _smooth_step(t: np.ndarray, t0: float, t1: float) -> np.ndarray:
@@ -21,7 +22,7 @@ def _smooth_step(t: np.ndarray, t0: float, t1: float) -> np.ndarray:
     return x * x * (3 - 2 * x)
 
 
-def sample_take(seconds: float = 8.0, fps: float = 60.0, seed: int = 7) -> Take:
+def sample_take(seconds: float = 8.0, fps: float = ARKIT_FPS, seed: int = 7) -> Take:
     """The sample take (see module doc). Deterministic for a given seed."""
     rng = np.random.default_rng(seed)
     names = arkit.joint_names()

@@ -12,12 +12,13 @@ from ..summary import take_summary
 from ..take import Take
 from ..video import video_file, video_of
 from .fingers import DEFAULT_MODE, DEFAULT_SEED
+from ..choices import ARKIT_FPS
 
 
 def _truth_from(
     reference,
     input_units,
-    fps: float = 60.0,
+    fps: float = ARKIT_FPS,
     name_map=None,
     fingers: str = DEFAULT_MODE,
     finger_seed: int = DEFAULT_SEED,
@@ -42,7 +43,7 @@ def _truth_from(
 def retarget_reference_file(
     reference,
     output,
-    fps: float = 60.0,
+    fps: float = ARKIT_FPS,
     input_units=None,
     name_map=None,
     fingers: str = DEFAULT_MODE,

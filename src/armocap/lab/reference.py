@@ -26,6 +26,7 @@ from ..resample import resample
 from ..synth import take_from_rotations
 from ..take import Take, model_from_local
 from ..transforms import quat_apply, quat_between, quat_from_matrix, quat_from_rotvec, quat_inverse, quat_multiply, unit
+from ..choices import ARKIT_FPS
 
 
 @dataclass
@@ -100,7 +101,7 @@ class Retargeted:
 
 def retarget_reference(
     ref: Motion,
-    fps: float = 60.0,
+    fps: float = ARKIT_FPS,
     name_map: NameMap | None = None,
     path: str | None = None,
     fingers: str = fingers_mod.DEFAULT_MODE,

@@ -54,8 +54,9 @@ from .sanity import DegenerateFrame, check_frame
 from .avatar import RootFit, read_avatar, root_fit
 from .vmc import VmcSender
 from .wire import MAX_MESSAGE, ProtocolError, loads, pack, unpack
+from ..choices import SERVE_PORT
 
-DEFAULT_PORT = 7798
+DEFAULT_PORT = SERVE_PORT
 LOCKOUT_TRIES = 5
 LOCKOUT_S = 60.0
 HELLO_TIMEOUT_S = 10.0

@@ -23,6 +23,7 @@ from ..transforms import compose, quat_from_matrix, quat_to_matrix
 from ..vision import N_HAND_POINTS, TYRAX_HAND_POINTS, HAND_POINTS, VisionObservations, drop_garbage
 from .messages import LiveFrame, LiveHeader
 from .wire import ProtocolError, floats, number, pack, skeleton, vector
+from ..choices import ARKIT_FPS
 
 VISION_KEYS = ("cq", "fa", "ia", "hl", "hr")
 # ``ia`` given as one number (width / height) leaves the pixel size unknown: the image is
@@ -119,7 +120,7 @@ def decode_bodyrest(message: dict, trailer: bytes) -> LiveHeader:
     if (np.abs(norm - 1) > 1e-3).any():
         raise ProtocolError("bodyrest: the rest pose needs finite positions and unit quaternions")
     neutral = compose(quat_to_matrix(quat / norm), pos)
-    return LiveHeader(names, parents, neutral, 60.0, "local", protocol="tyrax")
+    return LiveHeader(names, parents, neutral, ARKIT_FPS, "local", protocol="tyrax")
 
 
 def decode_body(message: dict, trailer: bytes, header: LiveHeader) -> LiveFrame:

@@ -25,6 +25,7 @@ from ..take import Take
 from ..transforms import from_column_major, to_column_major
 from .messages import LiveFrame, LiveHeader
 from .wire import MAX_NUMBER, ProtocolError, floats, number, pack, skeleton
+from ..choices import ARKIT_FPS
 
 PROTO = "armocap"
 VERSION = 1
@@ -47,7 +48,7 @@ def decode_hello(message: dict, trailer: bytes) -> LiveHeader:
     names, parents = skeleton(message, "hello")
     n = len(names)
     neutral = floats(trailer, 16 * n, "hello").reshape(n, 16)
-    fps = number(message, "fps", 60.0)
+    fps = number(message, "fps", ARKIT_FPS)
     if not 0 < fps <= 1000:
         raise ProtocolError(f"hello: fps {fps} out of range")
     device = message["device"] if isinstance(message.get("device"), dict) else {}

@@ -30,8 +30,9 @@ from pythonosc.osc_message_builder import OscMessageBuilder
 
 from ..errors import ArmocapError
 from ..skeleton import Skeleton
+from ..choices import VMC_PORT
 
-DEFAULT_PORT = 39539  # the receivers' ("Marionette") port
+DEFAULT_PORT = VMC_PORT  # the receivers' ("Marionette") port
 MAX_BUNDLE = 1200  # bytes: what the reference sender keeps each bundle under
 _POSE = struct.Struct(">7f")  # a bone's position and rotation: OSC's big-endian float32
 _POSE_BYTES = _POSE.size
