@@ -57,7 +57,7 @@ def rigid_inverse(m: np.ndarray) -> np.ndarray:
 # 2-core machine (measured: 1M products 0.47 s, 1M from_matrix 0.66 s), ten to
 # twenty times these kernels; the conversion's speed target (20,000 frames/s at
 # 91 joints) needs them. tests/test_transforms.py checks each against scipy.
-# Euler angles, where conventions bite, stay with scipy (euler.py).
+# Euler angles are euler.py's (numpy too, checked against scipy in tests/test_euler.py).
 
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])  # the identity rotation as a quat (x, y, z, w)

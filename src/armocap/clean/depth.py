@@ -28,10 +28,14 @@ ATYPICAL_FLOOR = 1e-2  # a density floor: the prior's cost stays bounded
 ATYPICAL_WEIGHT = 0.1  # radians a frame per unit of negative log density
 SMOOTH_STEP_COS = np.cos(np.radians(20.0))  # a step smaller than this at a run's ends is no jump
 MIN_CAMERA_DISTANCE_M = 1.0  # ARKit needs the whole body in view: the phone stands metres away
+# A limb within acos(DEPTH_COS) = 60 degrees of the camera's ray may be reflected in depth;
+# DEPTH_PRIOR: radians a frame, what believing a reflection costs offline
+DEPTH_COS = 0.5
+DEPTH_PRIOR = 0.005
 
 
 def resolve_depth(
-    motion: Motion, camera: np.ndarray, near_cos: float = 0.5, prior: float = 0.005
+    motion: Motion, camera: np.ndarray, near_cos: float = DEPTH_COS, prior: float = DEPTH_PRIOR
 ) -> tuple[Motion, np.ndarray]:
     """The motion with reflected limb bones reflected back, and the (F, J) mask of the
     frames and joints that were (``camera``: the camera's position in the motion's

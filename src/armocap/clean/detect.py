@@ -25,6 +25,7 @@ from ..motion import Motion
 from ..machine import rows_on_cores, worker_pool
 from ..skeleton import forward_kinematics
 from ..windows import frame_median, windowed_median
+from .depth import DEPTH_COS, DEPTH_PRIOR
 from ..transforms import (
     IDENTITY,
     compiled_rows,
@@ -59,8 +60,8 @@ class DetectParams:
     max_glitch_s: float = 1.0
     path_ratio: float = 0.4  # inside a glitch, frames this close to the path across it are right
     jump_m: float = 0.06  # the same for root position
-    depth_cos: float = 0.5  # a limb within 60 degrees of the camera ray may be reflected
-    depth_prior: float = 0.005  # radians a frame: the cost of believing a reflection
+    depth_cos: float = DEPTH_COS  # a limb this near the camera's ray may be reflected (clean.depth)
+    depth_prior: float = DEPTH_PRIOR  # radians a frame: the cost of believing a reflection
     chunk: int = 4096
 
     def check(self) -> None:

@@ -38,6 +38,7 @@ from ..motion import Motion
 from ..skeleton import Skeleton
 from ..frame_kernels import _filter_step, _joint_gate
 from . import wiener
+from .depth import DEPTH_COS
 from .live_depth import LiveDepth
 
 
@@ -61,7 +62,7 @@ class LiveParams:
     root_gate_deg: float = 12.0  # the whole body turns far slower
     root_gate_m: float = 0.07  # a root step this far from the step before (in one frame) is a jump
     max_glitch_s: float = 0.4  # a glitch of the root's lasting longer was real motion
-    depth_cos: float = 0.5  # a limb within acos(0.5) = 60 degrees of the camera's ray may be reflected
+    depth_cos: float = DEPTH_COS  # a limb this near the camera's ray may be reflected (clean.depth)
     depth_prior_deg: float = 3.0  # what believing a reflection costs, as a step angle
     depth_hinge_weight: float = 10.0  # per radian an elbow or knee bends backwards (clean.live_depth)
     depth_direction_weight: float = 0.5  # per unit of an arm pose's -log density (clean.live_depth)
