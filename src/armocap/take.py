@@ -455,7 +455,7 @@ def never_moving(q_local: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """(F, K, 4) quats, (F, K) mask -> (K,) True where the rotation never moves."""
     ref = q_local[np.argmax(valid, axis=0), np.arange(q_local.shape[1])]
     angle = quat_angle(q_local, ref[None])
-    return ~(np.where(valid, angle, 0.0) > UNTRACKED_TOLERANCE_RAD).any(axis=0)
+    return np.asarray(~(np.where(valid, angle, 0.0) > UNTRACKED_TOLERANCE_RAD).any(axis=0))
 
 
 def lost_gaps(tracked: np.ndarray, times: np.ndarray) -> list[tuple[int, int, float, float]]:

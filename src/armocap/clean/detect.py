@@ -101,7 +101,7 @@ class Detection:
     root_segments: list = field(default_factory=list)  # (first, end) of root position jumps
 
     def glitch_frames(self) -> np.ndarray:
-        return self.glitch.any(axis=1)
+        return np.asarray(self.glitch.any(axis=1))
 
 
 def detect(

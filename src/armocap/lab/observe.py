@@ -213,7 +213,7 @@ def observe(
     palm_m = np.linalg.norm(pts[:, :, mcp] - pts[:, :, 0], axis=-1)
     palm_px = fx * palm_m / np.maximum(depth[:, :, 0], NEAR_M)  # (M, 2) the palm's size in the image
     with np.errstate(invalid="ignore"):
-        outside = (depth < NEAR_M).any(-1) | ~((sensor >= 0) & (sensor <= 1)).all(axis=(-1, -2))
+        outside = np.asarray((depth < NEAR_M).any(-1) | ~((sensor >= 0) & (sensor <= 1)).all(axis=(-1, -2)))
     torso = wpos[:, [j_of["hips_joint"], j_of["neck_1_joint"]]]
     probe = np.concatenate([torso, pts.mean(axis=2)], axis=1)  # hips, neck, each hand's centre
     hidden = occluded(probe, cam[:, :3, 3], {"hips_joint": 0, "neck_1_joint": 1})[:, 2:] & ~outside
@@ -227,7 +227,7 @@ def observe(
     conf = np.clip(0.3 + 0.65 * size_chance[..., None] + rng.normal(0, 0.05, (m, 2, N_HAND_POINTS)), 0.01, 1.0)
     reverse = rng.random(m) < 0.5  # image order is not the side
     chir_err = found & (rng.random((m, 2)) < p.vision_chirality_error)
-    both = found.all(axis=1)
+    both = np.asarray(found.all(axis=1))
     swapped = both & (rng.random(m) < p.vision_swap_prob)
     chirality = (np.arange(2)[None] ^ mirrored ^ chir_err ^ swapped[:, None]).astype(np.int8)
     slot = np.full((m, 2), -1, np.int64)

@@ -174,7 +174,7 @@ def _part_masks(joint_mask: np.ndarray, names: list[str]) -> dict[str, np.ndarra
     for part in arkit.BODY_PART_NAMES:
         cols = [k for k, p in enumerate(parts) if p == part]
         if cols:
-            out[part] = joint_mask[:, cols].any(axis=1)
+            out[part] = np.asarray(joint_mask[:, cols].any(axis=1))
     return out
 
 
