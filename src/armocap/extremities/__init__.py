@@ -31,8 +31,9 @@ HAND_GROUPS = GROUPS[:4]  # what VMC's finger bones carry
 # The solvers "auto" applies: only those the lab measured closer to the truth than the
 # frozen joints they replace (`python bench/extremities.py`, 18 clips, tripod and
 # hand-held, docs/extremities.md): the head (median 24.5 -> 10.1 deg). The wrists came
-# out further from the truth than frozen (21.3 -> 33.2 deg median) and the ankles no
-# closer (20.4 -> 20.5): they run with "on" only, until they are.
+# out further from the truth than frozen (21.3 -> 33.2 deg median) and the ankles too
+# (20.3 -> 22.7 tripod; 16.5 -> 18.0 against a truth whose flat foot is ARKit's, the
+# feet section of docs/extremities.md): they run with "on" only, until they are.
 AUTO_SOLVERS = frozenset({"head"})
 ALL_SOLVERS = frozenset({"hands", "head", "feet"})
 
