@@ -292,6 +292,7 @@ class LiveFeet:
         self.rest = rest
         self.span = 2 * speed_span(fps)
         self.raw = _Ring(smooth_frames(fps), (4, 3))  # ankles and toes of the last frames
+        self._sum = np.zeros((4, 3))
         self.recent = _Ring(self.span + 1, (2, 3))  # averaged ankles of the last frames
         # the last seconds, for the floor: averaged ankles (2, 3), toes' heights (2), speeds (2)
         self.window = _Ring(int(4 * fps), (10,))
@@ -324,14 +325,16 @@ class LiveFeet:
             now = q[ank + toe]
             if self.first is None:
                 self.first = now.copy()
-            cos = np.abs(np.sum(now * self.first, axis=-1)) / (
-                np.linalg.norm(now, axis=-1) * np.linalg.norm(self.first, axis=-1)
-            )
+            cos = np.abs(np.einsum("ij,ij->i", now, self.first))  # unit quaternions: no norms
             for k, side in enumerate(sides):
                 if cos[k] < self._cos_frozen or cos[k + 2] < self._cos_frozen:
                     self.moving.add(side)
-        self.raw.push(pos[ank + toe])
-        calm = self.raw.a[: self.raw.n].mean(axis=0)  # (4, 3): ankles, toes (a mean: in any order)
+        now_pos = pos[ank + toe]
+        if self.raw.n == len(self.raw.a):  # the running sum of the kept rows
+            self._sum -= self.raw.a[self.raw.i]
+        self._sum += now_pos
+        self.raw.push(now_pos)
+        calm = self._sum / self.raw.n  # (4, 3): ankles, toes
         ankles = calm[:2]
         self.recent.push(ankles)
         span = self.recent.n - 1
