@@ -32,7 +32,7 @@ import numpy as np
 
 from armocap import sample_take
 from armocap.clean.live import LiveParams
-from armocap.live.pipeline import LivePipeline, frame_of, header_of
+from armocap.clean.live_preset import LivePipeline, frame_of, header_of
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
 from live_client import CODE, VmcReceiver, read, tyrax_messages, v1_messages  # noqa: E402

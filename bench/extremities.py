@@ -46,7 +46,7 @@ from armocap.lab.evaluate import evaluate
 from armocap.lab.observe import EXACT
 from armocap.lab.reference import retarget_reference
 from armocap.lab.simulate import SimParams, simulate
-from armocap.live.pipeline import run_live
+from armocap.clean.live_preset import run_live
 
 SIDES = ("left", "right")
 FINGERS = ("Thumb", "Index", "Mid", "Ring", "Pinky")
@@ -167,14 +167,14 @@ def live_cost(capture, rounds: int = 3) -> None:
     unity-humanoid rig) frame by frame on ``capture`` with the extremities off and on
     ("auto", or "on" without observations), alternating runs, per-frame times pooled;
     prints p50 and p99 of each and their difference."""
-    from armocap.live.pipeline import LivePipeline, frame_of, header_of
+    from armocap.clean.live_preset import LivePipeline, frame_of, header_of
 
     frames = [frame_of(capture, k) for k in range(capture.n_frames)]
     mode = "auto" if observations_of(capture) is not None else "on"
     times: dict[str, list[float]] = {"off": [], mode: []}
     for _ in range(rounds):
         for m in times:
-            pipe = LivePipeline(header_of(capture), "live", None, "unity-humanoid", "all", extremities=m)
+            pipe = LivePipeline(header_of(capture), rig="unity-humanoid", joints="all", extremities=m)
             for f in frames:
                 t = time.perf_counter()
                 pipe.step(f)
@@ -237,7 +237,7 @@ def main() -> int:
                 mode = ExtremityOptions(enable=args.extremities if has_obs else "on")
                 frozen = take_to_motion(capture, ConvertOptions.as_captured("all"))
                 solved = solve_extremities(frozen, capture, mode)
-                live = run_live(capture, "none", joints="all", root="world", floor="none", extremities=mode)
+                live = run_live(capture, None, ConvertOptions.as_captured("all"), extremities=mode)
                 last = capture
                 for name, m in (("frozen", frozen), ("offline", solved), ("live", live)):
                     rows.setdefault((rig, name), []).append(measure(m, truth, contact))

@@ -27,7 +27,7 @@ from test_vmc_avatar import BONES, heading_removed, received_positions, take_pos
 
 from armocap.io.formats import load  # noqa: E402
 from armocap.lab.reference import retarget_reference  # noqa: E402
-from armocap.live.pipeline import LivePipeline, frame_of, header_of  # noqa: E402
+from armocap.clean.live_preset import LivePipeline, frame_of, header_of  # noqa: E402
 from armocap.live.vmc import VmcSender  # noqa: E402
 
 TARGET_DEG = 1.0
@@ -48,7 +48,7 @@ def bones_of(datagrams: list[bytes]) -> dict:
 
 def clip_worst(path: Path, every: int) -> tuple[float, str, int]:
     take = retarget_reference(load(str(path))).truth
-    pipe = LivePipeline(header_of(take), "none", rig="unity-humanoid", extremities="off")
+    pipe = LivePipeline(header_of(take), None, rig="unity-humanoid", extremities="off")
     truth = heading_removed(take, take_positions(take))
     names = list(take.names)
     sender = None

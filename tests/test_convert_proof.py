@@ -94,11 +94,11 @@ def test_bvh_fk_reproduces_capture_with_scaled_bases(tmp_path_factory, seed, n_j
 def test_live_path_removes_basis_scale_too(space):
     """Frame by frame (what armocap serve does with protocol v1's model transforms), a
     take with scaled bases lands where the whole-take conversion puts it."""
-    from armocap.live.pipeline import run_live
+    from armocap.clean.live_preset import run_live
     from random_takes import scaled_take
 
     take, expected = scaled_take(11, 9, 40, space)
-    live = run_live(take, preset="none", joints="all", root="world", floor="none")
+    live = run_live(take, None, ConvertOptions.as_captured("all"))
     assert np.abs(live.positions() - expected).max() < TOL_M
 
 

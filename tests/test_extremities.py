@@ -15,7 +15,7 @@ from armocap.api import convert_file, clean_file, make_motion
 from armocap.clean.pipeline import CleanOptions
 from armocap.extremities import GROUPS, ExtremityOptions, joint_group, solve_extremities
 from armocap.extremities.evidence import SOURCE_ARKIT, SOURCE_CAMERA, SOURCE_FLOOR, SOURCE_LEG, grid_index
-from armocap.live.pipeline import run_live
+from armocap.clean.live_preset import run_live
 
 from face_obs import face_observations
 
@@ -108,7 +108,7 @@ def test_head_solved_on_every_path_with_sources_in_info(path):
     elif path == "clean":
         motion = make_motion(take, conv, CleanOptions())
     else:
-        motion = run_live(take, "live", joints="body")
+        motion = run_live(take, convert=conv)
     info = motion.info["extremities"]
     assert set(info["source"]) == set(GROUPS)
     for g in GROUPS:
@@ -137,7 +137,7 @@ def test_on_solves_the_feet_and_hands_of_an_observed_take(path):
     motion = (
         make_motion(take, conv, extremities=on)
         if path == "convert"
-        else run_live(take, "live", joints="body", extremities=on)
+        else run_live(take, convert=conv, extremities=on)
     )
     feet = motion.info["extremities"]["source"]["left foot"]
     if path == "live":  # live starts with the first observation
@@ -197,13 +197,13 @@ def _vmc_bones(take, frames: int = 120) -> dict[str, list]:
     from pythonosc.osc_bundle import OscBundle
     from pythonosc.osc_message import OscMessage
 
-    from armocap.live.pipeline import LivePipeline, frame_of, header_of
+    from armocap.clean.live_preset import LivePipeline, frame_of, header_of
     from armocap.live.vmc import VmcSender
 
     rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     rx.bind(("127.0.0.1", 0))
     rx.settimeout(2.0)
-    pipe = LivePipeline(header_of(take), "live", rig="unity-humanoid", joints="all")
+    pipe = LivePipeline(header_of(take), rig="unity-humanoid", joints="all")
     sender = None
     bones: dict[str, list] = {}
     try:

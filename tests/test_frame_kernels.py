@@ -99,7 +99,7 @@ def test_the_live_path_without_numba_gives_the_same_poses(monkeypatch):
     pipeline's poses equal the compiled ones."""
     from armocap import sample_take
     from armocap.clean.live import LiveParams
-    from armocap.live.pipeline import LivePipeline, frame_of, header_of
+    from armocap.clean.live_preset import LivePipeline, frame_of, header_of
 
     take = sample_take(seconds=1.0)
 

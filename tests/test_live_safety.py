@@ -422,8 +422,8 @@ def test_a_calibration_on_a_frame_that_makes_no_skeleton_waits_for_the_next():
     """Calibrate rebuilds the skeleton from the next tracked frame: one with bones of no
     length is refused and leaves the pipeline as it was (before, it would have kept a
     rest pose of no length, every later frame refused); the next good frame calibrates."""
-    from armocap.live.messages import LiveFrame
-    from armocap.live.pipeline import LivePipeline, frame_of, header_of
+    from armocap.clean.live_frame import LiveFrame
+    from armocap.clean.live_preset import LivePipeline, frame_of, header_of
     from armocap.live.sanity import DegenerateFrame
 
     take = sample_take(seconds=0.5)

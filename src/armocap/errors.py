@@ -1,4 +1,6 @@
-"""The one exception type for errors a user can cause (bad files, bad options)."""
+"""The exception types: ArmocapError for errors a user can cause (bad files, bad
+options); ProtocolError and DegenerateFrame for a live message that cannot be used
+(dropped and counted, the connection goes on)."""
 
 from __future__ import annotations
 
@@ -26,6 +28,16 @@ class ArmocapError(Exception):
     def _line(self) -> str:
         place = ", ".join(p for p in (self.file, self.where) if p)
         return f"{place}: {self.message}" if place else self.message
+
+
+class ProtocolError(ValueError):
+    """A message that does not follow the protocol (it is dropped and counted)."""
+
+
+class DegenerateFrame(ProtocolError):
+    """A frame that follows the protocol but holds no pose (dropped and counted): here
+    beside ProtocolError because the live preset (clean.live_preset), below the live
+    link, refuses a frame that makes no skeleton with it."""
 
 
 def check_ranges(owner: str, obj: object, ranges: dict) -> None:

@@ -28,7 +28,7 @@ class MotionInfo(TypedDict, total=False):
     ``bone_length_spread_m``, ``joint_set`` ("body" or "all"), ``source_frames``,
     ``basis_scale`` (scale removed from the matrices' bases), ``warnings``.
     ``vision_frames`` (frames carrying camera observations; only when there are any).
-    Cleaning (clean.pipeline.clean, clean.live.clean_live): ``cleaning`` (what each
+    Cleaning (clean.pipeline.clean, clean.live_preset.run_live): ``cleaning`` (what each
     stage did). The extremities (extremities.solve_extremities): ``extremities``
     (per-group source codes per frame, the feet's floor, what each solver did).
     Retargeting (rigs.retarget): ``rig`` (name, rest pose, root scale).

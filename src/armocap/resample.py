@@ -55,25 +55,27 @@ def camera_clock(times: np.ndarray, fps: float, follow: float = 0.05, tolerance:
     return out
 
 
-def resample(motion: Motion, times: np.ndarray, fps: float) -> Motion:
+def resample(motion: Motion, times: np.ndarray, fps: float, grid: np.ndarray | None = None) -> Motion:
     """Resample ``motion``, whose frame k was taken at ``times[k]`` seconds, to ``fps``
-    (see ``resample_arrays``).
+    (see ``resample_arrays``; ``grid`` its output times).
 
-    Returns a new Motion with N = floor((t_last - t_0) * fps) + 1 frames.
+    Returns a new Motion with N = floor((t_last - t_0) * fps) + 1 frames (``len(grid)``).
     """
-    rotations, translations = resample_arrays(times, fps, motion.rotations, motion.translations)
+    rotations, translations = resample_arrays(times, fps, motion.rotations, motion.translations, grid)
     return motion.replace(rotations, translations, fps)
 
 
 def resample_arrays(
-    times: np.ndarray, fps: float, rotations: np.ndarray, positions: np.ndarray
+    times: np.ndarray, fps: float, rotations: np.ndarray, positions: np.ndarray, grid: np.ndarray | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     """Frames taken at (F,) ``times`` (seconds) resampled to ``fps``: (F, J, 4) rotation
     quats by SLERP between the two frames around each output time, (F, P, 3) positions
     linearly. Frames already on the grid (within a microsecond) are passed through: the
     same arrays come back.
 
-    Returns (N, J, 4) and (N, P, 3), N = floor((t_last - t_0) * fps) + 1.
+    Returns (N, J, 4) and (N, P, 3), N = floor((t_last - t_0) * fps) + 1; or at the (N,)
+    seconds ``grid`` instead (``sample_times`` of other stamps: another path's grid), a
+    time outside ``times`` holding the frame at that end.
 
     >>> q = np.array([[[0, 0, 0, 1.0]], [[0, 0, 1.0, 0]]])  # a half turn about z
     >>> r, p = resample_arrays(np.array([0.0, 1.0]), 2.0, q, np.array([[[0, 0, 0.0]], [[1.0, 0, 0]]]))
@@ -81,7 +83,7 @@ def resample_arrays(
     ([[0.0, 0.0, 0.7071, 0.7071]], [[0.5, 0.0, 0.0]])
     """
     times = np.asarray(times, dtype=np.float64)
-    out_t = sample_times(times, fps)
+    out_t = sample_times(times, fps) if grid is None else np.asarray(grid, dtype=np.float64)
     if len(out_t) == len(times) and np.allclose(out_t, times, rtol=0.0, atol=1e-6):
         return rotations, positions
     if len(times) == 1:

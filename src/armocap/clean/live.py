@@ -23,7 +23,9 @@ Per frame, in this order:
 ``LiveCleaner.step(q (J, 4), root (3,), lost, camera (3,) or None)`` takes one frame
 (BVH-space local rotations in world-aligned rest frames, the root's world position in
 metres) and returns the cleaned frame N frames back, or None while the first N arrive;
-``flush()`` returns the last N at the end of a take.
+``flush()`` returns the last N at the end of a take. The cleaner's one caller is the
+live preset's frame loop (``clean.live_preset``: serve, and ``--preset live`` on takes
+and BVH); ``live_params`` reads ``--preset``/``--delay-frames`` into its settings.
 """
 
 from __future__ import annotations
@@ -33,8 +35,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import arkit
+from ..choices import CLEAN_PRESETS
 from ..errors import ArmocapError
-from ..motion import Motion
 from ..skeleton import Skeleton
 from ..frame_kernels import _filter_step, _joint_gate
 from . import wiener
@@ -97,6 +99,25 @@ class LiveParams:
             raise ArmocapError(f"live cleaning: past_frames must be 1 to 120 frames, not {self.past_frames!r}")
         if not (isinstance(self.delay_frames, int) and 0 <= self.delay_frames <= 60):
             raise ArmocapError(f"--delay-frames must be a whole number from 0 to 60, not {self.delay_frames}")
+
+
+def live_params(preset: str, delay_frames: int = 0, presets: tuple[str, ...] = CLEAN_PRESETS) -> LiveParams | None:
+    """The one reading of ``--preset`` and ``--delay-frames`` (``armocap clean``/``convert``
+    offer CLEAN_PRESETS, ``serve`` LIVE_PRESETS, as ``presets``): the live cleaner's
+    settings for ``"live"``, None for a preset that does not clean frame by frame;
+    ArmocapError for a preset not in ``presets``, a delay out of range or a delay
+    without the live preset.
+
+    >>> live_params("live", 4).delay_frames, live_params("offline")
+    (4, None)
+    """
+    if preset not in presets:
+        raise ArmocapError(f"--preset must be one of {', '.join(presets)}, not {preset!r}")
+    params = LiveParams(delay_frames=delay_frames)
+    params.check()
+    if delay_frames and preset != "live":
+        raise ArmocapError("--delay-frames is for --preset live")
+    return params if preset == "live" else None
 
 
 class LiveCleaner:
@@ -235,34 +256,3 @@ class LiveCleaner:
             out.append(self._advance(self.ring[self.newest], self.root_ring[self.newest], every, True))
         self.pending = 0
         return out
-
-
-def clean_live(
-    motion: Motion, lost: np.ndarray | None = None, params: LiveParams | None = None, camera: np.ndarray | None = None
-) -> Motion:
-    """The live cleaner run over a whole motion, a frame at a time, exactly as the live
-    link runs it. ``lost`` (F,) frames without tracking; ``camera`` (3,) the phone's
-    position in the motion's world. Frames before the first tracked one repeat it."""
-    cleaner = LiveCleaner(motion.fps, motion.skeleton, params)
-    lost = np.zeros(motion.n_frames, bool) if lost is None else np.asarray(lost, bool)
-    outs = []
-    for t in range(motion.n_frames):
-        out = cleaner.step(motion.rotations[t], motion.translations[t, 0], bool(lost[t]), camera)
-        if out is not None:
-            outs.append(out)
-    outs += cleaner.flush()
-    if not outs:
-        raise ArmocapError("the take has no tracked frame")
-    missing = motion.n_frames - len(outs)
-    outs = [outs[0]] * missing + outs
-    tr = motion.translations.copy()
-    tr[:, 0] = [r for _, r in outs]
-    result = motion.replace(np.array([q for q, _ in outs]), tr)
-    result.info["cleaning"] = {
-        "preset": "live",
-        "delay_frames": cleaner.p.delay_frames,
-        "gated": cleaner.gated,
-        "flagged_frames": cleaner.flagged,
-        "depth_reflected": cleaner.reflected,
-    }
-    return result

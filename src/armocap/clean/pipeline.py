@@ -2,7 +2,8 @@
 
 ``offline`` (default for files) looks at the whole take: zero-phase smoothing,
 paired-jump glitch detection, gap filling, foot locking. ``live`` works a frame at a
-time, as the live link serves it (``clean/live.py``: depth, a causal glitch gate and
+time, as the live link serves it: its one home is ``clean/live_preset.py`` (the frame
+loop, for takes and BVH alike) over ``clean/live.py`` (depth, a causal glitch gate and
 Wiener filters learnt from the lab's clips, with an optional fixed-lag delay).
 ``none`` changes nothing. Every stage has its own switch.
 """
@@ -27,7 +28,8 @@ from .detect import DetectParams, detect
 from .feet import FeetParams, lock_feet
 from .depth import MIN_CAMERA_DISTANCE_M, resolve_depth
 from .fill import fill_positions, fill_rotations
-from .live import LiveParams, clean_live
+from .live import LiveParams, live_params
+from .live_preset import run_live
 from .smooth import residual_noise_deg, smooth_positions_zero_phase, smooth_tangent, tangent_residual
 
 if TYPE_CHECKING:
@@ -58,13 +60,14 @@ class CleanOptions:
     delay_frames: int = 0  # live: frames of look-ahead (latency) for a fixed-lag smoother
 
     def check(self) -> None:
-        if self.preset not in PRESETS:
-            raise ArmocapError(f"--preset must be one of {', '.join(PRESETS)}, not {self.preset!r}")
+        self.live()
         if not (self.max_gap_s >= 0):
             raise ArmocapError("--max-gap must be zero or more seconds")
-        LiveParams(delay_frames=self.delay_frames).check()
-        if self.delay_frames and self.preset != "live":
-            raise ArmocapError("--delay-frames is for --preset live")
+
+    def live(self) -> LiveParams | None:
+        """The live cleaner's settings for the live preset, None for the others (the
+        preset and delay checked: clean.live.live_params)."""
+        return live_params(self.preset, self.delay_frames, PRESETS)
 
 
 def clean(
@@ -88,8 +91,8 @@ def clean(
     o.check()
     if o.preset == "none":
         return motion
-    if o.preset == "live":
-        return check_motion(clean_live(motion, lost, LiveParams(delay_frames=o.delay_frames), camera), "cleaning")
+    if (live := o.live()) is not None:
+        return run_live(motion, live, lost=lost, camera=camera)
     report: dict = {"preset": "offline"}
     q = motion.rotations.copy()
     tr = motion.translations.copy()
@@ -191,19 +194,8 @@ def clean_take(
     assert convert.root is not None and convert.floor is not None  # for_take fills them
     o = options or CleanOptions()
     o.check()
-    if o.preset == "live":  # frame by frame exactly as the live link serves it
-        from ..live.pipeline import run_live
-
-        return run_live(
-            take,
-            "live",
-            LiveParams(delay_frames=o.delay_frames),
-            convert.joints,
-            convert.root,
-            convert.floor,
-            convert.fps,
-            extremities,
-        )
+    if (live := o.live()) is not None:  # frame by frame exactly as the live link serves it
+        return run_live(take, live, convert, extremities)
     world = ConvertOptions.as_captured(convert.joints, freeze_untracked=convert.freeze_untracked, fps=convert.fps)
     motion = take_to_motion(take, world)
     lost = lost_on_grid(take, motion.fps, motion.n_frames)

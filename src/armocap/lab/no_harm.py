@@ -89,7 +89,6 @@ def _flagged(motion: Motion) -> int:
 def score(task: Task) -> dict:
     """``{"studio": {preset: figures}, "flawless": {...}, "lab": [{seed, ...}]}`` for one
     clip; presets ``offline``, ``live`` and ``live, delay 4``. See the module doc."""
-    from ..clean.live import LiveParams, clean_live
     from ..clean.pipeline import CleanOptions, clean, clean_take
     from ..convert import ConvertOptions, take_to_motion
     from ..io.bvh import read_bvh
@@ -101,8 +100,8 @@ def score(task: Task) -> dict:
     delayed = f"live, delay {LIVE_DELAY}"
     for name, motion in (
         ("offline", clean(studio)),
-        ("live", clean_live(studio)),
-        (delayed, clean_live(studio, params=LiveParams(delay_frames=LIVE_DELAY))),
+        ("live", clean(studio, options=CleanOptions(preset="live"))),
+        (delayed, clean(studio, options=CleanOptions(preset="live", delay_frames=LIVE_DELAY))),
     ):
         out["studio"][name] = _figures(motion, studio, studio, _flagged(motion))
     if studio.n_frames < 10:  # too short to retarget and simulate (a two-frame example file)

@@ -5,7 +5,7 @@ Such a frame is dropped and counted (``degenerate`` in the server's status), as 
 malformed message is; the connection goes on.
 
 >>> import numpy as np
->>> from armocap.live.messages import LiveFrame
+>>> from armocap.clean.live_frame import LiveFrame
 >>> frame_fault(LiveFrame(0.0, np.eye(4), np.zeros((3, 4, 4))))
 'joint 0: a basis that is not a scaled rotation (scale 0, volume 0)'
 """
@@ -14,18 +14,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from .messages import LiveFrame
-from .wire import ProtocolError
+from ..clean.live_frame import LiveFrame
+from ..errors import DegenerateFrame  # raised here and by the live preset (imported from here too)
 
 # ARKit's bases carry the body's scale (estimatedScaleFactor, about 1); these bounds keep
 # every basis the conversion can make a rotation of (a polar decomposition), far from both
 MIN_SCALE, MAX_SCALE = 1e-2, 1e2
 # det / scale^3: 1 for a scaled rotation, 0 for a flattened basis, negative for a mirrored one
 MIN_VOLUME = 0.5
-
-
-class DegenerateFrame(ProtocolError):
-    """A frame that follows the protocol but holds no pose (dropped and counted)."""
 
 
 def frame_fault(frame: LiveFrame) -> str | None:

@@ -41,14 +41,14 @@ from websockets.exceptions import ConnectionClosed
 
 from ..extremities import HAND_GROUPS
 from .. import arkit
-from ..choices import EXTREMITY_MODES
-from ..clean.live import LiveParams
+from ..choices import EXTREMITY_MODES, LIVE_PRESETS
+from ..clean.live import LiveParams, live_params
 from ..errors import ArmocapError
 from ..skeleton import forward_kinematics
 from . import tyrax, v1
-from .messages import LiveFrame, LiveHeader
+from ..clean.live_frame import LiveFrame, LiveHeader
 from .pairing import pairing_uri, qr_svg, qr_terminal
-from .pipeline import LivePipeline, LivePose
+from ..clean.live_preset import LivePipeline, LivePose
 from .record import TakeRecorder
 from .sanity import DegenerateFrame, check_frame
 from .avatar import RootFit, read_avatar, root_fit
@@ -100,9 +100,14 @@ class ServeOptions:
                 f"--performers {self.performers} with {len(self.vmc)} --vmc targets: give one (performer k then "
                 f"gets its port + {VMC_PORT_STEP} k) or one per performer, in order"
             )
-        LiveParams(delay_frames=self.delay_frames).check()
+        self.live()
         if self.extremities not in EXTREMITY_MODES:
             raise ArmocapError(f"--extremities must be one of {', '.join(EXTREMITY_MODES)}, not {self.extremities!r}")
+
+    def live(self) -> LiveParams | None:
+        """The live cleaner's settings (None: preset "none"), the preset and delay checked
+        (clean.live.live_params)."""
+        return live_params(self.preset, self.delay_frames, LIVE_PRESETS)
 
     def vmc_of(self, slot: int) -> list[tuple[str, int]]:
         """The VMC targets of performer ``slot`` (0-based): every --vmc for one performer;
@@ -160,6 +165,7 @@ class LiveServer:
     def __init__(self, options: ServeOptions):
         options.check()
         self.o = options
+        self.live = options.live()  # each performer's pipeline copies these settings
         self.stats = Stats()
         self.performers: list[Performer] = []
         self.monitors: set = set()
@@ -327,8 +333,7 @@ class LiveServer:
         p.header = header
         p.pipeline = LivePipeline(
             header,
-            self.o.preset,
-            LiveParams(delay_frames=self.o.delay_frames),
+            self.live,
             self.o.rig,
             joints=self.joints,
             extremities=self.o.extremities,

@@ -21,7 +21,7 @@ from ..io.take_vision import BAD_CAMERA, BAD_IMAGE, HAND_SHAPE, FACE_TYPES, are_
 from ..take import Take
 from ..transforms import compose, quat_from_matrix, quat_to_matrix
 from ..vision import N_HAND_POINTS, TYRAX_HAND_POINTS, HAND_POINTS, VisionObservations, drop_garbage
-from .messages import LiveFrame, LiveHeader
+from ..clean.live_frame import LiveFrame, LiveHeader
 from .wire import ProtocolError, floats, number, pack, skeleton, vector
 from ..choices import ARKIT_FPS
 

@@ -23,7 +23,7 @@ import numpy as np
 from ..io.take_vision import for_writing, parse_vision, vision_object
 from ..take import Take
 from ..transforms import from_column_major, to_column_major
-from .messages import LiveFrame, LiveHeader
+from ..clean.live_frame import LiveFrame, LiveHeader
 from .wire import MAX_NUMBER, ProtocolError, floats, number, pack, skeleton
 from ..choices import ARKIT_FPS
 

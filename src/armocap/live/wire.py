@@ -19,7 +19,7 @@ from typing import TypeGuard
 
 import numpy as np
 
-from ..errors import ArmocapError
+from ..errors import ArmocapError, ProtocolError  # ProtocolError: its home is errors, imported from here too
 from ..skeleton import validate_tree
 from ..take import plausible
 
@@ -30,10 +30,6 @@ MAX_NUMBER = 2.0**53  # magnitude of a JSON number: every integer up to it is ex
 _OPENERS = re.compile(rb"[\[{]")
 _STRINGS = re.compile(rb'"(?:[^"\\]|\\.)*"')
 _HEAD = struct.Struct("<II")
-
-
-class ProtocolError(ValueError):
-    """A message that does not follow the protocol (it is dropped and counted)."""
 
 
 def pack(message: dict, trailer: bytes = b"") -> bytes:

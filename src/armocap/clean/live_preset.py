@@ -1,11 +1,16 @@
-"""A received frame -> the cleaned pose, a frame at a time (the live link's one path,
-and ``--preset live`` on files, so files measure exactly what is served).
+"""The live preset's one home: frames in, cleaned poses out, a frame at a time - what
+``armocap serve`` shows (live.server), and what ``--preset live`` does to a take or a BVH
+(``armocap clean``, ``convert --clean``, the Blender extension, the lab), so files
+measure exactly what is served.
 
-Per frame: the conversion of ``convert.take_to_motion`` (the same functions, on one
-frame: BVH-space local rotations in world-aligned rest frames, the root in ARKit's
-world), lost frames and untracked joints held at their last good value, the live
-cleaner (``clean.live``), then the root relative to the origin (the first tracked
-frame, or the last ``zero``), the floor at that frame's lowest foot, and the rig.
+Per frame of a take (``LivePipeline.step``): the conversion of ``convert.take_to_motion``
+(the same functions, on one frame: BVH-space local rotations in world-aligned rest
+frames, the root in ARKit's world), lost frames and untracked joints held at their last
+good value, the live cleaner (``clean.live``), the joints ARKit freezes solved
+(extremities.live), then the root relative to the origin (the first tracked frame, or
+the last ``zero``), the floor at that frame's lowest foot, and the rig. A frame of a
+motion already converted (a BVH's: ``LivePipeline.of_motion``, ``step_converted``) joins
+at the cleaner. ``run_live`` is the one loop over a whole take or motion.
 
 >>> from armocap import sample_take
 >>> take = sample_take(seconds=1.0)
@@ -22,9 +27,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..choices import LIVE_PRESETS
-from ..clean.live import LiveCleaner, LiveParams
 from ..convert import (
+    ConvertOptions,
     apply_root_origin,
     bvh_rotations,
     captured_bones,
@@ -33,22 +37,25 @@ from ..convert import (
     output_skeleton,
     root_origin,
 )
-from ..errors import ArmocapError
+from ..errors import ArmocapError, DegenerateFrame
 from ..extremities.evidence import observations_of
+from ..finite import check_motion
 from ..motion import Motion
-from ..resample import camera_clock, resample
+from ..resample import camera_clock, resample, sample_times
 from ..skeleton import FrameFK, Skeleton
 from ..frame_kernels import FRAME_OPS, all_rigid
 from ..take import Take, lost_gaps, never_moving, remove_basis_scale
 from ..transforms import SCALE_TOLERANCE, quat_apply, quat_from_matrix
-from .messages import LiveFrame, LiveHeader, take_of_header
-from .sanity import DegenerateFrame
+from .live import LiveCleaner, LiveParams
+from .live_frame import LiveFrame, LiveHeader, take_of_header
 
 if TYPE_CHECKING:
+    from ..extremities import ExtremityOptions
     from ..extremities.live import LiveExtremities
     from ..rigs import RigMap
 
-PRESETS = LIVE_PRESETS
+# LivePipeline's default: the live cleaner with its own defaults (no look-ahead)
+DEFAULT_PARAMS = LiveParams()
 
 
 @dataclass
@@ -99,8 +106,9 @@ def frame_of(take: Take, k: int) -> LiveFrame:
 class LivePipeline:
     """Frames of one performer in, cleaned poses out (see the module doc).
 
-    header: the skeleton; preset: "live" (the live cleaner) or "none"; params: the
-    cleaner's settings (delay_frames among them); rig: a preset name, rig file or None;
+    header: the skeleton; params: the live cleaner's settings (delay_frames among them;
+    clean.live.live_params reads them from the options), None for no cleaning (preset
+    "none"); rig: a preset name, rig file or None;
     joints: "all" or "body" (as ConvertOptions); root: "start" (relative to the origin),
     "world" or "in-place"; floor: "auto" (the origin frame's lowest foot at y = 0) or
     "none"; extremities: the joints ARKit freezes, solved frame by frame
@@ -109,18 +117,16 @@ class LivePipeline:
     def __init__(
         self,
         header: LiveHeader,
-        preset: str = "live",
-        params: LiveParams | None = None,
+        params: LiveParams | None = DEFAULT_PARAMS,
         rig: str | None = None,
         joints: str = "all",
         root: str = "start",
         floor: str = "auto",
         extremities: str = "auto",
     ):
-        if preset not in PRESETS:
-            raise ArmocapError(f"--preset must be one of {', '.join(PRESETS)} for live use, not {preset!r}")
-        self.header, self.preset, self.params = header, preset, params or LiveParams()
-        self.params.check()
+        self.header, self.params = header, params
+        if params is not None:
+            params.check()
         self.rig_spec, self.root_mode, self.floor_mode = rig, root, floor
         self.extremities_mode = extremities
         self.extremities: LiveExtremities | None = None
@@ -189,8 +195,7 @@ class LivePipeline:
         offsets = np.zeros((len(self.keep), 3))
         offsets[1:] = quat_apply(self.q_neutral[self.kp_local], bones[0])
         self.skeleton = output_skeleton(self._proto, self.keep, offsets)
-        if self.preset == "live":
-            self.cleaner = LiveCleaner(self.header.fps, self.skeleton, LiveParams(**vars(self.params)))
+        self.cleaner = self._cleaner(self.header.fps)
         if self.extremities_mode != "off":
             from ..extremities.live import LiveExtremities
 
@@ -232,11 +237,57 @@ class LivePipeline:
             self.extremities.observe(frame.vision, frame.camera)
         # without the phone's pose per frame: ARKit's world origin is where it started
         camera = np.zeros(3) if frame.camera is None else frame.camera[:3, 3]
-        self.pending.append((frame.t, q, root))
+        return self._clean(frame.t, q, root, not tracked, camera)
+
+    @classmethod
+    def of_motion(cls, skeleton: Skeleton, fps: float, params: LiveParams | None = DEFAULT_PARAMS) -> "LivePipeline":
+        """A pipeline for frames already converted (a BVH's motion on ``skeleton``, ``fps``
+        frames a second, placed as its options say): ``step_converted`` gives them to the
+        cleaner as ``step`` gives a take's converted frames; no extremities, no rig, the
+        root and floor left where they are."""
+        pipe = cls.__new__(cls)
+        pipe.params = params
+        if params is not None:
+            params.check()
+        pipe.skeleton, pipe.cleaner = skeleton, None
+        pipe.cleaner = pipe._cleaner(fps)
+        pipe.extremities, pipe.rig_map, pipe.rig_fk = None, None, None
+        pipe.root_mode, pipe.origin, pipe.floor = "world", None, 0.0
+        pipe.warnings = []
+        pipe.last_q = pipe.last_root = None
+        pipe.pending = []
+        pipe.frames = pipe.lost = 0
+        return pipe
+
+    def step_converted(
+        self, t: float, q: np.ndarray, root: np.ndarray, tracked: bool = True, camera: np.ndarray | None = None
+    ) -> LivePose | None:
+        """Take one converted frame (of ``of_motion``'s pipeline): ``t`` seconds, ``q`` (J, 4)
+        BVH-space local rotations, ``root`` (3,) metres, ``camera`` (3,) the phone's position
+        in the motion's world (None: unknown, no depth test). Returns as ``step`` does."""
+        self.frames += 1
+        if not tracked:
+            self.lost += 1
+            if self.last_q is None or self.last_root is None:
+                return None
+        self.last_q, self.last_root = q, root
+        return self._clean(t, q, root, not tracked, camera)
+
+    def _cleaner(self, fps: float) -> LiveCleaner | None:
+        """The live cleaner of ``self.skeleton`` (its own copy of the settings), or None."""
+        if self.params is None:
+            return None
+        assert self.skeleton is not None
+        return LiveCleaner(fps, self.skeleton, LiveParams(**vars(self.params)))
+
+    def _clean(self, t: float, q: np.ndarray, root: np.ndarray, lost: bool, camera) -> LivePose | None:
+        """A converted frame through the cleaner (``lost``: its measurement ignored), and
+        the pose it gives back (``delay_frames`` back) solved and placed, or None."""
+        self.pending.append((t, q, root))
         if self.cleaner is None:
             out: tuple[np.ndarray, np.ndarray] | None = (q, root)
         else:
-            out = self.cleaner.step(q, root, not tracked, camera)
+            out = self.cleaner.step(q, root, lost, camera)
         if out is None:
             return None
         t, raw_q, raw_root = self.pending.pop(0)
@@ -313,63 +364,123 @@ class LivePipeline:
 
 
 def run_live(
-    take: Take,
-    preset: str = "live",
-    params: LiveParams | None = None,
-    joints: str = "all",
-    root: str = "start",
-    floor: str = "auto",
-    fps: float | None = None,
-    extremities=None,
+    data: Take | Motion,
+    params: LiveParams | None = DEFAULT_PARAMS,
+    convert: ConvertOptions | None = None,
+    extremities: "ExtremityOptions | None" = None,
+    lost: np.ndarray | None = None,
+    camera: np.ndarray | None = None,
 ) -> Motion:
-    """The live pipeline over a whole take, frame by frame as served, resampled onto
-    the take's nominal rate (or ``fps``): what ``--preset live`` does to a file.
-    ``extremities``: an extremities.ExtremityOptions (None: "auto"); the per-group
-    sources of the poses go into ``info["extremities"]``."""
-    mode = "auto" if extremities is None else extremities.enable
-    pipe = LivePipeline(header_of(take), preset, params, None, joints, root, floor, mode)
-    poses = [p for k in range(take.n_frames) if (p := pipe.step(frame_of(take, k))) is not None]
+    """The live preset over a whole take or motion, frame by frame as served: the one
+    loop of ``--preset live`` on files (``params`` None: preset "none", the same frames
+    uncleaned).
+
+    A take (metres, ARKit's world) is converted frame by frame with ``convert``'s joints,
+    root and floor (a take's defaults: root "start", floor "auto") and ``extremities``
+    (an extremities.ExtremityOptions; None: "auto"), then resampled onto the grid the
+    offline path gives it (``fps`` or the take's rate from its first stamp, as many
+    frames as its stamps span), each pose on its slot of the camera's clock; grid times
+    before the first tracked frame hold its pose. A motion (a BVH's, already placed:
+    ``convert`` unused) keeps its frames and rate; ``lost`` (F,) its frames without
+    tracking, ``camera`` (3,) the phone's position in its world (None: no depth test);
+    frames before its first tracked one repeat it.
+
+    Returns a Motion whose ``info`` holds, as the offline path's does, ``gaps``,
+    ``untracked``, ``lost_frames``, ``source_frames``, ``warnings`` (a take's), and
+    ``cleaning`` (what the cleaner did; ``live_report``), with the extremities' sources
+    in ``info["extremities"]`` when that stage ran.
+    """
+    if isinstance(data, Motion):
+        motion = _run_motion(data, params, lost, camera)
+    else:
+        motion = _run_take(data, params, convert or ConvertOptions(), extremities)
+    return check_motion(motion, "cleaning")
+
+
+def _poses(pipe: LivePipeline, n_frames: int, step) -> list[LivePose]:
+    """The loop: ``step(k)`` for frames k = 0 .. n_frames - 1, then what the delay holds."""
+    poses = [p for k in range(n_frames) if (p := step(k)) is not None]
     poses += pipe.flush()
     if not poses:
         raise ArmocapError("the take has no tracked frame")
+    return poses
+
+
+def _run_motion(motion: Motion, params: LiveParams | None, lost, camera) -> Motion:
+    pipe = LivePipeline.of_motion(motion.skeleton, motion.fps, params)
+    lost = np.zeros(motion.n_frames, bool) if lost is None else np.asarray(lost, bool)
+    q, tr = motion.rotations, motion.translations
+    cameras = None if camera is None else np.broadcast_to(np.asarray(camera, float), (motion.n_frames, 3))
+    poses = _poses(
+        pipe,
+        motion.n_frames,
+        lambda k: pipe.step_converted(
+            k / motion.fps, q[k], tr[k, 0], not lost[k], None if cameras is None else cameras[k]
+        ),
+    )
+    poses = [poses[0]] * (motion.n_frames - len(poses)) + poses
+    translations = motion.translations.copy()
+    translations[:, 0] = [p.root for p in poses]
+    out = motion.replace(np.array([p.q for p in poses]), translations)
+    out.info["cleaning"] = live_report(pipe)
+    return out
+
+
+def _run_take(take: Take, params: LiveParams | None, convert: ConvertOptions, extremities) -> Motion:
+    convert = convert.for_take()
+    assert convert.root is not None and convert.floor is not None  # for_take fills them
+    mode = "auto" if extremities is None else extremities.enable
+    pipe = LivePipeline(header_of(take), params, None, convert.joints, convert.root, convert.floor, mode)
+    poses = _poses(pipe, take.n_frames, lambda k: pipe.step(frame_of(take, k)))
     # served, a frame is shown as it comes; on a file it keeps its slot on the camera's
-    # clock, not a stamp that may be off it (resample.camera_clock)
+    # clock, not a stamp that may be off it (resample.camera_clock), and the motion is
+    # on the offline path's grid: from the take's first stamp, as many frames as its stamps span
     times = camera_clock(np.array([p.t for p in poses]), take.fps)
+    fps = convert.fps or take.fps
+    grid = sample_times(take.times, fps)
     sk = pipe.skeleton
     assert sk is not None  # set by the first tracked frame
     translations = np.broadcast_to(sk.offsets, (len(poses), sk.n_joints, 3)).copy()
     translations[:, 0] = [p.root for p in poses]
     motion = Motion(sk, take.fps, np.array([p.q for p in poses]), translations)
-    motion = resample(motion, times, fps or take.fps)
-    cleaner = pipe.cleaner
+    motion = resample(motion, times, fps, grid)
+    untracked = _untracked(take, sk.names)
     motion.info = {
         "warnings": list(take.warnings) + pipe.warnings,
         "source_frames": take.n_frames,
         # the same account of the take as the offline path's: its gaps and frozen joints
         "gaps": lost_gaps(take.tracked, take.times),
-        "untracked": _untracked(take, sk.names),
+        "untracked": untracked,
         "lost_frames": pipe.lost,
         "floor_shift_m": pipe.floor,
-        "cleaning": {
-            "preset": preset,
-            "delay_frames": pipe.params.delay_frames,
-            "gated": cleaner.gated if cleaner else 0,
-            "flagged_frames": cleaner.flagged if cleaner else 0,
-            "depth_reflected": cleaner.reflected if cleaner else 0,
-        },
+        "cleaning": live_report(pipe),
     }
     if any(p.sources for p in poses):
         from ..extremities import GROUPS, joint_group
         from ..extremities.evidence import SOURCE_NAMES, grid_index
 
-        at = grid_index(times[0] + np.arange(motion.n_frames) / motion.fps, float(times[0]), take.fps, len(poses))
+        at = grid_index(grid, float(times[0]), take.fps, len(poses))
         motion.info["extremities"] = {
             "source": {g: np.array([(p.sources or {}).get(g, 0) for p in poses], np.int8)[at] for g in GROUPS},
             "source_names": list(SOURCE_NAMES),
         }
         moved = {g for g, codes in motion.info["extremities"]["source"].items() if codes.any()}
-        motion.info["untracked"] = [j for j in motion.info["untracked"] if joint_group(j) not in moved]
+        motion.info["untracked"] = [j for j in untracked if joint_group(j) not in moved]
     return motion
+
+
+def live_report(pipe: LivePipeline) -> dict:
+    """``info["cleaning"]`` of the live preset: the preset ("live", or "none" without a
+    cleaner), ``delay_frames``, joint-frames ``gated``, ``flagged_frames`` (a joint gated or
+    reflected) and joint-frames ``depth_reflected`` (clean.live.LiveCleaner's counts)."""
+    cleaner = pipe.cleaner
+    return {
+        "preset": "none" if cleaner is None else "live",
+        "delay_frames": 0 if cleaner is None else cleaner.p.delay_frames,
+        "gated": cleaner.gated if cleaner else 0,
+        "flagged_frames": cleaner.flagged if cleaner else 0,
+        "depth_reflected": cleaner.reflected if cleaner else 0,
+    }
 
 
 def _untracked(take: Take, names: list[str]) -> list[str]:

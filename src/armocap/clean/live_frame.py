@@ -1,4 +1,5 @@
-"""What the live protocols carry, decoded: a skeleton header and frames.
+"""What the live protocols carry, decoded, and the live preset takes: a skeleton header
+and frames (here, below the live link, so that ``clean.live_preset`` needs nothing of it).
 
 Both are plain values the server hands on: the header becomes a take's header (and the
 first line of the recording), a frame one row of a take.
