@@ -135,9 +135,7 @@ def test_on_solves_the_feet_and_hands_of_an_observed_take(path):
     conv = ConvertOptions(joints="body")
     on = ExtremityOptions(enable="on")
     motion = (
-        make_motion(take, conv, extremities=on)
-        if path == "convert"
-        else run_live(take, convert=conv, extremities=on)
+        make_motion(take, conv, extremities=on) if path == "convert" else run_live(take, convert=conv, extremities=on)
     )
     feet = motion.info["extremities"]["source"]["left foot"]
     if path == "live":  # live starts with the first observation
