@@ -31,7 +31,7 @@ import urllib.request
 import numpy as np
 
 from armocap import sample_take
-from armocap.clean.live import LiveParams
+from armocap.clean.live import live_params
 from armocap.clean.live_preset import LivePipeline, frame_of, header_of
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "tests"))
@@ -39,7 +39,7 @@ from live_client import CODE, VmcReceiver, read, tyrax_messages, v1_messages  # 
 
 
 def processing(take, delay: int) -> np.ndarray:
-    pipe = LivePipeline(header_of(take), params=LiveParams(delay_frames=delay), rig="unity-humanoid", joints="body")
+    pipe = LivePipeline(header_of(take), params=live_params("live", delay), rig="unity-humanoid", joints="body")
     frames = [frame_of(take, k) for k in range(take.n_frames)]
     times = []
     for f in frames:

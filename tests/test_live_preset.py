@@ -79,6 +79,20 @@ def test_live_summary_names_the_gaps_and_frozen_joints_on_offlines_grid(tmp_path
     assert live["cleaning"]["preset"] == "live" and live["lost_frames"] == 10
 
 
+def test_freeze_untracked_on_the_live_preset():
+    """--freeze-untracked writes the never-moving joints as zero rotation on the live
+    preset too, and both presets list the same ones as ``frozen``."""
+    take = on_grid_take()
+    conv = ConvertOptions(joints="body", freeze_untracked=True)
+    live = clean_take(take, CleanOptions(preset="live"), conv)
+    offline = clean_take(take, CleanOptions(), conv)
+    assert live.info["frozen"] == offline.info["frozen"] and "head_joint" in live.info["frozen"]
+    cols = [live.skeleton.index(j) for j in live.info["frozen"]]
+    assert np.array_equal(live.rotations[:, cols], np.broadcast_to([0.0, 0.0, 0.0, 1.0], live.rotations[:, cols].shape))
+    moving = clean_take(take, CleanOptions(preset="live"), ConvertOptions(joints="body"))
+    assert moving.info["frozen"] == [] and not np.array_equal(moving.rotations[:, cols], live.rotations[:, cols])
+
+
 def test_a_take_starting_lost_stays_on_its_grid():
     """Frames before the first tracked one hold its pose (serve shows nothing then): the
     motion starts at the take's first stamp, as the offline path's does, and the tracked

@@ -382,13 +382,14 @@ def run_live(
     frames as its stamps span), each pose on its slot of the camera's clock; grid times
     before the first tracked frame hold its pose. A motion (a BVH's, already placed:
     ``convert`` unused) keeps its frames and rate; ``lost`` (F,) its frames without
-    tracking, ``camera`` (3,) the phone's position in its world (None: no depth test);
+    tracking, ``camera`` (3,) or per frame (F, 3) the phone's position in its world (None: no depth test);
     frames before its first tracked one repeat it.
 
     Returns a Motion whose ``info`` holds, as the offline path's does, ``gaps``,
-    ``untracked``, ``lost_frames``, ``source_frames``, ``warnings`` (a take's), and
-    ``cleaning`` (what the cleaner did; ``live_report``), with the extremities' sources
-    in ``info["extremities"]`` when that stage ran.
+    ``untracked``, ``frozen`` (a take's, with ``convert.freeze_untracked``),
+    ``lost_frames``, ``source_frames``, ``warnings`` (a take's), and ``cleaning`` (what
+    the cleaner did; ``live_report``), with the extremities' sources in
+    ``info["extremities"]`` when that stage ran.
     """
     if isinstance(data, Motion):
         motion = _run_motion(data, params, lost, camera)
@@ -466,6 +467,10 @@ def _run_take(take: Take, params: LiveParams | None, convert: ConvertOptions, ex
         }
         moved = {g for g, codes in motion.info["extremities"]["source"].items() if codes.any()}
         motion.info["untracked"] = [j for j in untracked if joint_group(j) not in moved]
+    # --freeze-untracked: the joints that never move written as zero rotation, as convert writes them
+    motion.info["frozen"] = list(motion.info["untracked"]) if convert.freeze_untracked else []
+    if motion.info["frozen"]:
+        motion.rotations[:, [sk.index(j) for j in motion.info["frozen"]]] = [0.0, 0.0, 0.0, 1.0]
     return motion
 
 
