@@ -23,6 +23,13 @@ _CRASH_LOG = Path(os.environ.get("PYTEST_CRASH_LOG_DIR", "/tmp")) / f"armocap-te
 def pytest_configure(config):
     _CRASH_LOG.unlink(missing_ok=True)
     os.environ["ARMOCAP_CRASH_LOG"] = str(_CRASH_LOG)
+    # numba loaded up front, so a call takes the compiled kernels from its own threshold
+    # on (transforms.COMPILED_MIN_ROWS), as it would after a first large call: the tests
+    # comparing them with the numpy steps use inputs smaller than what repays numba's
+    # load in a fresh process (compiled.LOAD_MIN_ROWS; tests/test_startup.py runs those)
+    import armocap.compiled
+
+    armocap.compiled.load()
 
 
 def pytest_sessionfinish(session, exitstatus):

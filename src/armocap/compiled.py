@@ -30,6 +30,40 @@ _MAKING = threading.Lock()  # threads that call a kernel first at once make it o
 # the thread compiling the kernels in the background (compile_in_background), or None:
 # while it works, every other thread runs every kernel as Python rather than wait for it
 _COMPILER: int | None = None
+# whether a kernel has been compiled or loaded in this process (numba imported, its
+# registries and a cache read): from then on a kernel costs a call, not a load
+_LOADED = False
+# rows of work from which one call repays loading numba into a process that has none of
+# it yet: numba's import and its registries cost about 1 s (0.5 s of it the scipy.linalg
+# numba imports), more than numpy's steps cost over fewer rows. The sample take's 480
+# frames of 30 joints (14,400 rows a call) convert in 0.07 s of CPU by numpy against
+# 0.04 s compiled, plus the load (docs/speed.md, fixed cost of a process).
+LOAD_MIN_ROWS = 1 << 18
+
+
+def worth(rows: int, min_rows: int = 1) -> bool:
+    """Whether a call over ``rows`` rows (the kernel's unit of work: a quaternion, a
+    matrix, a frame's joint) runs its compiled kernel rather than the numpy steps: numba
+    is there and the rows are at least ``min_rows`` (what repays a call); and while this
+    process has loaded no kernel, at least ``LOAD_MIN_ROWS`` (what repays the load).
+    Both paths give the same results (tests/test_frame_kernels.py), so which one a call
+    takes changes its speed only."""
+    return COMPILED and rows >= (min_rows if _LOADED else max(min_rows, LOAD_MIN_ROWS))
+
+
+def load() -> None:
+    """Load numba now and count the kernels as loaded, so that ``worth`` picks them from
+    their callers' own thresholds on (tests comparing them with the numpy steps on
+    inputs smaller than ``LOAD_MIN_ROWS``)."""
+    if COMPILED:
+        import numba  # noqa: F401  (what the first kernel would load)
+
+        _mark_loaded()
+
+
+def _mark_loaded() -> None:
+    global _LOADED
+    _LOADED = True
 
 
 class compiled:
@@ -67,6 +101,8 @@ class compiled:
                         run = self.py_func
                     result = run(*args)  # compiled, or loaded from the cache, here
                     self._run = run
+                    if COMPILED:
+                        _mark_loaded()
                     return result
                 run = self._run
         return run(*args)

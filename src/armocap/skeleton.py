@@ -143,7 +143,7 @@ def forward_kinematics(
     need = np.ones(n_joints, bool) if targets is None else with_ancestors(parents, targets)
     levels = [level[need[level]] for level in levels]
     levels = [level for level in levels if len(level)]
-    if _compiled.COMPILED and n_frames > 1:
+    if n_frames > 1 and _compiled.worth(n_frames * n_joints):
         # one compiled loop over frames and joints, the frames split over the cores: the
         # numpy path's products and sums in the same order, so the same bits
         order = np.concatenate(levels).astype(np.int64)

@@ -366,7 +366,7 @@ def rigid_bases(take: Take, with_neutral: bool = True) -> tuple[Take, dict | Non
     scale found, {"anchor", "joints", "neutral"}: (min, max), or None when none; how
     many matrices had shear or non-uniform scale)."""
     neutral_rigid = not with_neutral or (split_scale(take.neutral_local)[1] == 1).all()
-    if neutral_rigid and _compiled.COMPILED:
+    if neutral_rigid and _compiled.worth(take.anchors.shape[0] + int(np.prod(take.transforms.shape[:-2]))):
         # every row dot product within a third of the tolerance of the identity's: then
         # split_scale finds scale 1 and distortion < SCALE_TOLERANCE everywhere (what it would
         # find, in one compiled pass instead of its six numpy ones)

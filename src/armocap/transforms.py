@@ -133,8 +133,9 @@ COMPILED_MIN_ROWS = 8192  # from this many rows on, the compiled loops (smaller:
 
 def compiled_rows(n: int) -> bool:
     """Whether an operation over ``n`` rows runs as a compiled loop (numba is there, and
-    the rows are enough to repay a call)."""
-    return _compiled.COMPILED and n >= COMPILED_MIN_ROWS
+    the rows are enough to repay a call, or numba's load in a process without it:
+    compiled.worth)."""
+    return _compiled.worth(n, COMPILED_MIN_ROWS)
 
 
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:

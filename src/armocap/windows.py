@@ -36,7 +36,7 @@ def windowed_median(x: np.ndarray, half: int, chunk: int = 4096) -> np.ndarray:
     else:
         pad = np.pad(x, ((half, half),) + ((0, 0),) * (x.ndim - 1), mode="edge")
     finite = bool(np.isfinite(pad).all())
-    if finite and _compiled.COMPILED:
+    if finite and _compiled.worth(pad.size):
         return _sorted_windows(pad, half).reshape(x.shape)
     out = np.empty_like(x)
     size = (2 * half + 1,) + (1,) * (x.ndim - 1)
@@ -66,7 +66,7 @@ def frame_median(x: np.ndarray) -> np.ndarray:
     [3.5, 6.5]
     """
     x = np.asarray(x, dtype=np.float64)
-    if not (_compiled.COMPILED and x.size >= 1 << 16 and x.ndim > 1 and np.isfinite(x).all()):
+    if not (_compiled.worth(x.size, 1 << 16) and x.ndim > 1 and np.isfinite(x).all()):
         return np.median(x, axis=0)
     series = np.ascontiguousarray(x.reshape(len(x), -1).T)  # (S, F)
     out = np.empty(len(series))
