@@ -62,23 +62,17 @@ def _name(path) -> str:
 
 
 def _progress_bar(label: str, quiet: bool = False):
-    """A tqdm bar on a terminal for work that takes over a second; nothing when piped or
-    ``quiet`` (``--json``)."""
-    from tqdm import tqdm
-
+    """A tqdm bar on a terminal for work that takes over a second; nothing (None) when
+    piped or ``quiet`` (``--json``). tqdm is imported by the first update (0.1 s)."""
+    if quiet or not sys.stderr.isatty():
+        return None
     state: dict = {}
 
     def update(done: int, total: int) -> None:
         if "bar" not in state:
-            state["bar"] = tqdm(
-                total=total,
-                desc=label,
-                unit="frame",
-                delay=1.0,
-                leave=False,
-                disable=quiet or not sys.stderr.isatty(),
-                file=sys.stderr,
-            )
+            from tqdm import tqdm
+
+            state["bar"] = tqdm(total=total, desc=label, unit="frame", delay=1.0, leave=False, file=sys.stderr)
         bar = state["bar"]
         bar.update(done - bar.n)
         if done >= total:

@@ -17,14 +17,16 @@ _CHUNK = 1 << 16  # values per chunk: keeps the work in cache and avoids page fa
 
 
 def _words(texts: list[bytes], align_right: bool) -> np.ndarray:
-    """Texts of at most 8 bytes -> uint64 words holding them, zero-padded."""
+    """Texts of at most 8 bytes -> uint64 words holding them, zero-padded (every byte
+    placed by one scatter: a loop over the 20,000 texts cost 0.1 s a process)."""
+    lens = np.fromiter(map(len, texts), np.int64, len(texts))
+    flat = np.frombuffer(b"".join(texts), np.uint8)
+    rows = np.repeat(np.arange(len(texts)), lens)
+    col = np.arange(len(flat)) - np.repeat(np.cumsum(lens) - lens, lens)  # place within its text
+    if align_right:
+        col += 8 - np.repeat(lens, lens)
     raw = np.zeros((len(texts), 8), np.uint8)
-    for i, t in enumerate(texts):
-        b = np.frombuffer(t, np.uint8)
-        if align_right:
-            raw[i, 8 - len(b) :] = b
-        else:
-            raw[i, : len(b)] = b
+    raw[rows, col] = flat
     return raw.view("<u8").ravel()
 
 
