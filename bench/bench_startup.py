@@ -37,8 +37,9 @@ CLEAN_TARGET = (0.6, 6.0)
 FIRST_RUN_COMPILE_S = 3.0  # what the first run after an install may pay beyond a warm run
 
 
-def run(cmd: list[str], env: dict) -> tuple[float, float]:
-    """(wall seconds, peak resident MB) of one child process running ``cmd``."""
+def run(cmd: list[str], env: dict) -> tuple[float, float, float]:
+    """(wall seconds, CPU seconds (user + system), peak resident MB) of one child process
+    running ``cmd``."""
     t0 = time.perf_counter()
     child = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     _, status, usage = os.wait4(child.pid, 0)  # this child's own peak
@@ -47,7 +48,7 @@ def run(cmd: list[str], env: dict) -> tuple[float, float]:
     child.returncode = os.waitstatus_to_exitcode(status)
     if child.returncode:
         raise SystemExit(f"{' '.join(cmd)} failed ({child.returncode}): {err.strip()[-500:]}")
-    return wall, usage.ru_maxrss / 1e3  # kilobytes on Linux
+    return wall, usage.ru_utime + usage.ru_stime, usage.ru_maxrss / 1e3  # kilobytes on Linux
 
 
 def verdict(ok: bool) -> str:
@@ -66,7 +67,7 @@ def main() -> int:
         env["PYTHONPYCACHEPREFIX"] = str(Path(tmp) / "pyc")
         out = str(Path(tmp) / "out.bvh")
         take = str(Path(tmp) / "sample.take.bin")
-        run([py, "-m", "armocap", "convert", "--sample", "-o", take], env)
+        run([py, "-m", "armocap", "convert", "--sample", "-o", take], env)  # the take clean reads
         rows = {
             "python -c pass": [py, "-c", "pass"],
             "python -c 'import numpy'": [py, "-c", "import numpy"],
@@ -78,18 +79,27 @@ def main() -> int:
         for cmd in rows.values():  # bytecode cached, numba's cache filled if a command needs it
             run(cmd, env)
         walls: dict[str, list[float]] = {k: [] for k in rows}
+        cpus: dict[str, list[float]] = {k: [] for k in rows}
         peaks: dict[str, list[float]] = {k: [] for k in rows}
         for _ in range(args.rounds):
             for label, cmd in rows.items():
-                wall, peak = run(cmd, env)
+                wall, cpu, peak = run(cmd, env)
                 walls[label].append(wall)
+                cpus[label].append(cpu)
                 peaks[label].append(peak)
         ratio = {k: statistics.median(w / f for w, f in zip(walls[k], walls[floor])) for k in rows}
         wall = {k: statistics.median(v) for k, v in walls.items()}
         print(f"median of {args.rounds} interleaved rounds; ratio: x {floor} in the same round")
-        print(f"{'command':<32}{'wall s':>8}{'x floor':>9}{'peak MB':>9}")
+        # CPU seconds beside the wall: what the process itself spent, which other work on a
+        # busy machine inflates less (the targets are on the wall clock)
+        cpu = {k: statistics.median(v) for k, v in cpus.items()}
+        print(f"{'command':<32}{'wall s':>8}{'x floor':>9}{'cpu s':>8}{'x floor':>9}{'peak MB':>9}")
         for label in rows:
-            print(f"{label:<32}{wall[label]:>8.3f}{ratio[label]:>9.1f}{max(peaks[label]):>9.0f}")
+            cpu_ratio = cpu[label] / cpu[floor]
+            print(
+                f"{label:<32}{wall[label]:>8.3f}{ratio[label]:>9.1f}{cpu[label]:>8.3f}{cpu_ratio:>9.1f}"
+                f"{max(peaks[label]):>9.0f}"
+            )
         checks = [(f"armocap --help <= {HELP_TARGET_S} s", wall["armocap --help"] <= HELP_TARGET_S)]
         for label, (seconds, times) in (
             ("armocap convert --sample", CONVERT_TARGET),
@@ -101,7 +111,7 @@ def main() -> int:
             print("\nfirst run after an install (an empty numba cache), against the warm median:")
             for label in ("armocap convert --sample", "armocap clean sample.take.bin"):
                 fresh = {**env, "NUMBA_CACHE_DIR": tempfile.mkdtemp(dir=tmp)}
-                first, _ = run(rows[label], fresh)
+                first, _, _ = run(rows[label], fresh)
                 extra = max(0.0, first - wall[label])
                 print(f"{label:<32}{first:>8.3f} s, {extra:.3f} s more")
                 what = f"{label}: the first run pays <= {FIRST_RUN_COMPILE_S} s more"

@@ -85,3 +85,32 @@ def test_the_lab_commands_and_info_say_what_they_do(take, tmp_path):
     assert "reading walk.take.jsonl ..." in _in_terminal(["info", take])[0]
     shown, out, status = _in_terminal(["info", take, "--json"], stdout_pipe=True)
     assert status == 0 and " ..." not in shown and json.loads(out)["frames"] > 0
+
+
+def test_a_kernels_first_call_is_said_on_the_terminal_from_any_thread():
+    """Numba's import and a kernel's first call (a cache load, or the compiling of the
+    first run after an install: seconds) show as a stage on the command's terminal,
+    also when a worker thread makes the call (thread pools carry no context)."""
+    import io
+    import threading
+
+    from armocap import compiled, progress
+
+    if not compiled.COMPILED:
+        pytest.skip("numba is not installed: nothing is compiled")
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    @compiled.compiled
+    def plus_one(x):
+        return x + 1.0
+
+    shown = Terminal()
+    with progress.reporting(stream=shown):
+        worker = threading.Thread(target=plus_one, args=(1.0,))
+        worker.start()
+        worker.join()
+    assert f"{compiled.PREPARING} ..." in shown.getvalue()
+    assert plus_one(2.0) == 3.0

@@ -23,9 +23,12 @@ import threading
 import time
 import types
 
+from .progress import stage
+
 # whether numba is there to compile the kernels (looked up, not imported: importing it
 # costs 0.3 s, paid only by the first kernel a process calls)
 COMPILED = importlib.util.find_spec("numba") is not None
+PREPARING = "preparing compiled kernels (compiled once after an install, then loaded from a cache)"
 _MAKING = threading.Lock()  # threads that call a kernel first at once make it once
 # the thread compiling the kernels in the background (compile_in_background), or None:
 # while it works, every other thread runs every kernel as Python rather than wait for it
@@ -94,15 +97,18 @@ class compiled:
             with _MAKING:
                 if self._run is None:
                     if COMPILED:
-                        from numba import njit
+                        # said on the terminal: numba's import takes 0.5 s, a kernel's cache
+                        # load milliseconds, its compiling (the first run after an install) seconds
+                        with stage(PREPARING, any_thread=True):
+                            from numba import njit
 
-                        run = njit(cache=True, nogil=True)(_with_helpers(self.py_func))
+                            run = njit(cache=True, nogil=True)(_with_helpers(self.py_func))
+                            result = run(*args)  # compiled, or loaded from the cache, here
+                        _mark_loaded()
                     else:
                         run = self.py_func
-                    result = run(*args)  # compiled, or loaded from the cache, here
+                        result = run(*args)
                     self._run = run
-                    if COMPILED:
-                        _mark_loaded()
                     return result
                 run = self._run
         return run(*args)

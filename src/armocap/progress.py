@@ -21,6 +21,9 @@ from contextvars import ContextVar
 from typing import IO, Iterator
 
 _current: ContextVar["Reporter | None"] = ContextVar("armocap_progress", default=None)
+# the reporter a command turned on, for work a worker thread starts (thread pools do not
+# carry context variables): the compiled kernels' first call (compiled.py)
+_process: "Reporter | None" = None
 
 TICK_S = 0.5  # how often a long stage's seconds are brought up to date
 
@@ -75,10 +78,11 @@ class Reporter:
 
 
 @contextlib.contextmanager
-def stage(label: str) -> Iterator[None]:
+def stage(label: str, any_thread: bool = False) -> Iterator[None]:
     """Mark the work inside as the stage ``label`` ("reading walk.take.jsonl",
-    "cleaning: smoothing"): shown on the terminal when reporting is on."""
-    reporter = _current.get()
+    "cleaning: smoothing"): shown on the terminal when reporting is on - in this
+    thread's context, or (``any_thread``) anywhere in the process."""
+    reporter = _current.get() or (_process if any_thread else None)
     if reporter is None:
         yield
         return
@@ -97,10 +101,13 @@ def reporting(enabled: bool = True, stream: IO[str] | None = None) -> Iterator[N
     if not enabled or not stream.isatty():
         yield
         return
+    global _process
     reporter = Reporter(stream)
     token = _current.set(reporter)
+    before, _process = _process, reporter
     try:
         yield
     finally:
         _current.reset(token)
+        _process = before
         reporter.close()
