@@ -248,7 +248,8 @@ def test_live_equals_offline_without_look_ahead(captured):
     fingers = {k: np.repeat(v, len(frames), 0) for k, v in curled(motion, "left", FINGER_CURLS).items()}
     truth = posed(motion, frames, {"left": quats(eul), "right": quats(-eul)}, fingers)
     obs = observe(take, motion, truth, frames, [front_camera(motion, f) for f in frames], noise_px=1.0)
-    options = HandOptions(bridge_s=0.0)
+    # (offline's fingers smoothed back over the images need look-ahead too: off here)
+    options = HandOptions(bridge_s=0.0, smooth_fingers=False)
     offline = solve_hands(motion, take, options)
     live = LiveHands(motion.skeleton, motion.fps, take, options, t0=float(take.times[0]))
     got = np.stack([
@@ -260,7 +261,7 @@ def test_live_equals_offline_without_look_ahead(captured):
     # equal to the fit's step tolerance: the two paths' forward kinematics differ in the last bit
     assert np.allclose(got, offline.rotations, atol=1e-6)
     # with bridges, offline differs only between two images (it interpolates, live holds)
-    bridged = solve_hands(motion, take)
+    bridged = solve_hands(motion, take, HandOptions(smooth_fingers=False))
     differ = ~np.isclose(got, bridged.rotations, atol=1e-6).all(axis=(1, 2))
     assert differ.any() and not differ[frames].any()
 

@@ -44,6 +44,7 @@ from ..transforms import quat_from_rotvec, quat_multiply, quat_slerp, quat_to_ma
 from ..vision import HAND_POINTS, FINGER_POINTS, VisionObservations, arkit_hand_joints, assign_hands, project, to_sensor
 from . import evidence
 from .evidence import FADE_S, HOLD_S, BRIDGE_S, SOURCE_ARKIT, SOURCE_CAMERA, SOURCE_FADING, SOURCE_HELD
+from .fingers import CAUCHY_PER_SD, REJECT_PER_SD, FingerTrack, measurement_var, point_sd, prior_weights
 from .fit import fit_chains
 
 SIDES = ("left", "right")
@@ -95,6 +96,8 @@ class HandOptions:
     hand_scale: the template's scale; None: the Motion's hand scaled so its length over
         the forearm's is the neutral skeleton's.
     fingers: solve the fingers where 21 points are seen.
+    smooth_fingers: offline, smooth each finger's filtered angles back over the images
+        (fingers.FingerTrack.smoothed); False: the causal filter's, as live has them.
     hold_s, fade_s, bridge_s: see evidence.spread.
     """
 
@@ -111,6 +114,7 @@ class HandOptions:
     thumb_stand_in_weight: float = 0.3
     hand_scale: float | None = None
     fingers: bool = True
+    smooth_fingers: bool = True
     hold_s: float = HOLD_S
     fade_s: float = FADE_S
     bridge_s: float = BRIDGE_S
@@ -178,7 +182,9 @@ class _FingerBatch:
     """The chains of one hand as arrays for one batched fit (n fingers, FINGERS order):
     motion joints (n, 3), the joint above each (n,), HAND_POINTS indices (n, 4); offsets
     off and poff (n, 3, 3) metres (scaled); axes (n, 4, 3); limits lo, hi and a half-curl
-    start (n, 4) radians; the unused angles (n, 4)."""
+    start (n, 4) radians; the unused angles (n, 4); levers (n, 4, 3) metres, each moving
+    point's distance from the joint each angle turns (fingers.measurement_var); palm:
+    metres, wrist to the middle knuckle (scaled; NaN without a middle finger)."""
 
     names: list[str]
     joints: np.ndarray
@@ -191,6 +197,8 @@ class _FingerBatch:
     hi: np.ndarray
     half: np.ndarray
     unused: np.ndarray
+    levers: np.ndarray
+    palm: float
 
     @classmethod
     def of(cls, chains: dict[str, _Chain], offsets: np.ndarray, scale: float) -> "_FingerBatch":
@@ -204,6 +212,14 @@ class _FingerBatch:
         lo = np.array([c.lo for c in cs]).reshape(n, 4)
         hi = np.array([c.hi for c in cs]).reshape(n, 4)
         paxis = np.array([c.paxis for c in cs]).reshape(n, 4, 3)
+        # the moving points (the next two joints, the tip) from each chain joint, at rest
+        pts = np.cumsum(np.stack([off[:, 1], off[:, 2], poff[:, 2]], axis=1), axis=1)  # from the first joint
+        joint_at = np.concatenate([np.zeros((n, 1, 3)), pts[:, :2]], axis=1)  # each chain joint
+        reach = np.linalg.norm(pts[:, None, :] - joint_at[:, :, None], axis=-1)  # (n, joint, point)
+        reach *= np.arange(3)[None, None, :] >= np.arange(3)[None, :, None]  # only points after the joint
+        levers = reach[:, CHAIN_ANGLE_JOINT] * ~(paxis == 0).all(axis=-1)[..., None]
+        mid = chains.get("middle")
+        palm = np.linalg.norm(offsets[mid.parent] + offsets[mid.joints[0]]) * scale if mid else np.nan
         return cls(
             list(chains),
             np.array([c.joints for c in cs], np.int64).reshape(n, 3),
@@ -216,6 +232,8 @@ class _FingerBatch:
             hi,
             np.clip(np.radians(45.0), lo, hi),
             (paxis == 0).all(axis=-1),
+            levers,
+            float(palm),
         )
 
 
@@ -360,6 +378,7 @@ class _Fit:
     wrist_outcome: str
     finger_outcome: str
     rms: float = np.nan
+    finger_var: dict[str, np.ndarray] = field(default_factory=dict)  # each finger's (4,) fingers.measurement_var
 
 
 _STARTS_DEG = np.array([[0.0, 0.0, 0.0], [90.0, 0.0, 0.0], [-90.0, 0.0, 0.0], [0.0, 0.0, 60.0], [0.0, 0.0, -60.0]])
@@ -390,7 +409,8 @@ def fit_hand(
         points_px: (21, 2) sensor pixels (u right, v down) of HAND_POINTS, NaN where
             missing; confidence: (21,).
         camera: (4, 4) world from camera; intrinsics: (3, 3) pixels.
-        prior: the previous wrist angles (3,) or None, and the previous fingers' angles.
+        prior: the previous wrist angles (3,) or None, and the fingers' predictions:
+            finger -> (mean (4,), variance (4,)) radians (fingers.FingerTrack.predict).
     """
     pj = model.point_joint
     seen = np.isfinite(points_px).all(axis=1) & (confidence >= options.min_confidence)
@@ -461,27 +481,33 @@ def fit_hand(
         return _Fit(None, {}, "rejected", "no evidence", rms)
     wrist, grow = theta[0, :3], float(np.exp(theta[0, 3]))
     fingers: dict[str, np.ndarray] = {}
+    finger_var: dict[str, np.ndarray] = {}
     finger_outcome = "no evidence"
     if options.fingers and model.chains:
         hand_solved = fore_r @ _rotvec_matrix(model.basis @ wrist)
-        fingers, finger_outcome = _fit_fingers(
+        fingers, finger_outcome, finger_var = _fit_fingers(
             model, hand_solved, hand_r, base, wrist_w, world_r, world_p, local_r, points_px, confidence, seen,
             cam_r, cam_t, intrinsics, size, grow, prev_f, options,
         )  # fmt: skip
-    return _Fit(wrist, fingers, "accepted", finger_outcome, rms)
+    return _Fit(wrist, fingers, "accepted", finger_outcome, rms, finger_var)
 
 
 def _fit_fingers(
     model, hand_solved, hand_r, base, wrist_w, world_r, world_p, local_r, points_px, confidence, seen,
     cam_r, cam_t, intrinsics, size, grow, prev, options,
-) -> tuple[dict[str, np.ndarray], str]:  # fmt: skip
+) -> tuple[dict[str, np.ndarray], str, dict[str, np.ndarray]]:  # fmt: skip
     """Every finger with its four points seen, given the solved wrist (``hand_solved``,
     (3, 3) world, its template grown by ``grow``) placed at ``base``: one batched fit
-    (the chains' fixed arrays made once, in ``model.batch``)."""
+    (the chains' fixed arrays made once, in ``model.batch``). ``prev``: finger -> its
+    track's prediction (mean (4,), variance (4,), radians), the fit's prior with the
+    weight the points' noise on this hand's size gives (fingers.prior_weights).
+
+    Returns the accepted fingers' angles (4,), the outcome, and each accepted finger's
+    measurement variance (4,) (fingers.measurement_var: what this image alone says)."""
     fb = model.batch
     sel = np.flatnonzero(seen[fb.points].all(axis=1))
     if not len(sel):
-        return {}, "no evidence"
+        return {}, "no evidence", {}
     names = [fb.names[b] for b in sel]
     n = len(sel)
     to_solved = hand_solved @ hand_r.T  # captured world -> solved world, about the wrist
@@ -489,23 +515,33 @@ def _fit_fingers(
     bases = base + ((world_p[fb.joints[sel, 0]] - wrist_w) * (model.scale * grow)) @ to_solved.T
     pts = fb.points[sel]
     obs = points_px[pts[:, 1:]] - points_px[pts[:, :1]]
+    palm = fb.palm if np.isfinite(fb.palm) else 0.45 * model.length
+    sd = float(point_sd(size * grow * palm / model.length, size))
     prior = np.zeros((n, 4))
+    prior_var = np.full((n, 4), np.inf)
     choose = np.full(n, options.rest_weight)
     for b, f in enumerate(names):
         old = prev.get(f)
-        if old is not None:
-            prior[b], choose[b] = old, options.prior_weight
-    pw = np.where(fb.unused[sel], 1.0, options.fit_weight)  # a finger's unused angle: held at zero
+        if old is not None and np.isfinite(old[1]).any():
+            prior[b], prior_var[b], choose[b] = old[0], old[1], options.prior_weight
+    # the prediction's MAP weight, at least the pull that keeps unseen directions still;
+    # a finger's unused angle: held at zero
+    pw = np.maximum(prior_weights(prior_var, sd), options.fit_weight)
+    pw = np.where(fb.unused[sel], 1.0, pw)
     # starts: the prior and straight, or without one straight and half curled
     other = np.where((choose == options.prior_weight)[:, None], 0.0, fb.half[sel])
-    starts = np.stack([prior, other], axis=1)
+    starts = np.stack([prior, other, fb.half[sel]], axis=1)
+    cauchy = max(options.cauchy, CAUCHY_PER_SD * sd)
     theta, stats = _run(
         wpar, bases, local_r[fb.joints[sel]], fb.off[sel] * grow, _CHAIN_PARENT, CHAIN_ANGLE_JOINT, fb.paxis[sel],
         _CHAIN_POINT_JOINT, fb.poff[sel] * grow, obs, confidence[pts[:, 1:]], cam_r, cam_t, intrinsics,
-        np.full(n, size), options.cauchy, fb.lo[sel], fb.hi[sel], starts, prior, pw, choose, -1,
+        np.full(n, size), cauchy, fb.lo[sel], fb.hi[sel], starts, prior, pw, choose, -1,
     )  # fmt: skip
-    out = {f: theta[b] for b, f in enumerate(names) if stats[b, 1] <= options.reject_rms_finger}
-    return out, ("accepted" if out else "rejected")
+    mvar = measurement_var(fb.levers[sel] * grow, model.length, sd, confidence[pts[:, 1:]])
+    reject = max(options.reject_rms_finger, REJECT_PER_SD * sd)
+    ok = [b for b in range(n) if stats[b, 1] <= reject]
+    out = {names[b]: theta[b] for b in ok}
+    return out, ("accepted" if out else "rejected"), {names[b]: mvar[b] for b in ok}
 
 
 def _run(*args) -> tuple[np.ndarray, np.ndarray]:
@@ -571,6 +607,8 @@ class _Solver:
         self._sides = np.array([SIDES.index(m.side) for m in models], np.int64)
         self.options = options
         self.prev: dict[str, tuple[float, np.ndarray]] = {}  # key -> (time, angles)
+        # each finger's state across images ("side finger" -> fingers.FingerTrack)
+        self.tracks = {f"{m.side} {f}": FingerTrack() for m in models for f in m.chains}
 
     def _prior(self, key: str, t: float) -> np.ndarray | None:
         got = self.prev.get(key)
@@ -589,11 +627,13 @@ class _Solver:
         camera: np.ndarray,
         intrinsics: np.ndarray,
         image_size: np.ndarray,
+        key=None,
     ) -> dict[str, _Fit]:
         """One analysed image at time ``t`` (seconds): ``sensor`` (MAX_HANDS, 21, 2) its
         hands' points, sensor-normalized; ``confidence`` (MAX_HANDS, 21); world_r (J, 3,
         3), world_p (J, 3), local_r (J, 3, 3) the captured pose at ``t``. Returns each
-        modelled side's fit."""
+        modelled side's fit, its fingers' angles the tracks' filtered ones (the updates
+        tagged ``key`` for ``smoothed_fingers``)."""
         out: dict[str, _Fit] = {}
         if not (np.isfinite(image_size).all() and (image_size > 0).all()):
             return {m.side: _Fit(None, {}, "no evidence", "no evidence") for m in self.models}
@@ -607,7 +647,7 @@ class _Solver:
             if slot < 0:
                 out[m.side] = _Fit(None, {}, "no evidence", "no evidence")
                 continue
-            fingers = {f: p for f in m.chains if (p := self._prior(f"{m.side} {f}", t)) is not None}
+            fingers = {f: self.tracks[f"{m.side} {f}"].predict(t) for f in m.chains}
             fit = fit_hand(
                 m, world_r, world_p, local_r, px[slot], confidence[slot], camera, intrinsics,
                 (self._prior(m.side, t), fingers), self.options,
@@ -615,8 +655,18 @@ class _Solver:
             if fit.wrist is not None:
                 self.prev[m.side] = (t, fit.wrist)
             for f, a in fit.fingers.items():
-                self.prev[f"{m.side} {f}"] = (t, a)
+                fit.fingers[f] = self.tracks[f"{m.side} {f}"].update(t, a, fit.finger_var[f], key)
             out[m.side] = fit
+        return out
+
+    def smoothed_fingers(self) -> dict[str, dict]:
+        """Offline: "side finger" -> {key: (4,) radians}, each track smoothed back over
+        its updates (fingers.FingerTrack.smoothed), within the chain's limits."""
+        out = {}
+        for m in self.models:
+            for f, c in m.chains.items():
+                got = self.tracks[f"{m.side} {f}"].smoothed()
+                out[f"{m.side} {f}"] = {k: np.clip(a, c.lo, c.hi) for k, a in got.items()}
         return out
 
 
@@ -701,6 +751,7 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
     found: list[tuple[int, int, np.ndarray]] = []  # (row order, column, quat)
     angles: dict[str, list] = {m.side: [] for m in models}
     known = cams.known() & np.isfinite(obs.time)
+    accepted: list[tuple[int, HandModel, _Fit]] = []  # (row order, hand, fit)
     for i, k in enumerate(rows):
         if not known[k]:
             for m in models:
@@ -710,20 +761,25 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
         a = at[i]
         fits = solver.image(
             float(obs.time[k]), world_r[a], world_p[a], local_r[a], sensor[i], obs.hand_confidence[k],
-            cams.camera[k], cams.intrinsics[k], cams.image_size[k],
+            cams.camera[k], cams.intrinsics[k], cams.image_size[k], i,
         )  # fmt: skip
         for m in models:
             fit = fits[m.side]
             stats[f"{m.side} wrist"][fit.wrist_outcome] += 1
             stats[f"{m.side} fingers"][fit.finger_outcome] += 1
-            if fit.wrist is None:
-                continue
-            fj, fq = fit_quats(m, fit, motion.rotations[frames[i]])
-            found.extend((i, col[j], q) for j, q in zip(fj, fq))
-            fa = np.full((len(FINGERS), 4), np.nan)
-            for f, th in fit.fingers.items():
-                fa[FINGERS.index(f)] = th
-            angles[m.side].append((frames[i], fit.wrist, fa))
+            if fit.wrist is not None:
+                accepted.append((i, m, fit))
+    # the fingers smoothed back over the images (offline only: live keeps the filtered)
+    smooth = solver.smoothed_fingers() if options.smooth_fingers else None
+    for i, m, fit in accepted:
+        for f in fit.fingers if smooth is not None else ():
+            fit.fingers[f] = smooth[f"{m.side} {f}"][i]
+        fj, fq = fit_quats(m, fit, motion.rotations[frames[i]])
+        found.extend((i, col[j], q) for j, q in zip(fj, fq))
+        fa = np.full((len(FINGERS), 4), np.nan)
+        for f, th in fit.fingers.items():
+            fa[FINGERS.index(f)] = th
+        angles[m.side].append((frames[i], fit.wrist, fa))
     if found:
         order = np.array([f[0] for f in found])
         solved = np.zeros((len(rows), len(joints), 4))
