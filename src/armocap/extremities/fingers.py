@@ -32,9 +32,11 @@ import numpy as np
 POINT_SD_OF_PALM = 0.10
 POINT_SD_FLOOR_PX = 40.0
 # How fast a finger's angles may change between images: a random walk of this variance a
-# second (radians squared): 3 rad^2/s is an sd of 26 degrees over one image at 15 Hz,
-# 48 over the 0.3 s the quickest change of grip takes (fingers close at up to 450 deg/s).
-RATE_VAR = 3.0
+# second (radians squared): 1 rad^2/s is an sd of 15 degrees over one image at 15 Hz, 31
+# over the 0.3 s the quickest change of grip takes. Measured on the lab (bench/
+# extremities.py's clips, 8 s): 3 and 8 follow the noise more (camera frames 23.5 and
+# 26.2 deg against 22.0); a step change is followed within a few images (the tests').
+RATE_VAR = 1.0
 # A fit this many combined sds off the prediction is an outlier (a wrong branch, a
 # crossed finger): it widens the state instead of moving it.
 GATE_SD = 3.0

@@ -65,9 +65,10 @@ THUMB_STAND_IN = "thumbMP"
 WRIST_LIMITS_DEG = ((-110.0, 110.0), (-40.0, 25.0), (-80.0, 85.0))
 # Finger flexion (+ toward the palm), per joint of the chain: MCP, PIP, DIP.
 FINGER_LIMITS_DEG = ((-30.0, 95.0), (-5.0, 110.0), (-10.0, 90.0))
-# The thumb: CMC flexion across the palm and abduction about the palm's normal, MP
-# flexion, IP flexion.
-THUMB_LIMITS_DEG = ((-20.0, 70.0), (-40.0, 40.0), (-10.0, 70.0), (-20.0, 90.0))
+# The thumb: CMC flexion across the palm (in its plane) and palmar abduction (out of
+# it), MP flexion, IP flexion (AAOS's ranges: CMC flexion 15 / extension 20, palmar
+# abduction 70, MP 50, IP 80 with 20 of hyperextension; widened a little).
+THUMB_LIMITS_DEG = ((-20.0, 60.0), (-10.0, 75.0), (-10.0, 70.0), (-20.0, 90.0))
 # A chain's four angles and the chain joint each turns: the thumb's CMC two (flexion,
 # abduction), then its MP and IP; a finger's MCP, an unused one, its PIP and DIP.
 CHAIN_ANGLE_JOINT = np.array([0, 0, 1, 2])
@@ -311,7 +312,11 @@ def hand_models(skeleton: Skeleton, take: Take | None = None, options: HandOptio
             flex = _unit(np.cross(bone, palm_n))
             # one layout of angles for all (CHAIN_ANGLE_JOINT): a finger's second is unused
             if finger == "thumb":
-                paxis = np.stack([flex, palm_n, flex, flex])
+                # the thumb flexes (CMC, MP, IP) across the palm in the palm's plane, toward
+                # the little finger, and abducts (CMC) out of it, palmward (lab.fingers'
+                # definition): not about a finger's axis
+                across = _unit(np.cross(bone, rest[point_joint[_P["littleMCP"]]] - rest[point_joint[_P["indexMCP"]]]))
+                paxis = np.stack([across, flex, across, across])
                 limits = THUMB_LIMITS_DEG
             else:
                 paxis = np.stack([flex, np.zeros(3), flex, flex])
