@@ -82,11 +82,39 @@ def prior_weights(prior_var: np.ndarray, sd: float) -> np.ndarray:
         return np.where(np.isfinite(prior_var), sd**2 / np.maximum(prior_var, 1e-12), 0.0)
 
 
+# How a finger's joints curl together (a pseudo-observation after each update, angles
+# in the chain's order): (a, b, k, sd) says angle b is k times angle a within sd
+# radians. A finger's DIP follows its PIP at two thirds (the tendons couple them: Rijpkema
+# & Girard 1991; the lab's truth makes the same assumption), its PIP its MCP loosely
+# (grasps flex them together; Santello et al. 1998); the thumb's IP its MP loosely.
+FINGER_COUPLING = ((2, 3, 2.0 / 3.0, np.radians(10.0)), (0, 2, 1.0, np.radians(35.0)))
+THUMB_COUPLING = ((2, 3, 1.0, np.radians(35.0)),)
+
+
+def couple(mean: np.ndarray, var: np.ndarray, coupling) -> tuple[np.ndarray, np.ndarray]:
+    """``mean`` (4,), ``var`` (4,) after each of ``coupling``'s pseudo-observations (b -
+    k a = 0 within sd), a Kalman update of the two angles (their variances shrink as a
+    diagonal state's would)."""
+    mean, var = mean.copy(), var.copy()
+    for a, b, k, sd in coupling:
+        if not (np.isfinite(var[a]) and np.isfinite(var[b])):
+            continue
+        s = k * k * var[a] + var[b] + sd * sd
+        miss = mean[b] - k * mean[a]
+        mean[a] += k * var[a] / s * miss
+        mean[b] -= var[b] / s * miss
+        var[a] -= (k * var[a]) ** 2 / s
+        var[b] -= var[b] ** 2 / s
+    return mean, var
+
+
 @dataclass
 class FingerTrack:
     """One finger's state across images: its last update and, for the offline smoother,
-    every update (time, prediction, posterior). Angles (4,) radians; variances (4,)."""
+    every update (time, prediction, posterior). Angles (4,) radians; variances (4,);
+    ``coupling``: FINGER_COUPLING or THUMB_COUPLING."""
 
+    coupling: tuple = FINGER_COUPLING
     t: float = np.nan
     mean: np.ndarray = field(default_factory=lambda: np.zeros(4))
     var: np.ndarray = field(default_factory=lambda: np.full(4, np.inf))
@@ -114,6 +142,7 @@ class FingerTrack:
             outlier = np.isfinite(pvar) & (np.abs(post - prior) > GATE_SD * np.sqrt(pvar + fit_var))
         post[outlier] = prior[outlier]
         var[outlier] = (pvar + fit_var)[outlier]
+        post, var = couple(post, var, self.coupling)
         if key is not None:  # (live keeps no history: it never smooths back)
             self.history.append((key, t, prior, pvar, post.copy(), var.copy()))
         self.t, self.mean, self.var = float(t), post, var

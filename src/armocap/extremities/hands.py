@@ -44,7 +44,7 @@ from ..transforms import quat_from_rotvec, quat_multiply, quat_slerp, quat_to_ma
 from ..vision import HAND_POINTS, FINGER_POINTS, VisionObservations, arkit_hand_joints, assign_hands, project, to_sensor
 from . import evidence
 from .evidence import FADE_S, HOLD_S, BRIDGE_S, SOURCE_ARKIT, SOURCE_CAMERA, SOURCE_FADING, SOURCE_HELD
-from .fingers import CAUCHY_PER_SD, REJECT_PER_SD, FingerTrack, measurement_var, point_sd, prior_weights
+from .fingers import FINGER_COUPLING, THUMB_COUPLING, CAUCHY_PER_SD, REJECT_PER_SD, FingerTrack, measurement_var, point_sd, prior_weights
 from .fit import fit_chains
 
 SIDES = ("left", "right")
@@ -63,8 +63,10 @@ THUMB_STAND_IN = "thumbMP"
 # White's ranges: flexion 80, extension 70, radial 20, ulnar 30; widened a little so a
 # true pose at the limit is not clipped.
 WRIST_LIMITS_DEG = ((-110.0, 110.0), (-40.0, 25.0), (-80.0, 85.0))
-# Finger flexion (+ toward the palm), per joint of the chain: MCP, PIP, DIP.
-FINGER_LIMITS_DEG = ((-30.0, 95.0), (-5.0, 110.0), (-10.0, 90.0))
+# Finger flexion (+ toward the palm), per joint of the chain: MCP, PIP, DIP (AAOS: MCP
+# 90 with some 20 of active hyperextension, PIP 100 and none, DIP 90 and 5-10; widened a
+# little). A straight finger's noise then cannot bend it backward, which the curl counts.
+FINGER_LIMITS_DEG = ((-20.0, 95.0), (0.0, 110.0), (-5.0, 90.0))
 # The thumb: CMC flexion across the palm (in its plane) and palmar abduction (out of
 # it), MP flexion, IP flexion (AAOS's ranges: CMC flexion 15 / extension 20, palmar
 # abduction 70, MP 50, IP 80 with 20 of hyperextension; widened a little).
@@ -613,7 +615,11 @@ class _Solver:
         self.options = options
         self.prev: dict[str, tuple[float, np.ndarray]] = {}  # key -> (time, angles)
         # each finger's state across images ("side finger" -> fingers.FingerTrack)
-        self.tracks = {f"{m.side} {f}": FingerTrack() for m in models for f in m.chains}
+        self.tracks = {
+            f"{m.side} {f}": FingerTrack(THUMB_COUPLING if f == "thumb" else FINGER_COUPLING)
+            for m in models
+            for f in m.chains
+        }
 
     def _prior(self, key: str, t: float) -> np.ndarray | None:
         got = self.prev.get(key)
