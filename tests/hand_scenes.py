@@ -129,11 +129,13 @@ def curled(motion, side: str, curls: dict, thumb=(25.0, 30.0, 20.0)) -> dict:
     for finger, angles in curls.items():
         for k, a in zip((1, 2, 3), angles):
             out[f"{side}_hand{finger}_{k}_joint"] = Rotation.from_rotvec(axis * np.radians(a)).as_quat()[None]
-    # the thumb about its own flexion axis: across its bone and the palm's normal (-Y)
+    # the thumb: its CMC abducted palmward (about its bone x the palm's normal, -Y), its
+    # MP and IP flexed across the palm in the palm's plane (about its bone x the line from
+    # the index's knuckle to the little finger's: the tip toward the little finger)
     start = rest[joint(motion, f"{side}_handThumbStart_joint")]
     t_bone = rest[joint(motion, f"{side}_handThumb_1_joint")] - start
-    t_axis = np.cross(t_bone, [0.0, -1.0, 0.0])
-    t_axis /= np.linalg.norm(t_axis)  # (axis x bone) is then the palm's normal: palmward
-    for name, a in zip(("ThumbStart", "Thumb_1", "Thumb_2"), thumb):
-        out[f"{side}_hand{name}_joint"] = Rotation.from_rotvec(t_axis * np.radians(a)).as_quat()[None]
+    abduct = np.cross(t_bone, [0.0, -1.0, 0.0])
+    across = np.cross(t_bone, -lateral)
+    for name, a, ax in zip(("ThumbStart", "Thumb_1", "Thumb_2"), thumb, (abduct, across, across)):
+        out[f"{side}_hand{name}_joint"] = Rotation.from_rotvec(ax / np.linalg.norm(ax) * np.radians(a)).as_quat()[None]
     return out

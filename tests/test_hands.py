@@ -213,7 +213,7 @@ def test_finger_curls_come_back(captured):
     for name in fingers:
         c = list(sol.joints).index(joint(motion, name))
         err = np.degrees(quat_angle(sol.rotations[f, c], truth[f, joint(motion, name)]))
-        assert err < 4.0, (name, err)
+        assert err < 2.0, (name, err)  # exact points: the couplings and limits cost under 2 degrees
     assert sol.stats["left fingers"]["accepted"] == 1
 
 

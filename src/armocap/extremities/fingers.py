@@ -47,6 +47,9 @@ DEPTH_FACTOR = 2.0
 # points' noise on the hand's size (when above the fixed floors of HandOptions).
 CAUCHY_PER_SD = 3.0
 REJECT_PER_SD = 3.0
+# What the noise model counts against an image's own residuals (noise_sd): degrees of
+# freedom of a pooled variance (an image of five fingers and a palm has some 20).
+PRIOR_DOF = 0.5
 # The state is forgotten after this long without an update (its variance would be
 # beyond any image's): the next fit starts afresh.
 FORGET_S = 1.0
@@ -57,6 +60,18 @@ def point_sd(palm_px: float | np.ndarray, size_px: float | np.ndarray) -> np.nda
     (wrist to middle knuckle) on a hand ``size_px`` long in the image."""
     palm = np.asarray(palm_px, float)
     return POINT_SD_OF_PALM * np.sqrt(palm**2 + POINT_SD_FLOOR_PX**2) / np.asarray(size_px, float)
+
+
+def noise_sd(model_sd: float, sum_sq: float, dof: int) -> float:
+    """The points' noise sd (hand sizes, per axis) in one image: the model's
+    (``point_sd``) pooled with what the image's fits left over - ``sum_sq`` (hand sizes
+    squared, both axes) over ``dof`` degrees of freedom (coordinates less parameters) -
+    the model counting as PRIOR_DOF of them. Exact points leave nothing and are
+    trusted (the priors and couplings then hardly move them); noisy ones leave about
+    the model's."""
+    if not (np.isfinite(sum_sq) and dof > 0):
+        return float(model_sd)
+    return float(np.sqrt((PRIOR_DOF * model_sd**2 + sum_sq) / (PRIOR_DOF + dof)))
 
 
 def measurement_var(levers: np.ndarray, length: float, sd: float, confidence: np.ndarray) -> np.ndarray:

@@ -44,7 +44,7 @@ from ..transforms import quat_from_rotvec, quat_multiply, quat_slerp, quat_to_ma
 from ..vision import HAND_POINTS, FINGER_POINTS, VisionObservations, arkit_hand_joints, assign_hands, project, to_sensor
 from . import evidence
 from .evidence import FADE_S, HOLD_S, BRIDGE_S, SOURCE_ARKIT, SOURCE_CAMERA, SOURCE_FADING, SOURCE_HELD
-from .fingers import FINGER_COUPLING, THUMB_COUPLING, CAUCHY_PER_SD, REJECT_PER_SD, FingerTrack, measurement_var, point_sd, prior_weights
+from .fingers import FINGER_COUPLING, THUMB_COUPLING, CAUCHY_PER_SD, REJECT_PER_SD, FingerTrack, measurement_var, noise_sd, point_sd, prior_weights
 from .fit import fit_chains
 
 SIDES = ("left", "right")
@@ -494,20 +494,22 @@ def fit_hand(
         hand_solved = fore_r @ _rotvec_matrix(model.basis @ wrist)
         fingers, finger_outcome, finger_var = _fit_fingers(
             model, hand_solved, hand_r, base, wrist_w, world_r, world_p, local_r, points_px, confidence, seen,
-            cam_r, cam_t, intrinsics, size, grow, prev_f, options,
+            cam_r, cam_t, intrinsics, size, grow, prev_f, options, (rms**2 * len(palm), 2 * len(palm) - 4),
         )  # fmt: skip
     return _Fit(wrist, fingers, "accepted", finger_outcome, rms, finger_var)
 
 
 def _fit_fingers(
     model, hand_solved, hand_r, base, wrist_w, world_r, world_p, local_r, points_px, confidence, seen,
-    cam_r, cam_t, intrinsics, size, grow, prev, options,
+    cam_r, cam_t, intrinsics, size, grow, prev, options, palm_fit,
 ) -> tuple[dict[str, np.ndarray], str, dict[str, np.ndarray]]:  # fmt: skip
     """Every finger with its four points seen, given the solved wrist (``hand_solved``,
     (3, 3) world, its template grown by ``grow``) placed at ``base``: one batched fit
     (the chains' fixed arrays made once, in ``model.batch``). ``prev``: finger -> its
     track's prediction (mean (4,), variance (4,), radians), the fit's prior with the
     weight the points' noise on this hand's size gives (fingers.prior_weights).
+    ``palm_fit``: the palm's fit's residual (hand sizes squared, summed) and its degrees
+    of freedom, pooled with the fingers' into this image's noise (fingers.noise_sd).
 
     Returns the accepted fingers' angles (4,), the outcome, and each accepted finger's
     measurement variance (4,) (fingers.measurement_var: what this image alone says)."""
@@ -544,7 +546,9 @@ def _fit_fingers(
         _CHAIN_POINT_JOINT, fb.poff[sel] * grow, obs, confidence[pts[:, 1:]], cam_r, cam_t, intrinsics,
         np.full(n, size), cauchy, fb.lo[sel], fb.hi[sel], starts, prior, pw, choose, -1,
     )  # fmt: skip
-    mvar = measurement_var(fb.levers[sel] * grow, model.length, sd, confidence[pts[:, 1:]])
+    # what this image alone says: the noise its residuals show (3 points, 3 angles a finger)
+    fit_sd = noise_sd(sd, palm_fit[0] + float(np.sum(3 * stats[:, 1] ** 2)), palm_fit[1] + 3 * n)
+    mvar = measurement_var(fb.levers[sel] * grow, model.length, fit_sd, confidence[pts[:, 1:]])
     reject = max(options.reject_rms_finger, REJECT_PER_SD * sd)
     ok = [b for b in range(n) if stats[b, 1] <= reject]
     out = {names[b]: theta[b] for b in ok}
