@@ -347,3 +347,117 @@ def test_arkit_off_in_depth_and_aside(captured):
         assert wrist_error(solve_hands(off, take), off, truth, frames, side).max() < 1.0, side
     fixed = HandOptions(max_log_depth=0.0)  # at ARKit's depth the hand is tilted to fit
     assert wrist_error(solve_hands(off, take, fixed), off, truth, frames, "left").max() > 2.0
+
+
+OPEN = {f: (5.0, 5.0, 3.0) for f in ("Index", "Mid", "Ring", "Pinky")}
+FIST = {f: (80.0, 90.0, 60.0) for f in ("Index", "Mid", "Ring", "Pinky")}
+
+
+def _step_scene(take, motion, noise_px, seed=3):
+    """The left hand open, then a fist from frame 30 on (a step), seen at 15 Hz through
+    the front camera with ``noise_px`` of pixel noise per axis: (frames, truth rotations,
+    the finger joints, the step's first image)."""
+    frames = np.arange(2, 59, 2)
+    step = frames >= 30
+    fingers = {}
+    for pose, rows in ((OPEN, ~step), (FIST, step)):
+        for name, q in curled(motion, "left", pose, thumb=(0.0, 0.0, 0.0)).items():
+            fingers.setdefault(name, np.zeros((len(frames), 4)))[rows] = q
+    truth = posed(
+        motion, frames, {"left": quats(np.zeros((len(frames), 3))), "right": quats(np.zeros((len(frames), 3)))}, fingers
+    )
+    observe(take, motion, truth, frames, [front_camera(motion, f) for f in frames], noise_px=noise_px, seed=seed)
+    names = [n for n in fingers if "Thumb" not in n]
+    return frames, truth, names, int(np.argmax(step))
+
+
+def _finger_error(rotations, columns, truth, frames, motion, names) -> np.ndarray:
+    """(len(frames),) degrees: the mean over the finger joints of the angle to the truth."""
+    js = [joint(motion, n) for n in names]
+    cs = [columns.index(j) for j in js]
+    return np.degrees(quat_angle(rotations[frames][:, cs], truth[frames][:, js])).mean(axis=1)
+
+
+def _live(take, motion, options=None):
+    live = LiveHands(motion.skeleton, motion.fps, take, options, t0=float(take.times[0]))
+    obs = take.vision
+    return np.stack([
+        live.step(float(take.times[0] + k / FPS), motion.rotations[k], motion.translations[k, 0],
+                  obs.rows(slice(k, k + 1)) if obs.present[k] else None)
+        for k in range(motion.n_frames)
+    ]), live  # fmt: skip
+
+
+def test_the_finger_filter_follows_a_step_and_quiets_the_noise(captured):
+    """Vision's noise on a hand this size (palm ~55 px: docs/accuracy-lab.md's model, a
+    tenth of it in quadrature with 4 px, ~7 px) against the same fits without the filter
+    (no prior from the last image): offline (smoothed back) and live (causal) are each
+    closer to the truth, and neither lags the step by more than measured: offline
+    smooths across it (the images either side of the step are 16 and 26 degrees off,
+    every other under 10), live is one image late (the step's image is gated as an
+    outlier, fingers.GATE_SD, and widens the state: the next one is taken; 51 then 12
+    degrees, seed 3), so 67 ms at 15 Hz."""
+    take, motion = captured
+    frames, truth, names, at = _step_scene(take, motion, noise_px=7.0)
+    sol = solve_hands(motion, take)
+    cols = list(sol.joints)
+    offline = _finger_error(sol.rotations, cols, truth, frames, motion, names)
+    got, live = _live(take, motion)
+    live_err = _finger_error(got, cols, truth, frames, motion, names)
+    # the same images one at a time, nothing carried over (each its own take)
+    single = np.zeros(len(frames))
+    obs = take.vision
+    for i, f in enumerate(frames):
+        take.vision = obs.rows(np.arange(obs.n_frames))
+        take.vision.present[:] = False
+        take.vision.present[f] = True
+        one = solve_hands(motion, take)
+        single[i] = _finger_error(one.rotations, cols, truth, frames[i : i + 1], motion, names)[0]
+    take.vision = obs
+    print("per image, degrees: single", single.round(1), "\noffline", offline.round(1), "\nlive", live_err.round(1))
+    assert np.median(offline) < 0.6 * np.median(single)
+    assert np.median(live_err) < 0.8 * np.median(single)
+    assert np.median(live_err) < 1.5 * np.median(offline)
+    away = np.r_[: at - 1, at + 1 : len(frames)]
+    assert offline[away].max() < 20.0 and offline[[at - 1, at]].max() < 35.0
+    assert live_err[at + 1 :].max() < 20.0 and live_err[:at].max() < 20.0
+
+
+def test_a_hand_seen_with_low_confidence_holds_its_fingers(captured):
+    """After the fist is seen, images whose points Vision is unsure of (confidence below
+    HandOptions.min_confidence) show the hand open: the fingers hold the fist (held, then
+    fading to the captured pose), never the unsure points."""
+    take, motion = captured
+    frames, truth, names, at = _step_scene(take, motion, noise_px=0.0)
+    obs = take.vision
+    early = frames[frames < 30]
+    late = frames[frames >= 30]
+    # the fist seen first, then the open hand with low confidence
+    order = np.r_[late[:4], early[4:]]  # images at frames 30-36 (fist), then 10-28 (open)
+    sol0 = solve_hands(motion, take)
+    rows = obs.rows(np.arange(obs.n_frames))
+    rows.present[:] = False
+    rows.present[order] = True
+    unsure = early[4:]
+    rows.hand_confidence[unsure] = 0.1
+    # the unsure images come after the fist's: move the fist to the take's start
+    fist = rows.rows(late[:4])
+    for k, f in enumerate(early[:4]):
+        for a in ("hands", "hand_confidence", "chirality", "camera", "intrinsics", "image_size", "orientation"):
+            getattr(rows, a)[f] = getattr(fist, a)[k]
+    rows.present[late[:4]] = False
+    rows.present[early[:4]] = True
+    take.vision = rows
+    sol = solve_hands(motion, take)
+    take.vision = obs
+    cols = list(sol.joints)
+    js = [cols.index(joint(motion, n)) for n in names]
+    fist_q = truth[late[0]][[joint(motion, n) for n in names]]
+    err = np.degrees(quat_angle(sol.rotations[:, js], fist_q[None])).mean(axis=1)
+    assert err[early[:4]].max() < 3.0  # the fist, seen
+    hold = int(round(HandOptions().hold_s * FPS))
+    held = np.arange(early[3] + 1, early[3] + hold + 1)
+    assert (sol.source["left fingers"][held] == evidence.SOURCE_HELD).all()
+    assert err[held].max() < 3.0  # held, not the unsure open hand
+    assert sol.stats["left fingers"]["no evidence"] >= len(unsure)
+    assert sol0.stats["left fingers"]["accepted"] == len(frames)  # the same images, sure: taken

@@ -44,7 +44,17 @@ from ..transforms import quat_from_rotvec, quat_multiply, quat_slerp, quat_to_ma
 from ..vision import HAND_POINTS, FINGER_POINTS, VisionObservations, arkit_hand_joints, assign_hands, project, to_sensor
 from . import evidence
 from .evidence import FADE_S, HOLD_S, BRIDGE_S, SOURCE_ARKIT, SOURCE_CAMERA, SOURCE_FADING, SOURCE_HELD
-from .fingers import FINGER_COUPLING, THUMB_COUPLING, CAUCHY_PER_SD, REJECT_PER_SD, FingerTrack, measurement_var, noise_sd, point_sd, prior_weights
+from .fingers import (
+    CAUCHY_PER_SD,
+    FINGER_COUPLING,
+    REJECT_PER_SD,
+    THUMB_COUPLING,
+    FingerTrack,
+    measurement_var,
+    noise_sd,
+    point_sd,
+    prior_weights,
+)
 from .fit import fit_chains
 
 SIDES = ("left", "right")
