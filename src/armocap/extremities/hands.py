@@ -413,7 +413,7 @@ def fit_hand(
     confidence: np.ndarray,
     camera: np.ndarray,
     intrinsics: np.ndarray,
-    prior: tuple[np.ndarray | None, dict[str, np.ndarray]],
+    prior: tuple[np.ndarray | None, dict[str, tuple[np.ndarray, np.ndarray]]],
     options: HandOptions,
 ) -> _Fit:
     """Fit one hand to one image's points.
@@ -795,9 +795,9 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
             if fit.wrist is not None:
                 accepted.append((i, m, fit))
     # the fingers smoothed back over the images (offline only: live keeps the filtered)
-    smooth = solver.smoothed_fingers() if options.smooth_fingers else None
+    smooth = solver.smoothed_fingers() if options.smooth_fingers else {}
     for i, m, fit in accepted:
-        for f in fit.fingers if smooth is not None else ():
+        for f in fit.fingers if smooth else ():
             fit.fingers[f] = smooth[f"{m.side} {f}"][i]
         fj, fq = fit_quats(m, fit, motion.rotations[frames[i]])
         found.extend((i, col[j], q) for j, q in zip(fj, fq))
