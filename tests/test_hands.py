@@ -17,6 +17,7 @@ from scipy.spatial.transform import Rotation
 from armocap import sample_take
 from armocap.convert import ConvertOptions, take_to_motion
 from armocap.extremities import evidence
+from armocap.extremities.evidence import BRIDGE_S
 from armocap.extremities.hands import HandOptions, LiveHands, hand_models, solve_hands
 from armocap.transforms import quat_angle
 from armocap.vision import HAND_POINTS, TYRAX_HAND_POINTS, VisionObservations, arkit_hand_joints, project
@@ -249,7 +250,7 @@ def test_live_equals_offline_without_look_ahead(captured):
     truth = posed(motion, frames, {"left": quats(eul), "right": quats(-eul)}, fingers)
     obs = observe(take, motion, truth, frames, [front_camera(motion, f) for f in frames], noise_px=1.0)
     # (offline's fingers smoothed back over the images need look-ahead too: off here)
-    options = HandOptions(bridge_s=0.0, smooth_fingers=False)
+    options = HandOptions(bridge_s=0.0, finger_bridge_s=0.0, smooth_fingers=False)
     offline = solve_hands(motion, take, options)
     live = LiveHands(motion.skeleton, motion.fps, take, options, t0=float(take.times[0]))
     got = np.stack([
@@ -261,7 +262,7 @@ def test_live_equals_offline_without_look_ahead(captured):
     # equal to the fit's step tolerance: the two paths' forward kinematics differ in the last bit
     assert np.allclose(got, offline.rotations, atol=1e-6)
     # with bridges, offline differs only between two images (it interpolates, live holds)
-    bridged = solve_hands(motion, take, HandOptions(smooth_fingers=False))
+    bridged = solve_hands(motion, take, HandOptions(smooth_fingers=False, finger_bridge_s=BRIDGE_S))
     differ = ~np.isclose(got, bridged.rotations, atol=1e-6).all(axis=(1, 2))
     assert differ.any() and not differ[frames].any()
 

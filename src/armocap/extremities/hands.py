@@ -47,6 +47,7 @@ from .evidence import FADE_S, HOLD_S, BRIDGE_S, SOURCE_ARKIT, SOURCE_CAMERA, SOU
 from .fingers import (
     CAUCHY_PER_SD,
     FINGER_COUPLING,
+    FORGET_S,
     REJECT_PER_SD,
     THUMB_COUPLING,
     FingerTrack,
@@ -111,7 +112,9 @@ class HandOptions:
     fingers: solve the fingers where 21 points are seen.
     smooth_fingers: offline, smooth each finger's filtered angles back over the images
         (fingers.FingerTrack.smoothed); False: the causal filter's, as live has them.
-    hold_s, fade_s, bridge_s: see evidence.spread.
+    hold_s, fade_s, bridge_s: see evidence.spread; finger_bridge_s: the fingers' bridge
+        (offline), as long as their filter links images (fingers.FORGET_S): between two
+        images that far apart the smoothed fingers are interpolated, not held.
     """
 
     prior_weight: float = 0.1
@@ -131,6 +134,7 @@ class HandOptions:
     hold_s: float = HOLD_S
     fade_s: float = FADE_S
     bridge_s: float = BRIDGE_S
+    finger_bridge_s: float = FORGET_S
 
 
 @dataclass
@@ -817,6 +821,13 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
             frames[keep], solved[keep], ok[keep], rotations, motion.fps, options.hold_s, options.fade_s,
             options.bridge_s,
         )  # fmt: skip
+        # the fingers bridge longer gaps: their filter links images up to FORGET_S apart
+        fcols = [c for g, cs in groups.items() if g.endswith("fingers") for c in cs]
+        if fcols and options.finger_bridge_s != options.bridge_s:
+            rot[:, fcols], src[:, fcols] = evidence.spread(
+                frames[keep], solved[keep][:, fcols], ok[keep][:, fcols], rotations[:, fcols], motion.fps,
+                options.hold_s, options.fade_s, options.finger_bridge_s,
+            )  # fmt: skip
         solution.rotations = rot
         for g, cols in groups.items():
             solution.source[g] = group_source(src, cols)
