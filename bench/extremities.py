@@ -19,6 +19,10 @@ Angles, each against the truth's same measure (degrees):
   absolute difference (median). The truth's fingers are procedural (the lab's
   reference gives plausible open, fist, grasp and point motion; no real finger truth
   exists in ../shared/mocap): a finger figure measures the solver against that.
+  Added, without a target: "finger curl, hand seen", the same over the frames whose
+  fingers the offline solver had camera evidence for (solved, bridged, held or fading;
+  per capture, then averaged over the captures that have any): apart from the hands
+  the phone never sees (bandai1_walk-back's, bandai1_dash's right), which stay ARKit's.
 Live is serve's path (``run_live``, no cleaning, the root in ARKit's world) on the same
 captures. Captures come from the lab's ``simulate``; where it gives no Vision
 observations the camera groups are skipped (said so) and the feet are solved with
@@ -39,7 +43,7 @@ from lab_clips import lab_clips
 from armocap.clean.feet import FeetParams, foot_contacts, rest_ankle_height
 from armocap.convert import ConvertOptions, take_to_motion
 from armocap.extremities import ExtremityOptions, solve_extremities
-from armocap.extremities.evidence import observations_of
+from armocap.extremities.evidence import SOURCE_ARKIT, observations_of
 from armocap.extremities.feet import ankle_floor
 from armocap.io.bvh import read_bvh
 from armocap.lab.evaluate import evaluate
@@ -128,8 +132,10 @@ def stand_in_faces(capture, truth, every: int = 4) -> None:
     capture.vision = obs
 
 
-def measure(m, truth, contact) -> dict[str, float]:
-    """Each figure of one motion against the truth (same skeleton, same frames)."""
+def measure(m, truth, contact, seen=None) -> dict[str, float]:
+    """Each figure of one motion against the truth (same skeleton, same frames).
+    ``seen``: side -> (F,) bool, the frames whose fingers had camera evidence (the
+    offline solution's source not ARKit's) for the added "hand seen" finger figure."""
     n = min(m.n_frames, truth.n_frames)
     m, truth = (
         m.replace(m.rotations[:n], m.translations[:n]),
@@ -149,7 +155,9 @@ def measure(m, truth, contact) -> dict[str, float]:
     ankle = np.concatenate(
         [_angle(_local(m, f"{s}_foot_joint"), _local(truth, f"{s}_foot_joint"))[contact[s][:n]] for s in SIDES]
     )
-    curl = np.concatenate([np.abs(_curls(m, s) - _curls(truth, s)).ravel() for s in SIDES])
+    errs = {s: np.abs(_curls(m, s) - _curls(truth, s)) for s in SIDES}
+    curl = np.concatenate([e.ravel() for e in errs.values()])
+    seen_curl = np.concatenate([errs[s][seen[s][:n]].ravel() for s in SIDES]) if seen else np.zeros(0)
     mpjpe = evaluate(m, truth, joints="all").values["mpjpe_mm"]  # the lab's: root-relative, world aligned
     return {
         "wrist median": float(np.median(wrist)),
@@ -158,19 +166,20 @@ def measure(m, truth, contact) -> dict[str, float]:
         "head vs spine_7 median": float(np.median(head_rel)),
         "ankle (contact) median": float(np.median(ankle)) if len(ankle) else float("nan"),
         "finger curl median": float(np.median(curl)),
+        "finger curl, hand seen": float(np.median(seen_curl)) if len(seen_curl) else float("nan"),
         "MPJPE all 91 (mm)": float(mpjpe),
     }
 
 
-def live_cost(capture, rounds: int = 3) -> None:
+def live_cost(capture, rounds: int = 3, mode: str = "auto") -> None:
     """Serve's added cost a frame: the live pipeline (serve's: the live cleaner, the
     unity-humanoid rig) frame by frame on ``capture`` with the extremities off and on
-    ("auto", or "on" without observations), alternating runs, per-frame times pooled;
+    (``mode``; "on" without observations), alternating runs, per-frame times pooled;
     prints p50 and p99 of each and their difference."""
     from armocap.live.pipeline import LivePipeline, frame_of, header_of
 
     frames = [frame_of(capture, k) for k in range(capture.n_frames)]
-    mode = "auto" if observations_of(capture) is not None else "on"
+    mode = mode if observations_of(capture) is not None else "on"
     times: dict[str, list[float]] = {"off": [], mode: []}
     for _ in range(rounds):
         for m in times:
@@ -239,8 +248,10 @@ def main() -> int:
                 solved = solve_extremities(frozen, capture, mode)
                 live = run_live(capture, "none", joints="all", root="world", floor="none", extremities=mode)
                 last = capture
+                src = solved.info.get("extremities", {}).get("source", {})
+                seen = {s: src[f"{s} fingers"] != SOURCE_ARKIT for s in SIDES} if "left fingers" in src else None
                 for name, m in (("frozen", frozen), ("offline", solved), ("live", live)):
-                    rows.setdefault((rig, name), []).append(measure(m, truth, contact))
+                    rows.setdefault((rig, name), []).append(measure(m, truth, contact, seen))
         print(f"  {clip.name}: done ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
     if no_vision:
         print(
@@ -253,9 +264,9 @@ def main() -> int:
             )
         )
     if args.live_cost and last is not None:
-        live_cost(last)
+        live_cost(last, mode=args.extremities)  # (with "on" the hands run too)
     print("finger figures are against the lab's procedural finger truth (no real finger truth exists)")
-    keys = list(TARGETS) + ["head vs spine_7 median", "MPJPE all 91 (mm)"]
+    keys = list(TARGETS) + ["finger curl, hand seen", "head vs spine_7 median", "MPJPE all 91 (mm)"]
     for rig in ("tripod", "hand-held"):
         print(f"\n{rig}: {len(rows[(rig, 'frozen')])} capture(s)")
         print(f"  {'figure':26s} {'frozen':>8s} {'offline':>8s} {'live':>8s}  target")
