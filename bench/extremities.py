@@ -132,6 +132,13 @@ def stand_in_faces(capture, truth, every: int = 4) -> None:
     capture.vision = obs
 
 
+def _mask(mask: np.ndarray, n: int) -> np.ndarray:
+    """(n,) bool: ``mask`` cut or padded (False) to n frames."""
+    out = np.zeros(n, bool)
+    out[: min(n, len(mask))] = mask[:n]
+    return out
+
+
 def measure(m, truth, contact, seen=None) -> dict[str, float]:
     """Each figure of one motion against the truth (same skeleton, same frames).
     ``seen``: side -> (F,) bool, the frames whose fingers had camera evidence (the
@@ -157,7 +164,7 @@ def measure(m, truth, contact, seen=None) -> dict[str, float]:
     )
     errs = {s: np.abs(_curls(m, s) - _curls(truth, s)) for s in SIDES}
     curl = np.concatenate([e.ravel() for e in errs.values()])
-    seen_curl = np.concatenate([errs[s][seen[s][:n]].ravel() for s in SIDES]) if seen else np.zeros(0)
+    seen_curl = np.concatenate([errs[s][_mask(seen[s], n)].ravel() for s in SIDES]) if seen else np.zeros(0)
     mpjpe = evaluate(m, truth, joints="all").values["mpjpe_mm"]  # the lab's: root-relative, world aligned
     return {
         "wrist median": float(np.median(wrist)),
