@@ -19,11 +19,15 @@ of the performer's hands (``vision.assign_hands``: by ARKit's projected wrists):
   residual stays high is rejected.
 - **the fingers** (with 21 points only): given the solved wrist, a chain per finger -
   the MCP, PIP and DIP flexion of index to little, the thumb's CMC on two axes and its MP
-  and IP flexion - fitted to the finger's points relative to its knuckle, each angle
-  limited. Five points: the fingers stay as captured.
+  and IP flexion (across the palm) - fitted to the finger's points relative to its
+  knuckle, each angle limited, a MAP estimate with the finger's filter across images
+  as its prior (``fingers``: weighted by the points' noise on the hand's size, joints
+  coupled, outliers gated; offline smoothed back). Five points: the fingers stay as
+  captured.
 
 Between observations ``evidence.spread`` holds and fades. ``solve_hands`` is the
-offline form; ``LiveHands.step`` the causal per-frame one, running the same fit.
+offline form; ``LiveHands.step`` the causal per-frame one, running the same fit and
+the same filter (without the smoothing back).
 
 Frames: everything in ARKit's world (metres) on a Motion converted as captured; joint
 rotations are local quats (x, y, z, w) in the Motion's world-aligned rest frames.
