@@ -462,3 +462,25 @@ def test_a_hand_seen_with_low_confidence_holds_its_fingers(captured):
     assert err[held].max() < 3.0  # held, not the unsure open hand
     assert sol.stats["left fingers"]["no evidence"] >= len(unsure)
     assert sol0.stats["left fingers"]["accepted"] == len(frames)  # the same images, sure: taken
+
+
+def test_no_prior_reach_means_no_finger_filter(captured):
+    """HandOptions.prior_s bounds the fingers' filter too (a bench fits every image on its
+    own with prior_s=0): two images a frame apart with different curls, each solved as
+    if alone."""
+    take, motion = captured
+    frames = np.array([10, 11])
+    fingers = {}
+    for k, pose in enumerate((OPEN, FIST)):
+        for name, q in curled(motion, "left", pose, thumb=(0.0, 0.0, 0.0)).items():
+            fingers.setdefault(name, np.zeros((2, 4)))[k] = q
+    truth = posed(motion, frames, {"left": quats(np.zeros((2, 3)))}, fingers)
+    obs = observe(take, motion, truth, frames, [front_camera(motion, f) for f in frames], noise_px=5.0, seed=9)
+    both = solve_hands(motion, take, HandOptions(prior_s=0.0))
+    obs.present[10] = False
+    alone = solve_hands(motion, take, HandOptions(prior_s=0.0))
+    cols = [list(both.joints).index(joint(motion, n)) for n in fingers if "Thumb" not in n]
+    assert np.allclose(both.rotations[11, cols], alone.rotations[11, cols], atol=1e-9)
+    obs.present[10] = True
+    linked = solve_hands(motion, take)  # within the default reach the first image is the second's prior
+    assert not np.allclose(linked.rotations[11, cols], alone.rotations[11, cols], atol=1e-6)

@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .evidence import FADE_S, HOLD_S
+
 # Vision's point noise the solver assumes, per axis: this fraction of the palm's size in
 # the image (wrist to middle knuckle) in quadrature with a floor (pixels): the figures
 # docs/accuracy-lab.md justifies (a tenth of the palm, 40 px for small hands).
@@ -51,8 +53,9 @@ REJECT_PER_SD = 3.0
 # freedom of a pooled variance (an image of five fingers and a palm has some 20).
 PRIOR_DOF = 0.5
 # The state is forgotten after this long without an update (its variance would be
-# beyond any image's): the next fit starts afresh.
-FORGET_S = 1.0
+# beyond any image's): the next fit starts afresh. The default of FingerTrack.forget_s;
+# the hand solver passes its HandOptions.prior_s (the same by default).
+FORGET_S = HOLD_S + FADE_S
 
 
 def point_sd(palm_px: float | np.ndarray, size_px: float | np.ndarray) -> np.ndarray:
@@ -127,9 +130,10 @@ def couple(mean: np.ndarray, var: np.ndarray, coupling) -> tuple[np.ndarray, np.
 class FingerTrack:
     """One finger's state across images: its last update and, for the offline smoother,
     every update (time, prediction, posterior). Angles (4,) radians; variances (4,);
-    ``coupling``: FINGER_COUPLING or THUMB_COUPLING."""
+    ``coupling``: FINGER_COUPLING or THUMB_COUPLING; ``forget_s``: seconds, see FORGET_S."""
 
     coupling: tuple = FINGER_COUPLING
+    forget_s: float = FORGET_S
     t: float = np.nan
     mean: np.ndarray = field(default_factory=lambda: np.zeros(4))
     var: np.ndarray = field(default_factory=lambda: np.full(4, np.inf))
@@ -137,9 +141,9 @@ class FingerTrack:
 
     def predict(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """The state's mean (4,) and variance (4,) at ``t`` seconds (infinite when it has
-        none, or it is older than FORGET_S, or ``t`` is before its last update)."""
+        none, or it is older than ``forget_s``, or ``t`` is before its last update)."""
         dt = t - self.t
-        if not (0.0 <= dt <= FORGET_S):
+        if not (0.0 <= dt <= self.forget_s):
             return self.mean.copy(), np.full(4, np.inf)
         return self.mean.copy(), self.var + RATE_VAR * dt
 

@@ -95,7 +95,8 @@ CHAIN_ANGLE_JOINT = np.array([0, 0, 1, 2])
 class HandOptions:
     """How hands are solved.
 
-    prior_weight: how much the previous solution (within ``prior_s`` seconds) counts
+    prior_weight: how much the previous solution (within ``prior_s`` seconds; also how
+        long a finger's filter links images, fingers.FingerTrack) counts
         in choosing among the starts' minima (per radian squared, against the sum of
         the points' log(1 + r^2 / cauchy^2)); rest_weight: the same toward the captured
         pose when there is no previous one. fit_weight: the pull of either inside the
@@ -638,7 +639,7 @@ class _Solver:
         self.prev: dict[str, tuple[float, np.ndarray]] = {}  # key -> (time, angles)
         # each finger's state across images ("side finger" -> fingers.FingerTrack)
         self.tracks = {
-            f"{m.side} {f}": FingerTrack(THUMB_COUPLING if f == "thumb" else FINGER_COUPLING)
+            f"{m.side} {f}": FingerTrack(THUMB_COUPLING if f == "thumb" else FINGER_COUPLING, options.prior_s)
             for m in models
             for f in m.chains
         }
