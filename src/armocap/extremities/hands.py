@@ -19,11 +19,15 @@ of the performer's hands (``vision.assign_hands``: by ARKit's projected wrists):
   residual stays high is rejected.
 - **the fingers** (with 21 points only): given the solved wrist, a chain per finger -
   the MCP, PIP and DIP flexion of index to little, the thumb's CMC on two axes and its MP
-  and IP flexion - fitted to the finger's points relative to its knuckle, each angle
-  limited. Five points: the fingers stay as captured.
+  and IP flexion (across the palm) - fitted to the finger's points relative to its
+  knuckle, each angle limited, a MAP estimate with the finger's filter across images
+  as its prior (``fingers``: weighted by the points' noise on the hand's size, joints
+  coupled, outliers gated; offline smoothed back). Five points: the fingers stay as
+  captured.
 
 Between observations ``evidence.spread`` holds and fades. ``solve_hands`` is the
-offline form; ``LiveHands.step`` the causal per-frame one, running the same fit.
+offline form; ``LiveHands.step`` the causal per-frame one, running the same fit and
+the same filter (without the smoothing back).
 
 Frames: everything in ARKit's world (metres) on a Motion converted as captured; joint
 rotations are local quats (x, y, z, w) in the Motion's world-aligned rest frames.
@@ -44,6 +48,18 @@ from ..transforms import quat_from_rotvec, quat_multiply, quat_slerp, quat_to_ma
 from ..vision import HAND_POINTS, FINGER_POINTS, VisionObservations, arkit_hand_joints, assign_hands, project, to_sensor
 from . import evidence
 from .evidence import FADE_S, HOLD_S, BRIDGE_S, SOURCE_ARKIT, SOURCE_CAMERA, SOURCE_FADING, SOURCE_HELD
+from .fingers import (
+    CAUCHY_PER_SD,
+    FINGER_COUPLING,
+    FORGET_S,
+    REJECT_PER_SD,
+    THUMB_COUPLING,
+    FingerTrack,
+    measurement_var,
+    noise_sd,
+    point_sd,
+    prior_weights,
+)
 from .fit import fit_chains
 
 SIDES = ("left", "right")
@@ -62,11 +78,14 @@ THUMB_STAND_IN = "thumbMP"
 # White's ranges: flexion 80, extension 70, radial 20, ulnar 30; widened a little so a
 # true pose at the limit is not clipped.
 WRIST_LIMITS_DEG = ((-110.0, 110.0), (-40.0, 25.0), (-80.0, 85.0))
-# Finger flexion (+ toward the palm), per joint of the chain: MCP, PIP, DIP.
-FINGER_LIMITS_DEG = ((-30.0, 95.0), (-5.0, 110.0), (-10.0, 90.0))
-# The thumb: CMC flexion across the palm and abduction about the palm's normal, MP
-# flexion, IP flexion.
-THUMB_LIMITS_DEG = ((-20.0, 70.0), (-40.0, 40.0), (-10.0, 70.0), (-20.0, 90.0))
+# Finger flexion (+ toward the palm), per joint of the chain: MCP, PIP, DIP (AAOS: MCP
+# 90 with some 20 of active hyperextension, PIP 100 and none, DIP 90 and 5-10; widened a
+# little). A straight finger's noise then cannot bend it backward, which the curl counts.
+FINGER_LIMITS_DEG = ((-20.0, 95.0), (0.0, 110.0), (-5.0, 90.0))
+# The thumb: CMC flexion across the palm (in its plane) and palmar abduction (out of
+# it), MP flexion, IP flexion (AAOS's ranges: CMC flexion 15 / extension 20, palmar
+# abduction 70, MP 50, IP 80 with 20 of hyperextension; widened a little).
+THUMB_LIMITS_DEG = ((-20.0, 60.0), (-10.0, 75.0), (-10.0, 70.0), (-20.0, 90.0))
 # A chain's four angles and the chain joint each turns: the thumb's CMC two (flexion,
 # abduction), then its MP and IP; a finger's MCP, an unused one, its PIP and DIP.
 CHAIN_ANGLE_JOINT = np.array([0, 0, 1, 2])
@@ -76,7 +95,8 @@ CHAIN_ANGLE_JOINT = np.array([0, 0, 1, 2])
 class HandOptions:
     """How hands are solved.
 
-    prior_weight: how much the previous solution (within ``prior_s`` seconds) counts
+    prior_weight: how much the previous solution (within ``prior_s`` seconds; also how
+        long a finger's filter links images, fingers.FingerTrack) counts
         in choosing among the starts' minima (per radian squared, against the sum of
         the points' log(1 + r^2 / cauchy^2)); rest_weight: the same toward the captured
         pose when there is no previous one. fit_weight: the pull of either inside the
@@ -95,7 +115,11 @@ class HandOptions:
     hand_scale: the template's scale; None: the Motion's hand scaled so its length over
         the forearm's is the neutral skeleton's.
     fingers: solve the fingers where 21 points are seen.
-    hold_s, fade_s, bridge_s: see evidence.spread.
+    smooth_fingers: offline, smooth each finger's filtered angles back over the images
+        (fingers.FingerTrack.smoothed); False: the causal filter's, as live has them.
+    hold_s, fade_s, bridge_s: see evidence.spread; finger_bridge_s: the fingers' bridge
+        (offline), as long as their filter links images (fingers.FORGET_S): between two
+        images that far apart the smoothed fingers are interpolated, not held.
     """
 
     prior_weight: float = 0.1
@@ -111,9 +135,11 @@ class HandOptions:
     thumb_stand_in_weight: float = 0.3
     hand_scale: float | None = None
     fingers: bool = True
+    smooth_fingers: bool = True
     hold_s: float = HOLD_S
     fade_s: float = FADE_S
     bridge_s: float = BRIDGE_S
+    finger_bridge_s: float = FORGET_S
 
 
 @dataclass
@@ -178,7 +204,9 @@ class _FingerBatch:
     """The chains of one hand as arrays for one batched fit (n fingers, FINGERS order):
     motion joints (n, 3), the joint above each (n,), HAND_POINTS indices (n, 4); offsets
     off and poff (n, 3, 3) metres (scaled); axes (n, 4, 3); limits lo, hi and a half-curl
-    start (n, 4) radians; the unused angles (n, 4)."""
+    start (n, 4) radians; the unused angles (n, 4); levers (n, 4, 3) metres, each moving
+    point's distance from the joint each angle turns (fingers.measurement_var); palm:
+    metres, wrist to the middle knuckle (scaled; NaN without a middle finger)."""
 
     names: list[str]
     joints: np.ndarray
@@ -191,6 +219,8 @@ class _FingerBatch:
     hi: np.ndarray
     half: np.ndarray
     unused: np.ndarray
+    levers: np.ndarray
+    palm: float
 
     @classmethod
     def of(cls, chains: dict[str, _Chain], offsets: np.ndarray, scale: float) -> "_FingerBatch":
@@ -204,6 +234,14 @@ class _FingerBatch:
         lo = np.array([c.lo for c in cs]).reshape(n, 4)
         hi = np.array([c.hi for c in cs]).reshape(n, 4)
         paxis = np.array([c.paxis for c in cs]).reshape(n, 4, 3)
+        # the moving points (the next two joints, the tip) from each chain joint, at rest
+        pts = np.cumsum(np.stack([off[:, 1], off[:, 2], poff[:, 2]], axis=1), axis=1)  # from the first joint
+        joint_at = np.concatenate([np.zeros((n, 1, 3)), pts[:, :2]], axis=1)  # each chain joint
+        reach = np.linalg.norm(pts[:, None, :] - joint_at[:, :, None], axis=-1)  # (n, joint, point)
+        reach *= np.arange(3)[None, None, :] >= np.arange(3)[None, :, None]  # only points after the joint
+        levers = reach[:, CHAIN_ANGLE_JOINT] * ~(paxis == 0).all(axis=-1)[..., None]
+        mid = chains.get("middle")
+        palm = np.linalg.norm(offsets[mid.parent] + offsets[mid.joints[0]]) * scale if mid else np.nan
         return cls(
             list(chains),
             np.array([c.joints for c in cs], np.int64).reshape(n, 3),
@@ -216,6 +254,8 @@ class _FingerBatch:
             hi,
             np.clip(np.radians(45.0), lo, hi),
             (paxis == 0).all(axis=-1),
+            levers,
+            float(palm),
         )
 
 
@@ -293,7 +333,11 @@ def hand_models(skeleton: Skeleton, take: Take | None = None, options: HandOptio
             flex = _unit(np.cross(bone, palm_n))
             # one layout of angles for all (CHAIN_ANGLE_JOINT): a finger's second is unused
             if finger == "thumb":
-                paxis = np.stack([flex, palm_n, flex, flex])
+                # the thumb flexes (CMC, MP, IP) across the palm in the palm's plane, toward
+                # the little finger, and abducts (CMC) out of it, palmward (lab.fingers'
+                # definition): not about a finger's axis
+                across = _unit(np.cross(bone, rest[point_joint[_P["littleMCP"]]] - rest[point_joint[_P["indexMCP"]]]))
+                paxis = np.stack([across, flex, across, across])
                 limits = THUMB_LIMITS_DEG
             else:
                 paxis = np.stack([flex, np.zeros(3), flex, flex])
@@ -360,6 +404,7 @@ class _Fit:
     wrist_outcome: str
     finger_outcome: str
     rms: float = np.nan
+    finger_var: dict[str, np.ndarray] = field(default_factory=dict)  # each finger's (4,) fingers.measurement_var
 
 
 _STARTS_DEG = np.array([[0.0, 0.0, 0.0], [90.0, 0.0, 0.0], [-90.0, 0.0, 0.0], [0.0, 0.0, 60.0], [0.0, 0.0, -60.0]])
@@ -377,7 +422,7 @@ def fit_hand(
     confidence: np.ndarray,
     camera: np.ndarray,
     intrinsics: np.ndarray,
-    prior: tuple[np.ndarray | None, dict[str, np.ndarray]],
+    prior: tuple[np.ndarray | None, dict[str, tuple[np.ndarray, np.ndarray]]],
     options: HandOptions,
 ) -> _Fit:
     """Fit one hand to one image's points.
@@ -390,7 +435,8 @@ def fit_hand(
         points_px: (21, 2) sensor pixels (u right, v down) of HAND_POINTS, NaN where
             missing; confidence: (21,).
         camera: (4, 4) world from camera; intrinsics: (3, 3) pixels.
-        prior: the previous wrist angles (3,) or None, and the previous fingers' angles.
+        prior: the previous wrist angles (3,) or None, and the fingers' predictions:
+            finger -> (mean (4,), variance (4,)) radians (fingers.FingerTrack.predict).
     """
     pj = model.point_joint
     seen = np.isfinite(points_px).all(axis=1) & (confidence >= options.min_confidence)
@@ -461,27 +507,35 @@ def fit_hand(
         return _Fit(None, {}, "rejected", "no evidence", rms)
     wrist, grow = theta[0, :3], float(np.exp(theta[0, 3]))
     fingers: dict[str, np.ndarray] = {}
+    finger_var: dict[str, np.ndarray] = {}
     finger_outcome = "no evidence"
     if options.fingers and model.chains:
         hand_solved = fore_r @ _rotvec_matrix(model.basis @ wrist)
-        fingers, finger_outcome = _fit_fingers(
+        fingers, finger_outcome, finger_var = _fit_fingers(
             model, hand_solved, hand_r, base, wrist_w, world_r, world_p, local_r, points_px, confidence, seen,
-            cam_r, cam_t, intrinsics, size, grow, prev_f, options,
+            cam_r, cam_t, intrinsics, size, grow, prev_f, options, (rms**2 * len(palm), 2 * len(palm) - 4),
         )  # fmt: skip
-    return _Fit(wrist, fingers, "accepted", finger_outcome, rms)
+    return _Fit(wrist, fingers, "accepted", finger_outcome, rms, finger_var)
 
 
 def _fit_fingers(
     model, hand_solved, hand_r, base, wrist_w, world_r, world_p, local_r, points_px, confidence, seen,
-    cam_r, cam_t, intrinsics, size, grow, prev, options,
-) -> tuple[dict[str, np.ndarray], str]:  # fmt: skip
+    cam_r, cam_t, intrinsics, size, grow, prev, options, palm_fit,
+) -> tuple[dict[str, np.ndarray], str, dict[str, np.ndarray]]:  # fmt: skip
     """Every finger with its four points seen, given the solved wrist (``hand_solved``,
     (3, 3) world, its template grown by ``grow``) placed at ``base``: one batched fit
-    (the chains' fixed arrays made once, in ``model.batch``)."""
+    (the chains' fixed arrays made once, in ``model.batch``). ``prev``: finger -> its
+    track's prediction (mean (4,), variance (4,), radians), the fit's prior with the
+    weight the points' noise on this hand's size gives (fingers.prior_weights).
+    ``palm_fit``: the palm's fit's residual (hand sizes squared, summed) and its degrees
+    of freedom, pooled with the fingers' into this image's noise (fingers.noise_sd).
+
+    Returns the accepted fingers' angles (4,), the outcome, and each accepted finger's
+    measurement variance (4,) (fingers.measurement_var: what this image alone says)."""
     fb = model.batch
     sel = np.flatnonzero(seen[fb.points].all(axis=1))
     if not len(sel):
-        return {}, "no evidence"
+        return {}, "no evidence", {}
     names = [fb.names[b] for b in sel]
     n = len(sel)
     to_solved = hand_solved @ hand_r.T  # captured world -> solved world, about the wrist
@@ -489,23 +543,35 @@ def _fit_fingers(
     bases = base + ((world_p[fb.joints[sel, 0]] - wrist_w) * (model.scale * grow)) @ to_solved.T
     pts = fb.points[sel]
     obs = points_px[pts[:, 1:]] - points_px[pts[:, :1]]
+    palm = fb.palm if np.isfinite(fb.palm) else 0.45 * model.length
+    sd = float(point_sd(size * grow * palm / model.length, size))
     prior = np.zeros((n, 4))
+    prior_var = np.full((n, 4), np.inf)
     choose = np.full(n, options.rest_weight)
     for b, f in enumerate(names):
         old = prev.get(f)
-        if old is not None:
-            prior[b], choose[b] = old, options.prior_weight
-    pw = np.where(fb.unused[sel], 1.0, options.fit_weight)  # a finger's unused angle: held at zero
+        if old is not None and np.isfinite(old[1]).any():
+            prior[b], prior_var[b], choose[b] = old[0], old[1], options.prior_weight
+    # the prediction's MAP weight, at least the pull that keeps unseen directions still;
+    # a finger's unused angle: held at zero
+    pw = np.maximum(prior_weights(prior_var, sd), options.fit_weight)
+    pw = np.where(fb.unused[sel], 1.0, pw)
     # starts: the prior and straight, or without one straight and half curled
     other = np.where((choose == options.prior_weight)[:, None], 0.0, fb.half[sel])
-    starts = np.stack([prior, other], axis=1)
+    starts = np.stack([prior, other, fb.half[sel]], axis=1)
+    cauchy = max(options.cauchy, CAUCHY_PER_SD * sd)
     theta, stats = _run(
         wpar, bases, local_r[fb.joints[sel]], fb.off[sel] * grow, _CHAIN_PARENT, CHAIN_ANGLE_JOINT, fb.paxis[sel],
         _CHAIN_POINT_JOINT, fb.poff[sel] * grow, obs, confidence[pts[:, 1:]], cam_r, cam_t, intrinsics,
-        np.full(n, size), options.cauchy, fb.lo[sel], fb.hi[sel], starts, prior, pw, choose, -1,
+        np.full(n, size), cauchy, fb.lo[sel], fb.hi[sel], starts, prior, pw, choose, -1,
     )  # fmt: skip
-    out = {f: theta[b] for b, f in enumerate(names) if stats[b, 1] <= options.reject_rms_finger}
-    return out, ("accepted" if out else "rejected")
+    # what this image alone says: the noise its residuals show (3 points, 3 angles a finger)
+    fit_sd = noise_sd(sd, palm_fit[0] + float(np.sum(3 * stats[:, 1] ** 2)), palm_fit[1] + 3 * n)
+    mvar = measurement_var(fb.levers[sel] * grow, model.length, fit_sd, confidence[pts[:, 1:]])
+    reject = max(options.reject_rms_finger, REJECT_PER_SD * sd)
+    ok = [b for b in range(n) if stats[b, 1] <= reject]
+    out = {names[b]: theta[b] for b in ok}
+    return out, ("accepted" if out else "rejected"), {names[b]: mvar[b] for b in ok}
 
 
 def _run(*args) -> tuple[np.ndarray, np.ndarray]:
@@ -571,6 +637,12 @@ class _Solver:
         self._sides = np.array([SIDES.index(m.side) for m in models], np.int64)
         self.options = options
         self.prev: dict[str, tuple[float, np.ndarray]] = {}  # key -> (time, angles)
+        # each finger's state across images ("side finger" -> fingers.FingerTrack)
+        self.tracks = {
+            f"{m.side} {f}": FingerTrack(THUMB_COUPLING if f == "thumb" else FINGER_COUPLING, options.prior_s)
+            for m in models
+            for f in m.chains
+        }
 
     def _prior(self, key: str, t: float) -> np.ndarray | None:
         got = self.prev.get(key)
@@ -589,11 +661,13 @@ class _Solver:
         camera: np.ndarray,
         intrinsics: np.ndarray,
         image_size: np.ndarray,
+        key=None,
     ) -> dict[str, _Fit]:
         """One analysed image at time ``t`` (seconds): ``sensor`` (MAX_HANDS, 21, 2) its
         hands' points, sensor-normalized; ``confidence`` (MAX_HANDS, 21); world_r (J, 3,
         3), world_p (J, 3), local_r (J, 3, 3) the captured pose at ``t``. Returns each
-        modelled side's fit."""
+        modelled side's fit, its fingers' angles the tracks' filtered ones (the updates
+        tagged ``key`` for ``smoothed_fingers``)."""
         out: dict[str, _Fit] = {}
         if not (np.isfinite(image_size).all() and (image_size > 0).all()):
             return {m.side: _Fit(None, {}, "no evidence", "no evidence") for m in self.models}
@@ -607,7 +681,7 @@ class _Solver:
             if slot < 0:
                 out[m.side] = _Fit(None, {}, "no evidence", "no evidence")
                 continue
-            fingers = {f: p for f in m.chains if (p := self._prior(f"{m.side} {f}", t)) is not None}
+            fingers = {f: self.tracks[f"{m.side} {f}"].predict(t) for f in m.chains}
             fit = fit_hand(
                 m, world_r, world_p, local_r, px[slot], confidence[slot], camera, intrinsics,
                 (self._prior(m.side, t), fingers), self.options,
@@ -615,8 +689,18 @@ class _Solver:
             if fit.wrist is not None:
                 self.prev[m.side] = (t, fit.wrist)
             for f, a in fit.fingers.items():
-                self.prev[f"{m.side} {f}"] = (t, a)
+                fit.fingers[f] = self.tracks[f"{m.side} {f}"].update(t, a, fit.finger_var[f], key)
             out[m.side] = fit
+        return out
+
+    def smoothed_fingers(self) -> dict[str, dict]:
+        """Offline: "side finger" -> {key: (4,) radians}, each track smoothed back over
+        its updates (fingers.FingerTrack.smoothed), within the chain's limits."""
+        out = {}
+        for m in self.models:
+            for f, c in m.chains.items():
+                got = self.tracks[f"{m.side} {f}"].smoothed()
+                out[f"{m.side} {f}"] = {k: np.clip(a, c.lo, c.hi) for k, a in got.items()}
         return out
 
 
@@ -701,6 +785,7 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
     found: list[tuple[int, int, np.ndarray]] = []  # (row order, column, quat)
     angles: dict[str, list] = {m.side: [] for m in models}
     known = cams.known() & np.isfinite(obs.time)
+    accepted: list[tuple[int, HandModel, _Fit]] = []  # (row order, hand, fit)
     for i, k in enumerate(rows):
         if not known[k]:
             for m in models:
@@ -710,20 +795,25 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
         a = at[i]
         fits = solver.image(
             float(obs.time[k]), world_r[a], world_p[a], local_r[a], sensor[i], obs.hand_confidence[k],
-            cams.camera[k], cams.intrinsics[k], cams.image_size[k],
+            cams.camera[k], cams.intrinsics[k], cams.image_size[k], i,
         )  # fmt: skip
         for m in models:
             fit = fits[m.side]
             stats[f"{m.side} wrist"][fit.wrist_outcome] += 1
             stats[f"{m.side} fingers"][fit.finger_outcome] += 1
-            if fit.wrist is None:
-                continue
-            fj, fq = fit_quats(m, fit, motion.rotations[frames[i]])
-            found.extend((i, col[j], q) for j, q in zip(fj, fq))
-            fa = np.full((len(FINGERS), 4), np.nan)
-            for f, th in fit.fingers.items():
-                fa[FINGERS.index(f)] = th
-            angles[m.side].append((frames[i], fit.wrist, fa))
+            if fit.wrist is not None:
+                accepted.append((i, m, fit))
+    # the fingers smoothed back over the images (offline only: live keeps the filtered)
+    smooth = solver.smoothed_fingers() if options.smooth_fingers else {}
+    for i, m, fit in accepted:
+        for f in fit.fingers if smooth else ():
+            fit.fingers[f] = smooth[f"{m.side} {f}"][i]
+        fj, fq = fit_quats(m, fit, motion.rotations[frames[i]])
+        found.extend((i, col[j], q) for j, q in zip(fj, fq))
+        fa = np.full((len(FINGERS), 4), np.nan)
+        for f, th in fit.fingers.items():
+            fa[FINGERS.index(f)] = th
+        angles[m.side].append((frames[i], fit.wrist, fa))
     if found:
         order = np.array([f[0] for f in found])
         solved = np.zeros((len(rows), len(joints), 4))
@@ -736,6 +826,13 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
             frames[keep], solved[keep], ok[keep], rotations, motion.fps, options.hold_s, options.fade_s,
             options.bridge_s,
         )  # fmt: skip
+        # the fingers bridge longer gaps: their filter links images up to FORGET_S apart
+        fcols = [c for g, cs in groups.items() if g.endswith("fingers") for c in cs]
+        if fcols and options.finger_bridge_s != options.bridge_s:
+            rot[:, fcols], src[:, fcols] = evidence.spread(
+                frames[keep], solved[keep][:, fcols], ok[keep][:, fcols], rotations[:, fcols], motion.fps,
+                options.hold_s, options.fade_s, options.finger_bridge_s,
+            )  # fmt: skip
         solution.rotations = rot
         for g, cols in groups.items():
             solution.source[g] = group_source(src, cols)
