@@ -13,12 +13,22 @@ Angles, each against the truth's same measure (degrees):
   relative to spine_7 (the neck chain's product), which carries ARKit's torso error;
 - ankles during contact: the foot relative to the shin, on the truth's contact frames
   (the cleaning feet stage's contact test on the truth) (median);
+  beside it, without targets, the foot's world rotation against the truth's, the
+  oracle (the truth's world foot made local against the motion's shin: what a foot
+  right in the world scores with that shin), the truth's own foot pitch over the
+  horizontal on its contacts (0 for a foot flat as ARKit's neutral is) and the ankle
+  figure against the truth's foot turned by the constant that undoes that pitch (a truth
+  whose flat foot is ARKit's);
 - MPJPE: the lab's (``lab.evaluate``, root-relative after aligning the worlds) over
   all 91 joints;
 - fingers: per finger the curl (the summed rotation angles of its three joints), the
   absolute difference (median). The truth's fingers are procedural (the lab's
   reference gives plausible open, fist, grasp and point motion; no real finger truth
   exists in ../shared/mocap): a finger figure measures the solver against that.
+  Added, without a target: "finger curl, hand seen", the same over the frames whose
+  fingers the offline solver had camera evidence for (solved, bridged, held or fading;
+  per capture, then averaged over the captures that have any): apart from the hands
+  the phone never sees (bandai1_walk-back's, bandai1_dash's right), which stay ARKit's.
 Live is serve's path (``run_live``, no cleaning, the root in ARKit's world) on the same
 captures. Captures come from the lab's ``simulate``; where it gives no Vision
 observations the camera groups are skipped (said so) and the feet are solved with
@@ -39,16 +49,23 @@ from lab_clips import lab_clips
 from armocap.clean.feet import FeetParams, foot_contacts, rest_ankle_height
 from armocap.convert import ConvertOptions, take_to_motion
 from armocap.extremities import ExtremityOptions, solve_extremities
-from armocap.extremities.evidence import observations_of
+from armocap.extremities.evidence import SOURCE_ARKIT, observations_of
 from armocap.extremities.feet import ankle_floor
 from armocap.io.bvh import read_bvh
 from armocap.lab.evaluate import evaluate
 from armocap.lab.observe import EXACT
 from armocap.lab.reference import retarget_reference
 from armocap.lab.simulate import SimParams, simulate
-from armocap.live.pipeline import run_live
+from armocap.clean.live_preset import run_live
 
 SIDES = ("left", "right")
+# the figures that explain the ankle's (measure's comments)
+EXPLAIN_ANKLE = (
+    "ankle world (contact)",
+    "ankle oracle (contact)",
+    "truth foot pitch (contact)",
+    "ankle vs level truth",
+)
 FINGERS = ("Thumb", "Index", "Mid", "Ring", "Pinky")
 TARGETS = {  # issue 27's table
     "wrist median": 12.0,
@@ -128,8 +145,17 @@ def stand_in_faces(capture, truth, every: int = 4) -> None:
     capture.vision = obs
 
 
-def measure(m, truth, contact) -> dict[str, float]:
-    """Each figure of one motion against the truth (same skeleton, same frames)."""
+def _mask(mask: np.ndarray, n: int) -> np.ndarray:
+    """(n,) bool: ``mask`` cut or padded (False) to n frames."""
+    out = np.zeros(n, bool)
+    out[: min(n, len(mask))] = mask[:n]
+    return out
+
+
+def measure(m, truth, contact, seen=None) -> dict[str, float]:
+    """Each figure of one motion against the truth (same skeleton, same frames).
+    ``seen``: side -> (F,) bool, the frames whose fingers had camera evidence (the
+    offline solution's source not ARKit's) for the added "hand seen" finger figure."""
     n = min(m.n_frames, truth.n_frames)
     m, truth = (
         m.replace(m.rotations[:n], m.translations[:n]),
@@ -149,7 +175,29 @@ def measure(m, truth, contact) -> dict[str, float]:
     ankle = np.concatenate(
         [_angle(_local(m, f"{s}_foot_joint"), _local(truth, f"{s}_foot_joint"))[contact[s][:n]] for s in SIDES]
     )
-    curl = np.concatenate([np.abs(_curls(m, s) - _curls(truth, s)).ravel() for s in SIDES])
+    # what explains it (no targets): the foot's world rotation against the truth's; the
+    # oracle - the truth's world foot made local against this motion's shin, the best a
+    # foot right in the world can score with the shin it has; the truth's own foot pitch
+    feet = {s: (m.skeleton.index(f"{s}_foot_joint"), m.skeleton.index(f"{s}_leg_joint")) for s in SIDES}
+    # over the horizontal (YXZ, + toes down) on its contacts, where a foot flat by ARKit's
+    # neutral has 0; and the ankle figure against the truth's foot turned by the constant
+    # that undoes that pitch (its median over the contacts, per foot): a truth whose flat
+    # foot is ARKit's
+    ankle_world, ankle_oracle, truth_pitch, ankle_level = [], [], [], []
+    for s, (a, k) in feet.items():
+        c = contact[s][:n]
+        if not c.any():
+            continue
+        t_foot, t_local = Rotation.from_quat(r_q[c, a]), _local(truth, f"{s}_foot_joint")[c]
+        ankle_world.append(_angle(Rotation.from_quat(c_q[c, a]), t_foot))
+        ankle_oracle.append(_angle(Rotation.from_quat(c_q[c, k]).inv() * t_foot, t_local))
+        pitch = t_foot.as_euler("YXZ", degrees=True)[:, 1]
+        truth_pitch.append(pitch)
+        level = t_local * Rotation.from_euler("X", -np.median(pitch), degrees=True)
+        ankle_level.append(_angle(_local(m, f"{s}_foot_joint")[c], level))
+    errs = {s: np.abs(_curls(m, s) - _curls(truth, s)) for s in SIDES}
+    curl = np.concatenate([e.ravel() for e in errs.values()])
+    seen_curl = np.concatenate([errs[s][_mask(seen[s], n)].ravel() for s in SIDES]) if seen else np.zeros(0)
     mpjpe = evaluate(m, truth, joints="all").values["mpjpe_mm"]  # the lab's: root-relative, world aligned
     return {
         "wrist median": float(np.median(wrist)),
@@ -157,24 +205,34 @@ def measure(m, truth, contact) -> dict[str, float]:
         "head median": float(np.median(head)),
         "head vs spine_7 median": float(np.median(head_rel)),
         "ankle (contact) median": float(np.median(ankle)) if len(ankle) else float("nan"),
+        **{
+            k: float(np.median(np.concatenate(v))) if v else float("nan")
+            for k, v in (
+                ("ankle world (contact)", ankle_world),
+                ("ankle oracle (contact)", ankle_oracle),
+                ("truth foot pitch (contact)", truth_pitch),
+                ("ankle vs level truth", ankle_level),
+            )
+        },
         "finger curl median": float(np.median(curl)),
+        "finger curl, hand seen": float(np.median(seen_curl)) if len(seen_curl) else float("nan"),
         "MPJPE all 91 (mm)": float(mpjpe),
     }
 
 
-def live_cost(capture, rounds: int = 3) -> None:
+def live_cost(capture, rounds: int = 3, mode: str = "auto") -> None:
     """Serve's added cost a frame: the live pipeline (serve's: the live cleaner, the
     unity-humanoid rig) frame by frame on ``capture`` with the extremities off and on
-    ("auto", or "on" without observations), alternating runs, per-frame times pooled;
+    (``mode``; "on" without observations), alternating runs, per-frame times pooled;
     prints p50 and p99 of each and their difference."""
-    from armocap.live.pipeline import LivePipeline, frame_of, header_of
+    from armocap.clean.live_preset import LivePipeline, frame_of, header_of
 
     frames = [frame_of(capture, k) for k in range(capture.n_frames)]
-    mode = "auto" if observations_of(capture) is not None else "on"
+    mode = mode if observations_of(capture) is not None else "on"
     times: dict[str, list[float]] = {"off": [], mode: []}
     for _ in range(rounds):
         for m in times:
-            pipe = LivePipeline(header_of(capture), "live", None, "unity-humanoid", "all", extremities=m)
+            pipe = LivePipeline(header_of(capture), rig="unity-humanoid", joints="all", extremities=m)
             for f in frames:
                 t = time.perf_counter()
                 pipe.step(f)
@@ -237,10 +295,12 @@ def main() -> int:
                 mode = ExtremityOptions(enable=args.extremities if has_obs else "on")
                 frozen = take_to_motion(capture, ConvertOptions.as_captured("all"))
                 solved = solve_extremities(frozen, capture, mode)
-                live = run_live(capture, "none", joints="all", root="world", floor="none", extremities=mode)
+                live = run_live(capture, None, ConvertOptions.as_captured("all"), extremities=mode)
                 last = capture
+                src = solved.info.get("extremities", {}).get("source", {})
+                seen = {s: src[f"{s} fingers"] != SOURCE_ARKIT for s in SIDES} if "left fingers" in src else None
                 for name, m in (("frozen", frozen), ("offline", solved), ("live", live)):
-                    rows.setdefault((rig, name), []).append(measure(m, truth, contact))
+                    rows.setdefault((rig, name), []).append(measure(m, truth, contact, seen))
         print(f"  {clip.name}: done ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
     if no_vision:
         print(
@@ -253,9 +313,9 @@ def main() -> int:
             )
         )
     if args.live_cost and last is not None:
-        live_cost(last)
+        live_cost(last, mode=args.extremities)  # (with "on" the hands run too)
     print("finger figures are against the lab's procedural finger truth (no real finger truth exists)")
-    keys = list(TARGETS) + ["head vs spine_7 median", "MPJPE all 91 (mm)"]
+    keys = list(TARGETS) + ["finger curl, hand seen", "head vs spine_7 median", *EXPLAIN_ANKLE, "MPJPE all 91 (mm)"]
     for rig in ("tripod", "hand-held"):
         print(f"\n{rig}: {len(rows[(rig, 'frozen')])} capture(s)")
         print(f"  {'figure':26s} {'frozen':>8s} {'offline':>8s} {'live':>8s}  target")

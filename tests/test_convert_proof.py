@@ -18,8 +18,13 @@ TOL_M = 1e-5  # 0.01 mm
 
 
 @settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 2**31), n_joints=st.integers(2, 14), n_frames=st.integers(1, 6),
-       order=st.sampled_from(ROTATION_ORDERS), space=st.sampled_from(["model", "local"]))
+@given(
+    seed=st.integers(0, 2**31),
+    n_joints=st.integers(2, 14),
+    n_frames=st.integers(1, 6),
+    order=st.sampled_from(ROTATION_ORDERS),
+    space=st.sampled_from(["model", "local"]),
+)
 def test_bvh_fk_reproduces_capture(tmp_path_factory, seed, n_joints, n_frames, order, space):
     take, expected = random_take(seed, n_joints, n_frames, space)
     motion = take_to_motion(take, EXACT)
@@ -60,8 +65,13 @@ def test_seed_formula_is_wrong_for_non_identity_rest():
 
 
 @settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 2**31), n_joints=st.integers(2, 14), n_frames=st.integers(1, 6),
-       order=st.sampled_from(ROTATION_ORDERS), space=st.sampled_from(["model", "local"]))
+@given(
+    seed=st.integers(0, 2**31),
+    n_joints=st.integers(2, 14),
+    n_frames=st.integers(1, 6),
+    order=st.sampled_from(ROTATION_ORDERS),
+    space=st.sampled_from(["model", "local"]),
+)
 def test_bvh_fk_reproduces_capture_with_scaled_bases(tmp_path_factory, seed, n_joints, n_frames, order, space):
     """ARKit's matrices carry scale in their bases (automatic skeleton scale estimation):
     a uniform scale per joint and frame in 0.8-1.25, and a scaled anchor. The joints
@@ -84,11 +94,11 @@ def test_bvh_fk_reproduces_capture_with_scaled_bases(tmp_path_factory, seed, n_j
 def test_live_path_removes_basis_scale_too(space):
     """Frame by frame (what armocap serve does with protocol v1's model transforms), a
     take with scaled bases lands where the whole-take conversion puts it."""
-    from armocap.live.pipeline import run_live
+    from armocap.clean.live_preset import run_live
     from random_takes import scaled_take
 
     take, expected = scaled_take(11, 9, 40, space)
-    live = run_live(take, preset="none", joints="all", root="world", floor="none")
+    live = run_live(take, None, ConvertOptions.as_captured("all"))
     assert np.abs(live.positions() - expected).max() < TOL_M
 
 

@@ -14,8 +14,9 @@ from armocap import ConvertOptions, sample_take, take_to_motion
 from armocap.api import convert_file, clean_file, make_motion
 from armocap.clean.pipeline import CleanOptions
 from armocap.extremities import GROUPS, ExtremityOptions, joint_group, solve_extremities
+from armocap.extremities.feet import HEEL_DEAD_BAND_M
 from armocap.extremities.evidence import SOURCE_ARKIT, SOURCE_CAMERA, SOURCE_FLOOR, SOURCE_LEG, grid_index
-from armocap.live.pipeline import run_live
+from armocap.clean.live_preset import run_live
 
 from face_obs import face_observations
 
@@ -78,6 +79,28 @@ def test_a_take_without_observations_is_byte_identical(tmp_path, how):
         assert (tmp_path / "today.bvh").read_bytes() == outs["auto"]
 
 
+@pytest.mark.parametrize("how", ["convert", "clean live"])
+def test_with_the_feet_solver_off_a_take_is_byte_identical(tmp_path, how):
+    """``enable="on"`` with ``feet=False`` on a take without observations runs no solver:
+    the same bytes as "off" (and with the feet on, not: the switch is what differs)."""
+    take = sample_take(seconds=3.0)
+    conv = ConvertOptions(joints="body")
+    outs = {}
+    for name, ext in (
+        ("off", ExtremityOptions(enable="off")),
+        ("feet off", ExtremityOptions(enable="on", feet=False)),
+        ("feet on", ExtremityOptions(enable="on")),
+    ):
+        out = tmp_path / f"{name}.bvh"
+        if how == "convert":
+            convert_file(take, out, conv, extremities=ext)
+        else:
+            clean_file(take, out, CleanOptions(preset="live"), conv, extremities=ext)
+        outs[name] = out.read_bytes()
+    assert outs["feet off"] == outs["off"]
+    assert outs["feet on"] != outs["off"]
+
+
 def test_cli_extremities_flag_keeps_bytes(tmp_path):
     """Through the command line (in process: click's runner), on a take file: off and
     auto agree byte for byte; a mode that is not one is a usage error (status 2)."""
@@ -108,7 +131,7 @@ def test_head_solved_on_every_path_with_sources_in_info(path):
     elif path == "clean":
         motion = make_motion(take, conv, CleanOptions())
     else:
-        motion = run_live(take, "live", joints="body")
+        motion = run_live(take, convert=conv)
     info = motion.info["extremities"]
     assert set(info["source"]) == set(GROUPS)
     for g in GROUPS:
@@ -134,8 +157,8 @@ def test_on_solves_the_feet_and_hands_of_an_observed_take(path):
     take, frames = observed_take()
     conv = ConvertOptions(joints="body")
     on = ExtremityOptions(enable="on")
-    motion = make_motion(take, conv, extremities=on) if path == "convert" else run_live(
-        take, "live", joints="body", extremities=on
+    motion = (
+        make_motion(take, conv, extremities=on) if path == "convert" else run_live(take, convert=conv, extremities=on)
     )
     feet = motion.info["extremities"]["source"]["left foot"]
     if path == "live":  # live starts with the first observation
@@ -149,9 +172,11 @@ def test_on_solves_the_feet_of_a_take_without_observations():
     src = motion.info["extremities"]["source"]
     assert (src["left foot"] == SOURCE_FLOOR).any() and (src["right foot"] == SOURCE_LEG).any()
     assert (src["head"] == SOURCE_ARKIT).all()
-    # root and floor placed as clean_take does: the solved feet's floor at y = 0
+    # root and floor placed as clean_take does: the solved feet's floor at y = 0 (the toes
+    # at most the heel's dead band above it - a foot pivots once its heel is that high -
+    # plus the few millimetres the raw ankle lies from the averaged one the heel reads)
     toes = motion.positions()[:, motion.skeleton.index("left_toes_joint"), 1]
-    assert abs(np.median(toes[src["left foot"] == SOURCE_FLOOR])) < 0.01
+    assert abs(np.median(toes[src["left foot"] == SOURCE_FLOOR])) < HEEL_DEAD_BAND_M + 0.003
     before = take_to_motion(take, ConvertOptions(joints="body"))
     assert np.allclose(motion.translations[0, 0, [0, 2]], before.translations[0, 0, [0, 2]])
 
@@ -195,13 +220,13 @@ def _vmc_bones(take, frames: int = 120) -> dict[str, list]:
     from pythonosc.osc_bundle import OscBundle
     from pythonosc.osc_message import OscMessage
 
-    from armocap.live.pipeline import LivePipeline, frame_of, header_of
+    from armocap.clean.live_preset import LivePipeline, frame_of, header_of
     from armocap.live.vmc import VmcSender
 
     rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     rx.bind(("127.0.0.1", 0))
     rx.settimeout(2.0)
-    pipe = LivePipeline(header_of(take), "live", rig="unity-humanoid", joints="all")
+    pipe = LivePipeline(header_of(take), rig="unity-humanoid", joints="all")
     sender = None
     bones: dict[str, list] = {}
     try:

@@ -317,11 +317,11 @@ def _live_heads(take, obs):
     """The live pipeline (serve's path, no cleaning, root in ARKit's world) on ``take``
     with ``obs``: (F, 3, 3) head world rotations and (F,) head source codes."""
     from armocap.extremities import ExtremityOptions
-    from armocap.live.pipeline import run_live
+    from armocap.clean.live_preset import run_live
 
     take = _copy_take(take)
     take.vision = obs
-    live = run_live(take, "none", joints="all", root="world", floor="none", extremities=ExtremityOptions("auto"))
+    live = run_live(take, None, ConvertOptions.as_captured("all"), extremities=ExtremityOptions("auto"))
     return _head_world(live, np.arange(live.n_frames)), live.info["extremities"]["source"]["head"], live
 
 
@@ -376,11 +376,11 @@ def test_live_without_observations_passes_the_poses_untouched():
     """No observations: serve's path with the extremities "auto" gives exactly the poses
     it gives with them off (the head stage never runs)."""
     from armocap.extremities import ExtremityOptions
-    from armocap.live.pipeline import run_live
+    from armocap.clean.live_preset import run_live
 
     take = sample_take(seconds=2.0)
     out = {
-        m: run_live(take, "none", joints="all", root="world", floor="none", extremities=ExtremityOptions(m))
+        m: run_live(take, None, ConvertOptions.as_captured("all"), extremities=ExtremityOptions(m))
         for m in ("off", "auto")
     }
     assert np.array_equal(out["off"].rotations, out["auto"].rotations)

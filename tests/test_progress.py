@@ -55,8 +55,14 @@ def take(tmp_path_factory):
 def test_clean_names_each_stage_on_a_terminal(take, tmp_path):
     shown, _, status = _in_terminal(["clean", take, "-o", tmp_path / "c.bvh"])
     assert status == 0, shown
-    for words in ("reading walk.take.jsonl", "cleaning (offline preset)", "cleaning: finding glitches",
-                  "cleaning: smoothing", "cleaning: planting the feet", "writing c.bvh"):
+    for words in (
+        "reading walk.take.jsonl",
+        "cleaning (offline preset)",
+        "cleaning: finding glitches",
+        "cleaning: smoothing",
+        "cleaning: planting the feet",
+        "writing c.bvh",
+    ):
         assert f"{words} ..." in shown, (words, shown)
     # (no "filling gaps": a 3-second sample has nothing to fill)
     assert "\x1b[K" in shown  # each stage overwrites the last, and the line is cleared at the end
@@ -74,8 +80,11 @@ def test_json_and_pipes_stay_quiet(take, tmp_path):
     assert status == 0, shown
     assert " ..." not in shown and "\x1b[K" not in shown
     assert json.loads(out)["frames"] > 0  # stdout is one JSON document
-    r = subprocess.run([sys.executable, "-m", "armocap", "clean", str(take), "-o", str(tmp_path / "d.bvh")],
-                       capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "armocap", "clean", str(take), "-o", str(tmp_path / "d.bvh")],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0 and " ..." not in r.stderr and "\x1b[K" not in r.stderr
 
 
@@ -85,3 +94,32 @@ def test_the_lab_commands_and_info_say_what_they_do(take, tmp_path):
     assert "reading walk.take.jsonl ..." in _in_terminal(["info", take])[0]
     shown, out, status = _in_terminal(["info", take, "--json"], stdout_pipe=True)
     assert status == 0 and " ..." not in shown and json.loads(out)["frames"] > 0
+
+
+def test_a_kernels_first_call_is_said_on_the_terminal_from_any_thread():
+    """Numba's import and a kernel's first call (a cache load, or the compiling of the
+    first run after an install: seconds) show as a stage on the command's terminal,
+    also when a worker thread makes the call (thread pools carry no context)."""
+    import io
+    import threading
+
+    from armocap import compiled, progress
+
+    if not compiled.COMPILED:
+        pytest.skip("numba is not installed: nothing is compiled")
+
+    class Terminal(io.StringIO):
+        def isatty(self):
+            return True
+
+    @compiled.compiled
+    def plus_one(x):
+        return x + 1.0
+
+    shown = Terminal()
+    with progress.reporting(stream=shown):
+        worker = threading.Thread(target=plus_one, args=(1.0,))
+        worker.start()
+        worker.join()
+    assert f"{compiled.PREPARING} ..." in shown.getvalue()
+    assert plus_one(2.0) == 3.0

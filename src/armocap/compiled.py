@@ -23,13 +23,50 @@ import threading
 import time
 import types
 
+from .progress import stage
+
 # whether numba is there to compile the kernels (looked up, not imported: importing it
 # costs 0.3 s, paid only by the first kernel a process calls)
 COMPILED = importlib.util.find_spec("numba") is not None
+PREPARING = "preparing compiled kernels (compiled once after an install, then loaded from a cache)"
 _MAKING = threading.Lock()  # threads that call a kernel first at once make it once
 # the thread compiling the kernels in the background (compile_in_background), or None:
 # while it works, every other thread runs every kernel as Python rather than wait for it
 _COMPILER: int | None = None
+# whether a kernel has been compiled or loaded in this process (numba imported, its
+# registries and a cache read): from then on a kernel costs a call, not a load
+_LOADED = False
+# rows of work from which one call repays loading numba into a process that has none of
+# it yet: numba's import and its registries cost about 1 s (0.5 s of it the scipy.linalg
+# numba imports), more than numpy's steps cost over fewer rows. The sample take's 480
+# frames of 30 joints (14,400 rows a call) convert in 0.07 s of CPU by numpy against
+# 0.04 s compiled, plus the load (docs/speed.md, fixed cost of a process).
+LOAD_MIN_ROWS = 1 << 18
+
+
+def worth(rows: int, min_rows: int = 1) -> bool:
+    """Whether a call over ``rows`` rows (the kernel's unit of work: a quaternion, a
+    matrix, a frame's joint) runs its compiled kernel rather than the numpy steps: numba
+    is there and the rows are at least ``min_rows`` (what repays a call); and while this
+    process has loaded no kernel, at least ``LOAD_MIN_ROWS`` (what repays the load).
+    Both paths give the same results (tests/test_frame_kernels.py), so which one a call
+    takes changes its speed only."""
+    return COMPILED and rows >= (min_rows if _LOADED else max(min_rows, LOAD_MIN_ROWS))
+
+
+def load() -> None:
+    """Load numba now and count the kernels as loaded, so that ``worth`` picks them from
+    their callers' own thresholds on (tests comparing them with the numpy steps on
+    inputs smaller than ``LOAD_MIN_ROWS``)."""
+    if COMPILED:
+        import numba  # noqa: F401  (what the first kernel would load)
+
+        _mark_loaded()
+
+
+def _mark_loaded() -> None:
+    global _LOADED
+    _LOADED = True
 
 
 class compiled:
@@ -60,12 +97,17 @@ class compiled:
             with _MAKING:
                 if self._run is None:
                     if COMPILED:
-                        from numba import njit
+                        # said on the terminal: numba's import takes 0.5 s, a kernel's cache
+                        # load milliseconds, its compiling (the first run after an install) seconds
+                        with stage(PREPARING, any_thread=True):
+                            from numba import njit
 
-                        run = njit(cache=True, nogil=True)(_with_helpers(self.py_func))
+                            run = njit(cache=True, nogil=True)(_with_helpers(self.py_func))
+                            result = run(*args)  # compiled, or loaded from the cache, here
+                        _mark_loaded()
                     else:
                         run = self.py_func
-                    result = run(*args)  # compiled, or loaded from the cache, here
+                        result = run(*args)
                     self._run = run
                     return result
                 run = self._run

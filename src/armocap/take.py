@@ -366,7 +366,7 @@ def rigid_bases(take: Take, with_neutral: bool = True) -> tuple[Take, dict | Non
     scale found, {"anchor", "joints", "neutral"}: (min, max), or None when none; how
     many matrices had shear or non-uniform scale)."""
     neutral_rigid = not with_neutral or (split_scale(take.neutral_local)[1] == 1).all()
-    if neutral_rigid and _compiled.COMPILED:
+    if neutral_rigid and _compiled.worth(take.anchors.shape[0] + int(np.prod(take.transforms.shape[:-2]))):
         # every row dot product within a third of the tolerance of the identity's: then
         # split_scale finds scale 1 and distortion < SCALE_TOLERANCE everywhere (what it would
         # find, in one compiled pass instead of its six numpy ones)
@@ -455,7 +455,7 @@ def never_moving(q_local: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """(F, K, 4) quats, (F, K) mask -> (K,) True where the rotation never moves."""
     ref = q_local[np.argmax(valid, axis=0), np.arange(q_local.shape[1])]
     angle = quat_angle(q_local, ref[None])
-    return ~(np.where(valid, angle, 0.0) > UNTRACKED_TOLERANCE_RAD).any(axis=0)
+    return np.asarray(~(np.where(valid, angle, 0.0) > UNTRACKED_TOLERANCE_RAD).any(axis=0))
 
 
 def lost_gaps(tracked: np.ndarray, times: np.ndarray) -> list[tuple[int, int, float, float]]:

@@ -57,7 +57,7 @@ def rigid_inverse(m: np.ndarray) -> np.ndarray:
 # 2-core machine (measured: 1M products 0.47 s, 1M from_matrix 0.66 s), ten to
 # twenty times these kernels; the conversion's speed target (20,000 frames/s at
 # 91 joints) needs them. tests/test_transforms.py checks each against scipy.
-# Euler angles, where conventions bite, stay with scipy (euler.py).
+# Euler angles are euler.py's (numpy too, checked against scipy in tests/test_euler.py).
 
 
 IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])  # the identity rotation as a quat (x, y, z, w)
@@ -133,8 +133,9 @@ COMPILED_MIN_ROWS = 8192  # from this many rows on, the compiled loops (smaller:
 
 def compiled_rows(n: int) -> bool:
     """Whether an operation over ``n`` rows runs as a compiled loop (numba is there, and
-    the rows are enough to repay a call)."""
-    return _compiled.COMPILED and n >= COMPILED_MIN_ROWS
+    the rows are enough to repay a call, or numba's load in a process without it:
+    compiled.worth)."""
+    return _compiled.worth(n, COMPILED_MIN_ROWS)
 
 
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
