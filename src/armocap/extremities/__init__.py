@@ -24,7 +24,10 @@ from ..vision import drop_garbage
 from .evidence import SOURCE_ARKIT, SOURCE_NAMES, observations_of
 
 # The joint groups whose source is reported per frame (info["extremities"]["source"]).
-GROUPS = ("left wrist", "right wrist", "left fingers", "right fingers", "head", "left foot", "right foot")
+GROUPS = (
+    "left wrist", "right wrist", "left fingers", "right fingers", "head", "left foot", "right foot", "left arm",
+    "right arm",
+)  # fmt: skip
 HAND_GROUPS = GROUPS[:4]  # what VMC's finger bones carry
 
 
@@ -34,14 +37,16 @@ HAND_GROUPS = GROUPS[:4]  # what VMC's finger bones carry
 # out further from the truth than frozen (21.3 -> 33.2 deg median) and the ankles no
 # closer (20.4 -> 20.5): they run with "on" only, until they are.
 AUTO_SOLVERS = frozenset({"head"})
-ALL_SOLVERS = frozenset({"hands", "head", "feet"})
+# "arms": the upper arm and forearm turned so the wrist lands where the hand was seen
+# (part of the hand solver: it needs the hand's fit)
+ALL_SOLVERS = frozenset({"hands", "arms", "head", "feet"})
 
 
 def solvers_for(mode: str) -> frozenset[str]:
     """The solvers a mode ("auto", "on", "off") runs.
 
     >>> sorted(solvers_for("auto")), sorted(solvers_for("on")), sorted(solvers_for("off"))
-    (['head'], ['feet', 'hands', 'head'], [])
+    (['head'], ['arms', 'feet', 'hands', 'head'], [])
     """
     return {"auto": AUTO_SOLVERS, "on": ALL_SOLVERS}.get(mode, frozenset())
 
@@ -52,10 +57,12 @@ class ExtremityOptions:
     help - AUTO_SOLVERS, the head; a take without them is left exactly as it is), "on"
     (every solver: wrists and fingers, head, and the feet, also of a take without camera
     evidence), "off". hands, head, feet: each solver's own switch, within what the mode
-    runs. feet_params: the contact settings (the cleaning feet stage's)."""
+    runs; arms: the arms corrected from the hands seen (with the hands only).
+    feet_params: the contact settings (the cleaning feet stage's)."""
 
     enable: str = "auto"
     hands: bool = True
+    arms: bool = True
     head: bool = True
     feet: bool = True
     feet_params: FeetParams = field(default_factory=FeetParams)
@@ -115,8 +122,10 @@ def solve_extremities(motion: Motion, take: Take, options: ExtremityOptions | No
         solve_hands = _hands_solver() if with_hands else None
         if solve_hands is not None:
             # the hand helper's HandSolution: rotations of its joints, per-group sources, counts
+            from .hands import HandOptions
+
             with stage("solving the wrists and fingers from the camera"):
-                solution = solve_hands(out, take, None)
+                solution = solve_hands(out, take, HandOptions(arms=o.arms and "arms" in run))
             out = solution.apply(out)
             for g, codes in solution.source.items():
                 if g in sources:
@@ -160,6 +169,8 @@ def joint_group(name: str) -> str | None:
     for side in ("left", "right"):
         if name == f"{side}_hand_joint":
             return f"{side} wrist"
+        if name in (f"{side}_arm_joint", f"{side}_forearm_joint"):
+            return f"{side} arm"
         if name.startswith(f"{side}_hand"):
             return f"{side} fingers"
         if name in (f"{side}_foot_joint", f"{side}_toes_joint"):

@@ -40,14 +40,15 @@ import numpy as np
 from ..motion import Motion
 from ..skeleton import FrameFK, Skeleton
 from ..take import Take
-from ..transforms import quat_from_rotvec, quat_multiply, quat_slerp, quat_to_matrix
+from ..transforms import quat_from_matrix, quat_from_rotvec, quat_multiply, quat_slerp, quat_to_matrix, quat_to_rotvec
 from ..vision import HAND_POINTS, FINGER_POINTS, VisionObservations, arkit_hand_joints, assign_hands, project, to_sensor
 from . import evidence
 from .evidence import FADE_S, HOLD_S, BRIDGE_S, SOURCE_ARKIT, SOURCE_CAMERA, SOURCE_FADING, SOURCE_HELD
+from .arms import ArmModel, ArmOptions, ArmSolution, arm_models, solve_arm, split_twist, wrist_depth
 from .fit import fit_chains
 
 SIDES = ("left", "right")
-GROUPS = ("left wrist", "right wrist", "left fingers", "right fingers")
+GROUPS = ("left wrist", "right wrist", "left fingers", "right fingers", "left arm", "right arm")
 FINGERS = tuple(FINGER_POINTS)  # thumb, index, middle, ring, little
 _P = {name: k for k, name in enumerate(HAND_POINTS)}
 # the palm's points the wrist is fitted to (rigid with the hand: the metacarpals' and the
@@ -96,6 +97,9 @@ class HandOptions:
         the forearm's is the neutral skeleton's.
     fingers: solve the fingers where 21 points are seen.
     hold_s, fade_s, bridge_s: see evidence.spread.
+    arms: also correct the arms (``arms.solve_arm``) so the wrist lands where the hand
+        was seen; the wrist's fit is then free of ARKit's forearm (its limits apply to
+        the corrected one). ``arm``: how (arms.ArmOptions).
     """
 
     prior_weight: float = 0.1
@@ -114,6 +118,8 @@ class HandOptions:
     hold_s: float = HOLD_S
     fade_s: float = FADE_S
     bridge_s: float = BRIDGE_S
+    arms: bool = False
+    arm: ArmOptions = field(default_factory=ArmOptions)
 
 
 @dataclass
@@ -248,6 +254,7 @@ class HandModel:
     scale: float
     length: float
     batch: "_FingerBatch"
+    arm_joints: list[int] = field(default_factory=list)  # the upper arm and forearm, when corrected
 
     @property
     def solved_joints(self) -> list[int]:
@@ -360,12 +367,25 @@ class _Fit:
     wrist_outcome: str
     finger_outcome: str
     rms: float = np.nan
+    # the hand's pose in the image's camera: its world rotation (3, 3), the wrist's ray
+    # (3,) from the camera's centre (3,) and its depth along it (metres, from the palm's
+    # size in the image); with the arm corrected, its solution and the hand's local
+    # rotation (3, 3) relative to the corrected forearm
+    hand_world: np.ndarray | None = None
+    ray: np.ndarray | None = None
+    origin: np.ndarray | None = None
+    depth: float = np.nan
+    arm: ArmSolution | None = None
+    hand_local: np.ndarray | None = None
 
 
 _STARTS_DEG = np.array([[0.0, 0.0, 0.0], [90.0, 0.0, 0.0], [-90.0, 0.0, 0.0], [0.0, 0.0, 60.0], [0.0, 0.0, -60.0]])
 _STARTS_DEG = np.concatenate([_STARTS_DEG, np.zeros((len(_STARTS_DEG), 1))], axis=1)  # at ARKit's depth
 # the wrist's angles turn the hand (the chain's one joint); the fourth is its scale
 _WRIST_ANGLE_JOINT = np.array([0, 0, 0, -1])
+# A free fit's range of the hand's log depth relative to ARKit's (a mirrored arm puts
+# ARKit's wrist up to twice the arm's length nearer or farther: e^1.2 = 3.3 times)
+FREE_LOG_DEPTH = 1.2
 
 
 def fit_hand(
@@ -379,6 +399,7 @@ def fit_hand(
     intrinsics: np.ndarray,
     prior: tuple[np.ndarray | None, dict[str, np.ndarray]],
     options: HandOptions,
+    free: bool = False,
 ) -> _Fit:
     """Fit one hand to one image's points.
 
@@ -391,6 +412,9 @@ def fit_hand(
             missing; confidence: (21,).
         camera: (4, 4) world from camera; intrinsics: (3, 3) pixels.
         prior: the previous wrist angles (3,) or None, and the previous fingers' angles.
+        free: the hand's rotation free of ARKit's forearm (no limits: the arm is
+            corrected after) and its depth along the wrist's ray free of ARKit's (no
+            pull toward it, within the arm's reach's range ``FREE_LOG_DEPTH``).
     """
     pj = model.point_joint
     seen = np.isfinite(points_px).all(axis=1) & (confidence >= options.min_confidence)
@@ -431,6 +455,10 @@ def fit_hand(
     if prev_w is not None:
         prior_w[:3] = prev_w
     starts = np.concatenate([prior_w[None], np.radians(_STARTS_DEG)])
+    lo, hi = np.append(model.lo, -options.max_log_depth), np.append(model.hi, options.max_log_depth)
+    if free:
+        lo, hi = np.array([-np.pi] * 3 + [-FREE_LOG_DEPTH]), np.array([np.pi] * 3 + [FREE_LOG_DEPTH])
+        pw[3] = 0.0
     theta, stats = _run(
         fore_r[None],
         base[None],
@@ -448,8 +476,8 @@ def fit_hand(
         intrinsics,
         np.array([size]),
         options.cauchy,
-        np.append(model.lo, -options.max_log_depth)[None],
-        np.append(model.hi, options.max_log_depth)[None],
+        lo[None],
+        hi[None],
         starts[None],
         prior_w[None],
         pw[None],
@@ -462,13 +490,17 @@ def fit_hand(
     wrist, grow = theta[0, :3], float(np.exp(theta[0, 3]))
     fingers: dict[str, np.ndarray] = {}
     finger_outcome = "no evidence"
+    hand_solved = fore_r @ _rotvec_matrix(model.basis @ wrist)
     if options.fingers and model.chains:
-        hand_solved = fore_r @ _rotvec_matrix(model.basis @ wrist)
         fingers, finger_outcome = _fit_fingers(
             model, hand_solved, hand_r, base, wrist_w, world_r, world_p, local_r, points_px, confidence, seen,
             cam_r, cam_t, intrinsics, size, grow, prev_f, options,
         )  # fmt: skip
-    return _Fit(wrist, fingers, "accepted", finger_outcome, rms)
+    # the offsets grown by ``grow`` about the base are, in the image, the hand at its size
+    # 1 / grow as far from the camera
+    ray = base - cam_t
+    along = float(np.linalg.norm(ray))
+    return _Fit(wrist, fingers, "accepted", finger_outcome, rms, hand_solved, ray / along, cam_t, along / grow)
 
 
 def _fit_fingers(
@@ -555,7 +587,13 @@ def fit_quats(model: HandModel, fit: _Fit, captured: np.ndarray) -> tuple[list[i
         np.add.at(vec, rows, angles[:, None] * c.paxis)
         joints.extend(int(j) for j in c.joints)
         base[1 + 3 * k : 4 + 3 * k] = captured[c.joints]
-    return joints, quat_multiply(base, quat_from_rotvec(vec))
+    quats = quat_multiply(base, quat_from_rotvec(vec))
+    if fit.arm is None or fit.hand_local is None:
+        return joints, quats
+    # the corrected arm: the upper arm and forearm, the hand relative to the new forearm
+    quats[0] = quat_from_matrix(fit.hand_local)
+    arm = quat_from_matrix(np.stack([fit.arm.arm_local, fit.arm.forearm_local]))
+    return joints + [int(j) for j in model.arm_joints], np.concatenate([quats, arm])
 
 
 # -- the per-image solver both forms share ----------------------------------------------------------
@@ -565,8 +603,9 @@ class _Solver:
     """Both hands of each analysed image in turn, in time order, remembering the last
     solutions for the prior: offline and live feed it the same images the same way."""
 
-    def __init__(self, models: list[HandModel], options: HandOptions):
+    def __init__(self, models: list[HandModel], options: HandOptions, arms: dict[str, ArmModel] | None = None):
         self.models = models
+        self.arms = arms or {}
         self._hands = np.array([m.hand for m in models], np.int64)
         self._sides = np.array([SIDES.index(m.side) for m in models], np.int64)
         self.options = options
@@ -608,11 +647,20 @@ class _Solver:
                 out[m.side] = _Fit(None, {}, "no evidence", "no evidence")
                 continue
             fingers = {f: p for f in m.chains if (p := self._prior(f"{m.side} {f}", t)) is not None}
+            arm = self.arms.get(m.side)
+            prior = self._prior(m.side, t)
+            if arm is not None and prior is not None:  # the last hand's world rotation, on ARKit's forearm
+                rel = world_r[m.forearm].T @ _rotvec_matrix(prior)
+                prior = m.basis.T @ quat_to_rotvec(quat_from_matrix(rel))
             fit = fit_hand(
                 m, world_r, world_p, local_r, px[slot], confidence[slot], camera, intrinsics,
-                (self._prior(m.side, t), fingers), self.options,
+                (prior, fingers), self.options, free=arm is not None,
             )  # fmt: skip
-            if fit.wrist is not None:
+            if arm is not None and fit.wrist is not None:
+                assert fit.hand_world is not None
+                self.prev[m.side] = (t, quat_to_rotvec(quat_from_matrix(fit.hand_world)))
+                _correct_arm(arm, m, fit, world_r, world_p, self.options)
+            elif fit.wrist is not None:
                 self.prev[m.side] = (t, fit.wrist)
             for f, a in fit.fingers.items():
                 self.prev[f"{m.side} {f}"] = (t, a)
@@ -620,13 +668,40 @@ class _Solver:
         return out
 
 
+def _correct_arm(
+    arm: ArmModel, model: HandModel, fit: _Fit, world_r: np.ndarray, world_p: np.ndarray, options: HandOptions
+) -> None:
+    """Set ``fit.arm`` and ``fit.hand_local``: the arm turned so the wrist lands where the
+    free fit saw it (at the depth ``arms.wrist_depth`` decides), the hand's twist moved to
+    the forearm. world_r (J, 3, 3), world_p (J, 3): ARKit's pose at the image's time."""
+    assert fit.ray is not None and fit.origin is not None and fit.hand_world is not None
+    shoulder = world_p[arm.arm]
+    palm_sd = options.arm.depth_sd_per_rms * fit.rms
+    depth, mirrored, ambiguous = wrist_depth(
+        fit.origin, fit.ray, shoulder, world_p[arm.hand], arm.upper + arm.lower, fit.depth, palm_sd, options.arm
+    )
+    to_shoulder = shoulder - fit.origin
+    sol = solve_arm(
+        arm, world_r, world_p, fit.origin + depth * fit.ray, mirrored, to_shoulder / np.linalg.norm(to_shoulder)
+    )
+    fore_w, hand_local = split_twist(
+        sol.forearm_world, sol.forearm_world.T @ fit.hand_world, arm.axis, np.radians(options.arm.twist_deg)
+    )
+    sol.forearm_local = sol.arm_local.T @ world_r[arm.clavicle].T @ fore_w
+    sol.forearm_world, sol.ambiguous = fore_w, ambiguous
+    fit.arm, fit.hand_local = sol, hand_local
+    # the wrist's angles relative to the corrected forearm (the prior of the next image)
+    fit.wrist = model.basis.T @ quat_to_rotvec(quat_from_matrix(hand_local))
+
+
 def _sensor_points(obs: VisionObservations, rows: np.ndarray) -> np.ndarray:
     """(N, MAX_HANDS, 21, 2) the rows' hand points on the sensor image (normalized)."""
     return to_sensor(obs.hands[rows], obs.orientation[rows][:, None, None])
 
 
-def _columns(models: list[HandModel]) -> tuple[list[int], dict[str, list[int]]]:
-    """The solved joints in order and, per GROUPS entry, their columns."""
+def _columns(models: list[HandModel], arms: dict[str, ArmModel]) -> tuple[list[int], dict[str, list[int]]]:
+    """The solved joints in order and, per GROUPS entry, their columns; each corrected
+    arm's upper arm and forearm after its hand's."""
     joints: list[int] = []
     groups: dict[str, list[int]] = {g: [] for g in GROUPS}
     for m in models:
@@ -635,7 +710,22 @@ def _columns(models: list[HandModel]) -> tuple[list[int], dict[str, list[int]]]:
         for c in m.chains.values():
             groups[f"{m.side} fingers"].extend(range(len(joints), len(joints) + 3))
             joints.extend(int(j) for j in c.joints)
+        if m.side in arms:
+            groups[f"{m.side} arm"].extend(range(len(joints), len(joints) + 2))
+            joints.extend(m.arm_joints)
     return joints, groups
+
+
+def _arm_models(skeleton: Skeleton, models: list[HandModel], options: HandOptions) -> dict[str, ArmModel]:
+    """The arms to correct (``options.arms``) of the modelled hands, each one's
+    ``HandModel.arm_joints`` set."""
+    if not options.arms:
+        return {}
+    arms = {s: a for s, a in arm_models(skeleton).items() if any(m.side == s and m.forearm == a.forearm for m in models)}
+    for m in models:
+        if m.side in arms:
+            m.arm_joints = arms[m.side].joints
+    return arms
 
 
 def group_source(src: np.ndarray, columns: list[int] | np.ndarray) -> np.ndarray:
@@ -644,6 +734,14 @@ def group_source(src: np.ndarray, columns: list[int] | np.ndarray) -> np.ndarray
     if not len(columns):
         return np.zeros(len(src), np.int8)
     return _BY_RANK[_RANK[src[:, columns]].max(axis=1)]
+
+
+def _count_arm(counts: dict[str, int], fit: _Fit) -> None:
+    """One image's arm outcome into ``counts`` (the hand's, and how its depth went)."""
+    counts[fit.wrist_outcome] += 1
+    if fit.arm is not None:
+        counts["mirrored"] += int(fit.arm.mirrored)
+        counts["ambiguous"] += int(fit.arm.ambiguous)
 
 
 # the order of precedence of the hands' source codes, and back
@@ -671,10 +769,13 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
     """
     options = options or HandOptions()
     models = hand_models(motion.skeleton, take, options)
-    joints, groups = _columns(models)
+    arms = _arm_models(motion.skeleton, models, options)
+    joints, groups = _columns(models, arms)
     n = motion.n_frames
     rotations = motion.rotations[:, joints].copy()
-    stats = {g: {"accepted": 0, "rejected": 0, "no evidence": 0} for g in GROUPS}
+    stats = {g: {"accepted": 0, "rejected": 0, "no evidence": 0} for g in GROUPS if g in groups and groups[g] or "arm" not in g}
+    for side in arms:
+        stats[f"{side} arm"].update(mirrored=0, ambiguous=0)
     solution = HandSolution(
         [motion.skeleton.names[j] for j in joints],
         np.array(joints, np.int64),
@@ -696,7 +797,7 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
     local_r = quat_to_matrix(motion.rotations[need])
     world_p = world_p[need]
     sensor = _sensor_points(obs, rows)
-    solver = _Solver(models, options)
+    solver = _Solver(models, options, arms)
     col = {j: k for k, j in enumerate(joints)}
     found: list[tuple[int, int, np.ndarray]] = []  # (row order, column, quat)
     angles: dict[str, list] = {m.side: [] for m in models}
@@ -704,8 +805,9 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
     for i, k in enumerate(rows):
         if not known[k]:
             for m in models:
-                stats[f"{m.side} wrist"]["no evidence"] += 1
-                stats[f"{m.side} fingers"]["no evidence"] += 1
+                for g in ("wrist", "fingers", "arm"):
+                    if f"{m.side} {g}" in stats:
+                        stats[f"{m.side} {g}"]["no evidence"] += 1
             continue
         a = at[i]
         fits = solver.image(
@@ -716,6 +818,8 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
             fit = fits[m.side]
             stats[f"{m.side} wrist"][fit.wrist_outcome] += 1
             stats[f"{m.side} fingers"][fit.finger_outcome] += 1
+            if m.side in arms:
+                _count_arm(stats[f"{m.side} arm"], fit)
             if fit.wrist is None:
                 continue
             fj, fq = fit_quats(m, fit, motion.rotations[frames[i]])
@@ -769,13 +873,14 @@ class LiveHands:
     ):  # fmt: skip
         self.options = options or HandOptions()
         self.models = hand_models(skeleton, take, self.options)
-        joints, self._groups = _columns(self.models)
+        self.arms = _arm_models(skeleton, self.models, self.options)
+        joints, self._groups = _columns(self.models, self.arms)
         self.joints = np.array(joints, np.int64)
         self.names = [skeleton.names[j] for j in joints]
         self.fps = float(fps)
         self.t0 = t0
-        self._solver = _Solver(self.models, self.options)
-        need = joints + [m.forearm for m in self.models]
+        self._solver = _Solver(self.models, self.options, self.arms)
+        need = joints + [m.forearm for m in self.models] + [a.clavicle for a in self.arms.values()]
         need += [int(j) for m in self.models for j in m.point_joint if j >= 0]
         self._fk = FrameFK(skeleton.parents, skeleton.offsets, need)
         k = len(joints)

@@ -30,14 +30,14 @@ LIVE_HEAD_GAIN = 0.5
 HISTORY_S = 0.5
 
 
-def _live_hands(skeleton: Skeleton, fps: float):
-    """The hand helper's per-frame solver (``hands.LiveHands``) for this skeleton, or None
-    while that module is not there."""
+def _live_hands(skeleton: Skeleton, fps: float, arms: bool):
+    """The hand helper's per-frame solver (``hands.LiveHands``) for this skeleton (the
+    arms corrected too when ``arms``), or None while that module is not there."""
     try:
-        from .hands import LiveHands
+        from .hands import HandOptions, LiveHands
     except ImportError:
         return None
-    return LiveHands(skeleton, fps)
+    return LiveHands(skeleton, fps, options=HandOptions(arms=arms))
 
 
 class LiveExtremities:
@@ -59,7 +59,7 @@ class LiveExtremities:
         from . import solvers_for
 
         run = solvers_for(mode)
-        self.hands = _live_hands(skeleton, fps) if "hands" in run else None
+        self.hands = _live_hands(skeleton, fps, "arms" in run) if "hands" in run else None
         self.solve_feet = "feet" in run
         self._obs: VisionObservations | None = None  # this frame's row, for the hands
         self._camera: np.ndarray | None = None
