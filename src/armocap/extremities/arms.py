@@ -59,12 +59,16 @@ class ArmOptions:
     ambiguity: the two readings (ARKit's and its mirror image) are told apart only when
         their log depths differ by this many of the palm's depth errors.
     twist_deg: see WRIST_TWIST_DEG.
+    smooth_s: offline, the correction rides on ARKit's arm smoothed by a Gaussian this
+        wide (seconds): between and after images the arm keeps ARKit's motion without
+        its frame-to-frame jitter (0: ARKit's arm as captured, as live does).
     """
 
-    depth_sd_per_rms: float = 1.0
+    depth_sd_per_rms: float = 3.0
     arm_depth_sd: float = 0.02
     ambiguity: float = 3.0
     twist_deg: float = WRIST_TWIST_DEG
+    smooth_s: float = 0.05
 
 
 @dataclass

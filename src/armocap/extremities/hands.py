@@ -40,7 +40,7 @@ import numpy as np
 from ..motion import Motion
 from ..skeleton import FrameFK, Skeleton
 from ..take import Take
-from ..transforms import quat_from_matrix, quat_from_rotvec, quat_multiply, quat_slerp, quat_to_matrix, quat_to_rotvec
+from ..transforms import quat_continuous, quat_from_matrix, quat_from_rotvec, quat_inverse, quat_multiply, quat_slerp, quat_to_matrix, quat_to_rotvec
 from ..vision import HAND_POINTS, FINGER_POINTS, VisionObservations, arkit_hand_joints, assign_hands, project, to_sensor
 from . import evidence
 from .evidence import FADE_S, HOLD_S, BRIDGE_S, SOURCE_ARKIT, SOURCE_CAMERA, SOURCE_FADING, SOURCE_HELD
@@ -736,6 +736,30 @@ def group_source(src: np.ndarray, columns: list[int] | np.ndarray) -> np.ndarray
     return _BY_RANK[_RANK[src[:, columns]].max(axis=1)]
 
 
+_IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def arm_correction(captured: np.ndarray, solved: np.ndarray) -> np.ndarray:
+    """(..., 4) the local turn taking ``captured`` (..., 4) onto ``solved`` (..., 4):
+    captured * correction = solved. An arm's solution is held and faded as this
+    correction on ARKit's moving arm (the arm keeps ARKit's motion meanwhile), where a
+    hand's rotation is held as it was (ARKit's hands do not move); between two images
+    (a bridge) the solutions themselves are interpolated (ARKit's frame-to-frame jitter
+    is not carried in)."""
+    return quat_multiply(quat_inverse(captured), solved)
+
+
+def smooth_quats(q: np.ndarray, sigma: float) -> np.ndarray:
+    """(F, K, 4) unit quats smoothed over frames by a Gaussian of ``sigma`` frames (their
+    components, made continuous, then normalized); ``q`` itself when sigma is 0."""
+    if sigma <= 0 or len(q) < 2:
+        return q
+    from scipy.ndimage import gaussian_filter1d  # imported where it runs (module import cost)
+
+    out = gaussian_filter1d(quat_continuous(np.asarray(q, float)), sigma, axis=0, mode="nearest")
+    return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
 def _count_arm(counts: dict[str, int], fit: _Fit) -> None:
     """One image's arm outcome into ``counts`` (the hand's, and how its depth went)."""
     counts[fit.wrist_outcome] += 1
@@ -840,6 +864,17 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
             frames[keep], solved[keep], ok[keep], rotations, motion.fps, options.hold_s, options.fade_s,
             options.bridge_s,
         )  # fmt: skip
+        arm_cols = [c for side in arms for c in groups[f"{side} arm"]]
+        if arm_cols:  # an arm's correction is spread, not its rotation
+            steady = smooth_quats(rotations[:, arm_cols], options.arm.smooth_s * motion.fps)
+            fix = arm_correction(steady[frames[keep]], solved[keep][:, arm_cols])
+            eye = np.broadcast_to(_IDENTITY, (n, len(arm_cols), 4))
+            delta, _ = evidence.spread(
+                frames[keep], fix, ok[keep][:, arm_cols], eye, motion.fps, options.hold_s, options.fade_s,
+                options.bridge_s,
+            )  # fmt: skip
+            moved = quat_multiply(steady, delta)
+            rot[:, arm_cols] = np.where((src[:, arm_cols] != SOURCE_ARKIT)[..., None], moved, rot[:, arm_cols])
         solution.rotations = rot
         for g, cols in groups.items():
             solution.source[g] = group_source(src, cols)
