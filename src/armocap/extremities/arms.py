@@ -8,9 +8,10 @@ palm's size in the image. Here, for one image and one side:
 
 - **the wrist's depth along its ray**: a mirrored arm projects almost where the true
   one does, so the ray meets the sphere of ARKit's shoulder-to-wrist distance twice,
-  once for ARKit's reading and once for its mirror image; the palm's scale picks the
-  one nearer its own depth when they are far enough apart for it to tell (else ARKit's
-  is kept and the image counted as ambiguous), then the palm's depth refines it in
+  once for ARKit's reading and once for its mirror image; the mirror image is taken when
+  the palm's scale puts the wrist on its side of the shoulder, the two far enough apart
+  for the palm's error to tell (else ARKit's is kept and the image counted as
+  ambiguous), then the palm's depth refines it in
   proportion to how well the palm's points fitted, within the arm's reach;
 - **the arm's two bones** (``two_bone``): the elbow where the upper arm and forearm,
   their lengths kept, join the shoulder (ARKit's) to that wrist, on the side of ARKit's
@@ -42,9 +43,14 @@ SIDES = ("left", "right")
 # deviation), and ARKit's skeleton, like the lab's retargeted truth, carries the twist in
 # the forearm joint (the truth's hand twist measures 0 on every clip of ../shared/mocap).
 WRIST_TWIST_DEG = 0.0
-# The wrist is never put farther from the shoulder than this fraction of the arm's
-# length (a straight arm: the elbow's direction would be undefined).
-MAX_REACH = 0.995
+# A mirror image is only taken for an arm along the camera's ray: both readings' wrists
+# at least this fraction of the shoulder-wrist distance from the shoulder in depth (depth
+# ambiguity concerns limbs within 40-60 degrees of the ray; across it, a bend of the
+# elbow moves the wrist from one side of the shoulder to the other)
+MIRROR_ALONG = 0.5
+# The wrist is never put farther from the shoulder than the arm's length (a straight
+# arm's elbow is then on the line, its swivel still ARKit's).
+MAX_REACH = 1.0
 
 
 @dataclass
@@ -148,15 +154,25 @@ def wrist_depth(
     """
     radius = min(float(np.linalg.norm(arkit_wrist - shoulder)), MAX_REACH * reach)
     hits = ray_sphere(origin, ray, shoulder, radius)
-    if hits is None:  # the ray passes beyond ARKit's reach: its point nearest the shoulder
-        return max(float(ray @ (shoulder - origin)), 1e-3), False, False
-    along = float(ray @ (arkit_wrist - origin))
-    near, far = (max(h, 1e-3) for h in hits)
-    mine, other = (near, far) if abs(near - along) <= abs(far - along) else (far, near)
-    apart = abs(np.log(other / mine))
-    ambiguous = apart < options.ambiguity * palm_sd
-    mirrored = not ambiguous and abs(np.log(palm_depth / other)) < abs(np.log(palm_depth / mine))
-    pick = other if mirrored else mine
+    mirrored = ambiguous = False
+    if hits is None:  # the ray passes beyond ARKit's reading: its point nearest the shoulder
+        pick = max(float(ray @ (shoulder - origin)), 1e-3)
+    else:
+        along = float(ray @ (arkit_wrist - origin))
+        near, far = (max(h, 1e-3) for h in hits)
+        mine, other = (near, far) if abs(near - along) <= abs(far - along) else (far, near)
+        ambiguous = abs(np.log(other / mine)) < options.ambiguity * palm_sd
+        # mirrored: the palm puts the wrist on the other side of the shoulder in depth (a
+        # bend changes how far, not the side), far enough for its error to tell
+        mid = 0.5 * (near + far)  # the ray's point nearest the shoulder
+        along_min = MIRROR_ALONG * radius
+        mirrored = (
+            not ambiguous
+            and (palm_depth - mid) * (mine - mid) < 0
+            and min(abs(palm_depth - mid), abs(mine - mid)) > along_min
+            and abs(np.log(palm_depth / mid)) > options.ambiguity * palm_sd
+        )
+        pick = other if mirrored else mine
     # the two depths weighed by their errors (log units), within the arm's reach
     w_palm, w_arm = 1.0 / max(palm_sd, 1e-6) ** 2, 1.0 / options.arm_depth_sd**2
     depth = float(np.exp((w_palm * np.log(palm_depth) + w_arm * np.log(pick)) / (w_palm + w_arm)))
@@ -183,7 +199,7 @@ def two_bone(shoulder: np.ndarray, elbow: np.ndarray, wrist: np.ndarray, upper: 
     d = wrist - shoulder
     dist = float(np.linalg.norm(d))
     axis = d / max(dist, 1e-9)
-    dist = float(np.clip(dist, abs(upper - lower) + 1e-6, (upper + lower) * MAX_REACH))
+    dist = float(np.clip(dist, abs(upper - lower) + 1e-9, (upper + lower) * MAX_REACH))
     # the elbow's distance along the axis and off it (the law of cosines)
     a = (upper * upper - lower * lower + dist * dist) / (2.0 * dist)
     h = float(np.sqrt(max(upper * upper - a * a, 0.0)))
@@ -276,7 +292,7 @@ def solve_arm(
 
     Returns: ArmSolution (the forearm's twist still ARKit's: ``split_twist`` next).
     """
-    s, e0, w0 = world_p[model.arm], world_p[model.forearm], world_p[model.hand]
+    s, e0 = world_p[model.arm], world_p[model.forearm]
     pole = s + mirror(e0 - s, ray) if mirrored else e0
     elbow = two_bone(s, pole, wrist, model.upper, model.lower)
     arm_w = swing(e0 - s, elbow - s) @ world_r[model.arm]
@@ -284,7 +300,6 @@ def solve_arm(
     carried = arm_w @ world_r[model.arm].T @ world_r[model.forearm]
     w_carried = elbow + carried @ (model.axis * model.lower)
     fore_w = swing(w_carried - elbow, wrist - elbow) @ carried
-    _ = w0
     arm_local = world_r[model.clavicle].T @ arm_w
     return ArmSolution(
         arm_local, arm_w.T @ fore_w, fore_w, elbow + fore_w @ (model.axis * model.lower), mirrored, False

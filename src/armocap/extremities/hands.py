@@ -924,6 +924,9 @@ class LiveHands:
         self._hold = int(round(self.options.hold_s * self.fps))
         self._fade = int(round(self.options.fade_s * self.fps))
         self.source = {g: SOURCE_ARKIT for g in GROUPS}
+        # the arms' columns: their entries of ``_q`` are corrections of ARKit's arm
+        self._arm_cols = np.zeros(k, bool)
+        self._arm_cols[[c for g, cols in self._groups.items() if g.endswith(" arm") for c in cols]] = True
 
     def step(
         self,
@@ -961,11 +964,15 @@ class LiveHands:
         now = age == 0
         held = (age > 0) & (age <= self._hold)
         fading = (age > self._hold) & (age <= self._hold + self._fade)
-        out[now | held] = self._q[now | held]
+        shown = self._q
+        if self._arm_cols.any():  # an arm's correction rides on ARKit's arm of this frame
+            shown = self._q.copy()
+            shown[self._arm_cols] = quat_multiply(captured[self._arm_cols], self._q[self._arm_cols])
+        out[now | held] = shown[now | held]
         src[now], src[held] = SOURCE_CAMERA, SOURCE_HELD
         if fading.any():
             alpha = (age[fading] - self._hold) / (self._fade + 1)
-            out[fading] = quat_slerp(self._q[fading], captured[fading], alpha)
+            out[fading] = quat_slerp(shown[fading], captured[fading], alpha)
             src[fading] = SOURCE_FADING
         for g, cols in self._groups.items():
             self.source[g] = int(group_source(src[None], cols)[0])
@@ -997,4 +1004,6 @@ class LiveHands:
                 continue
             fj, fq = fit_quats(m, fit, q)
             cols = [col[j] for j in fj]
+            is_arm = self._arm_cols[cols]
+            fq[is_arm] = arm_correction(q[np.array(fj)[is_arm]], fq[is_arm])  # kept as the correction
             self._q[cols], self._at[cols] = fq, at
