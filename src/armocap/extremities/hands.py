@@ -33,6 +33,7 @@ has undone the orientation Vision was given.
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -48,6 +49,9 @@ from .arms import ArmModel, ArmOptions, ArmSolution, arm_models, solve_arm, spli
 from .fit import fit_chains
 
 SIDES = ("left", "right")
+# How far back live keeps the captured poses, for images that lag their frame (Vision's
+# 12-30 Hz queue: up to a few frames)
+HISTORY_S = 0.5
 GROUPS = ("left wrist", "right wrist", "left fingers", "right fingers", "left arm", "right arm")
 FINGERS = tuple(FINGER_POINTS)  # thumb, index, middle, ring, little
 _P = {name: k for k, name in enumerate(HAND_POINTS)}
@@ -924,6 +928,7 @@ class LiveHands:
         self._hold = int(round(self.options.hold_s * self.fps))
         self._fade = int(round(self.options.fade_s * self.fps))
         self.source = {g: SOURCE_ARKIT for g in GROUPS}
+        self._history: deque = deque(maxlen=max(2, int(round(HISTORY_S * self.fps)) + 1))
         # the arms' columns: their entries of ``_q`` are corrections of ARKit's arm
         self._arm_cols = np.zeros(k, bool)
         self._arm_cols[[c for g, cols in self._groups.items() if g.endswith(" arm") for c in cols]] = True
@@ -944,8 +949,9 @@ class LiveHands:
             rotations: (J, 4) the captured local rotation quats (world-aligned rest
                 frames, ARKit's world); root: (3,) the root's position, metres.
             observation: the one row (VisionObservations of 1 frame) that came with
-                this frame, or None; its time may be earlier than ``t`` (it is fitted
-                against ``rotations`` all the same: the live path keeps no history).
+                this frame, or None; its time may be earlier than ``t``: it is fitted
+                against the captured pose of the frame nearest its time (the last
+                HISTORY_S seconds are kept).
             camera: (4, 4) this frame's camera (world from camera) or None (the
                 identity); intrinsics: (3, 3) pixels or None.
 
@@ -956,8 +962,9 @@ class LiveHands:
             self.t0 = float(t)
         frame = int(np.rint((t - self.t0) * self.fps))
         captured = np.asarray(rotations, float)[self.joints]
+        self._history.append((frame, np.asarray(rotations, float), np.asarray(root, float)))
         if observation is not None and observation.present[0] and self.models:
-            self._observe(frame, rotations, root, observation, camera, intrinsics)
+            self._observe(frame, observation, camera, intrinsics)
         age = frame - self._at
         out = captured.copy()
         src = np.zeros(len(self.joints), np.int8)
@@ -978,14 +985,11 @@ class LiveHands:
             self.source[g] = int(group_source(src[None], cols)[0])
         return out
 
-    def _observe(self, frame, rotations, root, obs, camera, intrinsics) -> None:
+    def _observe(self, frame, obs, camera, intrinsics) -> None:
         cam, k = evidence.resolve_camera(obs.camera[0], obs.intrinsics[0], camera, intrinsics)
         size = obs.image_size[0]
         if not (np.isfinite(cam).all() and np.isfinite(k).all() and np.isfinite(size).all()):
             return
-        q = np.asarray(rotations, float)
-        world_r, world_p = self._fk(q, np.asarray(root, float))
-        local_r = quat_to_matrix(q)
         t_obs = float(obs.time[0])
         if not np.isfinite(t_obs):
             return
@@ -993,6 +997,10 @@ class LiveHands:
         # stamp from the future or a damaged one is taken as now)
         t_frame = frame / self.fps
         at = frame - int(np.clip(np.rint((t_frame - (t_obs - (self.t0 or 0.0))) * self.fps), 0, 1e6))
+        # fitted against the captured pose nearest the image's own frame (a short history)
+        _, q, root = min(self._history, key=lambda h: abs(h[0] - at))
+        world_r, world_p = self._fk(q, root)
+        local_r = quat_to_matrix(q)
         fits = self._solver.image(
             t_obs, world_r, world_p, local_r, _sensor_points(obs, np.array([0]))[0], obs.hand_confidence[0],
             cam, k, size,
