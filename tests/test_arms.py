@@ -144,14 +144,18 @@ def test_an_arm_displaced_comes_back_from_exact_points(captured):
         assert np.linalg.norm(g_p[frames, e] - t_p[frames, e], axis=-1).max() < 0.003
         for name in ("arm", "forearm", "hand"):  # the local rotations, the bench's measure among them
             j = joint(motion, f"{side}_{name}_joint")
-            err = np.degrees((Rotation.from_quat(got.rotations[frames, j]).inv() * Rotation.from_quat(truth[frames, j])).magnitude())
+            err = np.degrees(
+                (Rotation.from_quat(got.rotations[frames, j]).inv() * Rotation.from_quat(truth[frames, j])).magnitude()
+            )
             assert err.max() < 1.0, (side, name, err)
         assert (sol.source[f"{side} arm"][frames] == evidence.SOURCE_CAMERA).all()
     assert sol.stats["left arm"]["accepted"] == len(frames)
     # without the arm correction the local wrist carries ARKit's forearm error
     plain = solve_hands(motion, take).apply(motion)
     j = joint(motion, "left_hand_joint")
-    err = np.degrees((Rotation.from_quat(plain.rotations[frames, j]).inv() * Rotation.from_quat(truth[frames, j])).magnitude())
+    err = np.degrees(
+        (Rotation.from_quat(plain.rotations[frames, j]).inv() * Rotation.from_quat(truth[frames, j])).magnitude()
+    )
     assert err.max() > 5.0
 
 
@@ -219,7 +223,10 @@ def test_missing_evidence_holds_the_correction_then_fades(captured):
     assert fix.magnitude() > np.radians(5)
     for k in range(last + 1, last + 1 + hold):  # the correction held on ARKit's moving forearm
         assert (cap[k].inv() * Rotation.from_quat(got.rotations[k, j]) * fix.inv()).magnitude() < 1e-9
-    fading = [(cap[k].inv() * Rotation.from_quat(got.rotations[k, j])).magnitude() for k in range(last + hold, last + 2 + hold + fade)]
+    fading = [
+        (cap[k].inv() * Rotation.from_quat(got.rotations[k, j])).magnitude()
+        for k in range(last + hold, last + 2 + hold + fade)
+    ]
     assert np.all(np.diff(fading) < 0)  # shrinking to ARKit's
     tail = np.arange(last + 1 + hold + fade, motion.n_frames)
     assert np.array_equal(got.rotations[tail], motion.rotations[tail])

@@ -41,7 +41,16 @@ import numpy as np
 from ..motion import Motion
 from ..skeleton import FrameFK, Skeleton
 from ..take import Take
-from ..transforms import quat_continuous, quat_from_matrix, quat_from_rotvec, quat_inverse, quat_multiply, quat_slerp, quat_to_matrix, quat_to_rotvec
+from ..transforms import (
+    quat_continuous,
+    quat_from_matrix,
+    quat_from_rotvec,
+    quat_inverse,
+    quat_multiply,
+    quat_slerp,
+    quat_to_matrix,
+    quat_to_rotvec,
+)
 from ..vision import HAND_POINTS, FINGER_POINTS, VisionObservations, arkit_hand_joints, assign_hands, project, to_sensor
 from . import evidence
 from .evidence import FADE_S, HOLD_S, BRIDGE_S, SOURCE_ARKIT, SOURCE_CAMERA, SOURCE_FADING, SOURCE_HELD
@@ -725,7 +734,9 @@ def _arm_models(skeleton: Skeleton, models: list[HandModel], options: HandOption
     ``HandModel.arm_joints`` set."""
     if not options.arms:
         return {}
-    arms = {s: a for s, a in arm_models(skeleton).items() if any(m.side == s and m.forearm == a.forearm for m in models)}
+    arms = {
+        s: a for s, a in arm_models(skeleton).items() if any(m.side == s and m.forearm == a.forearm for m in models)
+    }
     for m in models:
         if m.side in arms:
             m.arm_joints = arms[m.side].joints
@@ -801,7 +812,8 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
     joints, groups = _columns(models, arms)
     n = motion.n_frames
     rotations = motion.rotations[:, joints].copy()
-    stats = {g: {"accepted": 0, "rejected": 0, "no evidence": 0} for g in GROUPS if g in groups and groups[g] or "arm" not in g}
+    counted = [g for g in GROUPS if not g.endswith(" arm") or groups[g]]  # an arm only when corrected
+    stats = {g: {"accepted": 0, "rejected": 0, "no evidence": 0} for g in counted}
     for side in arms:
         stats[f"{side} arm"].update(mirrored=0, ambiguous=0)
     solution = HandSolution(
