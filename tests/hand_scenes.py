@@ -137,3 +137,13 @@ def curled(motion, side: str, curls: dict, thumb=(25.0, 30.0, 20.0)) -> dict:
     for name, a in zip(("ThumbStart", "Thumb_1", "Thumb_2"), thumb):
         out[f"{side}_hand{name}_joint"] = Rotation.from_rotvec(t_axis * np.radians(a)).as_quat()[None]
     return out
+
+
+def step_live(live, take, motion, obs) -> np.ndarray:
+    """(F, K, 4) what ``live`` (hands.LiveHands) returns frame by frame on the motion's
+    captured pose, each frame's observation row passed with it."""
+    return np.stack([
+        live.step(float(take.times[0] + k / FPS), motion.rotations[k], motion.translations[k, 0],
+                  obs.rows(slice(k, k + 1)) if obs.present[k] else None)
+        for k in range(motion.n_frames)
+    ])  # fmt: skip

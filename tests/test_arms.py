@@ -17,7 +17,7 @@ from armocap.extremities.arms import ArmOptions, mirror, ray_sphere, split_twist
 from armocap.extremities.hands import HandOptions, LiveHands, solve_hands
 from armocap.transforms import quat_angle
 
-from hand_scenes import FPS, front_camera, joint, observe
+from hand_scenes import FPS, front_camera, joint, observe, step_live
 
 SIDES = ("left", "right")
 EXACT_ARMS = HandOptions(arms=True, arm=ArmOptions(smooth_s=0.0))
@@ -249,11 +249,7 @@ def test_live_equals_offline_without_look_ahead_with_the_arms(captured):
     options = HandOptions(arms=True, arm=ArmOptions(smooth_s=0.0), bridge_s=0.0)
     offline = solve_hands(motion, take, options)
     live = LiveHands(motion.skeleton, motion.fps, take, options, t0=float(take.times[0]))
-    got = np.stack([
-        live.step(float(take.times[0] + k / FPS), motion.rotations[k], motion.translations[k, 0],
-                  obs.rows(slice(k, k + 1)) if obs.present[k] else None)
-        for k in range(motion.n_frames)
-    ])  # fmt: skip
+    got = step_live(live, take, motion, obs)
     assert live.names == offline.names
     assert any(n == "left_forearm_joint" for n in live.names)
     # the same rotations (a quaternion's sign aside: offline makes each joint's continuous)

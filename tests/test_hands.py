@@ -34,6 +34,7 @@ from hand_scenes import (
     observe,
     posed,
     quats,
+    step_live,
     wrist_error,
 )
 
@@ -251,11 +252,7 @@ def test_live_equals_offline_without_look_ahead(captured):
     options = HandOptions(bridge_s=0.0)
     offline = solve_hands(motion, take, options)
     live = LiveHands(motion.skeleton, motion.fps, take, options, t0=float(take.times[0]))
-    got = np.stack([
-        live.step(float(take.times[0] + k / FPS), motion.rotations[k], motion.translations[k, 0],
-                  obs.rows(slice(k, k + 1)) if obs.present[k] else None)
-        for k in range(motion.n_frames)
-    ])  # fmt: skip
+    got = step_live(live, take, motion, obs)
     assert live.names == offline.names
     # equal to the fit's step tolerance: the two paths' forward kinematics differ in the last bit
     assert np.allclose(got, offline.rotations, atol=1e-6)
