@@ -254,3 +254,24 @@ def test_live_equals_offline_without_look_ahead_with_the_arms(captured):
     assert any(n == "left_forearm_joint" for n in live.names)
     # the same rotations (a quaternion's sign aside: offline makes each joint's continuous)
     assert np.degrees(quat_angle(got, offline.rotations)).max() < 1e-4
+
+
+def test_live_keeps_its_own_copy_of_the_pose(captured):
+    """serve's pipeline writes each step's result into the pose array it passed
+    (LiveExtremities.step): the live hands' history of poses must not see that."""
+    take, motion = captured
+    frames = np.arange(3, 57, 2)
+    truth = _arm_truth(motion, frames, np.random.default_rng(6))
+    obs = observe(take, motion, truth, frames, [front_camera(motion, f) for f in frames], noise_px=1.0, lag_frames=2)
+    options = HandOptions(arms=True)
+    t0 = float(take.times[0])
+    fresh = step_live(LiveHands(motion.skeleton, motion.fps, take, options, t0=t0), take, motion, obs)
+    live = LiveHands(motion.skeleton, motion.fps, take, options, t0=t0)
+    reused = []
+    for k in range(motion.n_frames):
+        q = motion.rotations[k].copy()
+        q[live.joints] = live.step(
+            t0 + k / FPS, q, motion.translations[k, 0], obs.rows(slice(k, k + 1)) if obs.present[k] else None
+        )
+        reused.append(q[live.joints])
+    assert np.array_equal(np.stack(reused), fresh)

@@ -974,7 +974,8 @@ class LiveHands:
             self.t0 = float(t)
         frame = int(np.rint((t - self.t0) * self.fps))
         captured = np.asarray(rotations, float)[self.joints]
-        self._history.append((frame, np.asarray(rotations, float), np.asarray(root, float)))
+        # copies: the caller writes this step's result into its own array afterwards
+        self._history.append((frame, np.array(rotations, float), np.array(root, float)))
         if observation is not None and observation.present[0] and self.models:
             self._observe(frame, observation, camera, intrinsics)
         age = frame - self._at
