@@ -246,7 +246,8 @@ def test_live_equals_offline_without_look_ahead_with_the_arms(captured):
     frames = frames[(frames < 20) | (frames > 45)]  # a gap: held, then fading
     truth = _arm_truth(motion, frames, np.random.default_rng(5))
     obs = observe(take, motion, truth, frames, [front_camera(motion, f) for f in frames], noise_px=1.0)
-    options = HandOptions(arms=True, arm=ArmOptions(smooth_s=0.0), bridge_s=0.0)
+    # offline without its look-ahead: no bridges, no smoothing over images or of ARKit's arm
+    options = HandOptions(arms=True, arm=ArmOptions(smooth_s=0.0, images_s_per_rms=0.0), bridge_s=0.0)
     offline = solve_hands(motion, take, options)
     live = LiveHands(motion.skeleton, motion.fps, take, options, t0=float(take.times[0]))
     got = step_live(live, take, motion, obs)
@@ -275,3 +276,19 @@ def test_live_keeps_its_own_copy_of_the_pose(captured):
         )
         reused.append(q[live.joints])
     assert np.array_equal(np.stack(reused), fresh)
+
+
+def test_noisy_images_are_averaged_exact_ones_not():
+    from armocap.extremities.hands import smooth_over_images
+
+    t = np.arange(6) / 15.0
+    q = Rotation.from_rotvec(np.column_stack([np.zeros(6), np.zeros(6), np.radians([0, 10, 0, 10, 0, 10])])).as_quat()
+    q = q[:, None]
+    ok = np.ones((6, 1), bool)
+    assert np.array_equal(smooth_over_images(t, q, ok, np.zeros((6, 1))), q)
+    out = smooth_over_images(t, q, ok, np.full((6, 1), 0.1))
+    z = np.degrees(Rotation.from_quat(out[:, 0]).as_rotvec()[:, 2])
+    assert np.all(np.abs(z[1:-1] - 5.0) < 2.0)  # the zig-zag averaged toward its mean
+    ok[2] = False  # a rejected fit counts for nothing and stays as it was
+    out = smooth_over_images(t, q, ok, np.full((6, 1), 0.1))
+    assert np.array_equal(out[2], q[2])

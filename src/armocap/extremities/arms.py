@@ -43,10 +43,10 @@ SIDES = ("left", "right")
 # deviation), and ARKit's skeleton, like the lab's retargeted truth, carries the twist in
 # the forearm joint (the truth's hand twist measures 0 on every clip of ../shared/mocap).
 WRIST_TWIST_DEG = 0.0
-# A mirror image is only taken for an arm along the camera's ray: both readings' wrists
-# at least this fraction of the shoulder-wrist distance from the shoulder in depth (depth
-# ambiguity concerns limbs within 40-60 degrees of the ray; across it, a bend of the
-# elbow moves the wrist from one side of the shoulder to the other)
+# A mirror image is only taken for a limb along the camera's ray: its (or both readings'
+# wrists') depth along the ray at least this fraction of its length (depth ambiguity
+# concerns limbs within 40-60 degrees of the ray; across it, a bend of the elbow moves
+# the wrist from one side of the shoulder to the other)
 MIRROR_ALONG = 0.5
 # The wrist is never put farther from the shoulder than the arm's length (a straight
 # arm's elbow is then on the line, its swivel still ARKit's).
@@ -68,6 +68,10 @@ class ArmOptions:
     smooth_s: offline, the correction rides on ARKit's arm smoothed by a Gaussian this
         wide (seconds): between and after images the arm keeps ARKit's motion without
         its frame-to-frame jitter (0: ARKit's arm as captured, as live does).
+    images_s_per_rms: offline, each image's wrist and arm solution averaged with the
+        neighbouring images' within a Gaussian this many seconds wide per unit of its hand
+        fit's RMS residual (hand sizes): noisy points are averaged over more images,
+        exact ones not at all (0: none). 2: 0.12 s for a typical 0.06 (lab, default model).
     """
 
     depth_sd_per_rms: float = 3.0
@@ -75,6 +79,7 @@ class ArmOptions:
     ambiguity: float = 3.0
     twist_deg: float = WRIST_TWIST_DEG
     smooth_s: float = 0.05
+    images_s_per_rms: float = 2.0
 
 
 @dataclass
@@ -185,6 +190,22 @@ def wrist_depth(
 def mirror(v: np.ndarray, ray: np.ndarray) -> np.ndarray:
     """(3,) ``v`` mirrored in depth along the unit ``ray`` (3,): v - 2 (v . ray) ray."""
     return v - 2.0 * float(v @ ray) * ray
+
+
+def mirrored_elbow(model: ArmModel, world_p: np.ndarray, wrist: np.ndarray, ray: np.ndarray, tol: float) -> bool:
+    """Whether ARKit's upper arm is the mirror image in depth of the true one: it lies
+    along the camera's ``ray`` (3,) to the shoulder (within acos(MIRROR_ALONG)) and its
+    mirror image's elbow is clearly (by ``tol`` metres, the wrist's uncertainty) nearer
+    the forearm's length from the ``wrist`` (3,) seen than ARKit's elbow is. world_p (J, 3)
+    ARKit's joint positions, metres."""
+    s, e0 = world_p[model.arm], world_p[model.forearm]
+    up = e0 - s
+    if abs(float(up @ ray)) < MIRROR_ALONG * model.upper:
+        return False
+    em = s + mirror(up, ray)
+    miss0 = abs(float(np.linalg.norm(wrist - e0)) - model.lower)
+    miss_m = abs(float(np.linalg.norm(wrist - em)) - model.lower)
+    return miss_m + tol < miss0
 
 
 def two_bone(shoulder: np.ndarray, elbow: np.ndarray, wrist: np.ndarray, upper: float, lower: float) -> np.ndarray:

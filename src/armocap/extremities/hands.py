@@ -54,7 +54,16 @@ from ..transforms import (
 from ..vision import HAND_POINTS, FINGER_POINTS, VisionObservations, arkit_hand_joints, assign_hands, project, to_sensor
 from . import evidence
 from .evidence import FADE_S, HOLD_S, BRIDGE_S, SOURCE_ARKIT, SOURCE_CAMERA, SOURCE_FADING, SOURCE_HELD
-from .arms import ArmModel, ArmOptions, ArmSolution, arm_models, solve_arm, split_twist, wrist_depth
+from .arms import (
+    ArmModel,
+    ArmOptions,
+    ArmSolution,
+    arm_models,
+    mirrored_elbow,
+    solve_arm,
+    split_twist,
+    wrist_depth,
+)
 from .fit import fit_chains
 
 SIDES = ("left", "right")
@@ -694,9 +703,10 @@ def _correct_arm(
         fit.origin, fit.ray, shoulder, world_p[arm.hand], arm.upper + arm.lower, fit.depth, palm_sd, options.arm
     )
     to_shoulder = shoulder - fit.origin
-    sol = solve_arm(
-        arm, world_r, world_p, fit.origin + depth * fit.ray, mirrored, to_shoulder / np.linalg.norm(to_shoulder)
-    )
+    ray = to_shoulder / np.linalg.norm(to_shoulder)
+    wrist = fit.origin + depth * fit.ray
+    mirrored = mirrored_elbow(arm, world_p, wrist, ray, options.arm.ambiguity * palm_sd * depth)
+    sol = solve_arm(arm, world_r, world_p, wrist, mirrored, ray)
     fore_w, hand_local = split_twist(
         sol.forearm_world, sol.forearm_world.T @ fit.hand_world, arm.axis, np.radians(options.arm.twist_deg)
     )
@@ -762,6 +772,25 @@ def arm_correction(captured: np.ndarray, solved: np.ndarray) -> np.ndarray:
     (a bridge) the solutions themselves are interpolated (ARKit's frame-to-frame jitter
     is not carried in)."""
     return quat_multiply(quat_inverse(captured), solved)
+
+
+def smooth_over_images(times: np.ndarray, q: np.ndarray, ok: np.ndarray, sigma_s: np.ndarray) -> np.ndarray:
+    """(N, K, 4) each column's solutions at ``times`` (N,) seconds (increasing) averaged
+    with their neighbours' by a Gaussian of ``sigma_s`` (N, K) seconds, each solution's
+    own width (within 2.5 of it; only ``ok`` (N, K) ones count; 0: kept as it is),
+    signs made to agree, normalized; others as they were."""
+    out = np.array(q, float)
+    for k in range(q.shape[1]):
+        idx = np.flatnonzero(ok[:, k])
+        if len(idx) < 2:
+            continue
+        qk = quat_continuous(q[idx, k])
+        dt = times[idx][:, None] - times[idx][None, :]
+        sd = np.maximum(sigma_s[idx, k], 1e-9)[:, None]
+        w = np.exp(-0.5 * (dt / sd) ** 2) * (np.abs(dt) <= 2.5 * sd)
+        avg = w @ qk
+        out[idx, k] = avg / np.linalg.norm(avg, axis=-1, keepdims=True)
+    return out
 
 
 def smooth_quats(q: np.ndarray, sigma: float) -> np.ndarray:
@@ -840,6 +869,7 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
     solver = _Solver(models, options, arms)
     col = {j: k for k, j in enumerate(joints)}
     found: list[tuple[int, int, np.ndarray]] = []  # (row order, column, quat)
+    fit_rms = np.zeros((len(rows), len(joints)))  # each solution's hand fit's RMS residual
     angles: dict[str, list] = {m.side: [] for m in models}
     known = cams.known() & np.isfinite(obs.time)
     for i, k in enumerate(rows):
@@ -864,6 +894,7 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
                 continue
             fj, fq = fit_quats(m, fit, motion.rotations[frames[i]])
             found.extend((i, col[j], q) for j, q in zip(fj, fq))
+            fit_rms[i, [col[j] for j in fj]] = fit.rms
             fa = np.full((len(FINGERS), 4), np.nan)
             for f, th in fit.fingers.items():
                 fa[FINGERS.index(f)] = th
@@ -876,6 +907,11 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
         for i, c, q in found:
             solved[i, c], ok[i, c] = q, True
         keep = np.unique(order)
+        if arms and options.arm.images_s_per_rms > 0:  # the wrists' and arms' solutions smoothed over images
+            cols = [c for side in arms for g in ("wrist", "arm") for c in groups[f"{side} {g}"]]
+            at = np.ix_(keep, cols)
+            sigma = options.arm.images_s_per_rms * fit_rms[at]
+            solved[at] = smooth_over_images(frames[keep] / motion.fps, solved[at], ok[at], sigma)
         rot, src = evidence.spread(
             frames[keep], solved[keep], ok[keep], rotations, motion.fps, options.hold_s, options.fade_s,
             options.bridge_s,
