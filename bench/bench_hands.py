@@ -1,7 +1,7 @@
 """The wrist and finger solver (extremities.hands): error against noise, and its cost a
 frame on serve's path.
 
-    python bench/bench_hands.py [--images 200] [--cost-only]
+    python bench/bench_hands.py [--images 200] [--cost-only] [--arms]
 
 1. Accuracy: random wrist poses (twist +-60, deviation +-15, flexion +-45 degrees) and
    random finger curls on the sample take's hands, seen by a camera 2.2 m in front of
@@ -10,7 +10,8 @@ frame on serve's path.
    Printed: the wrist's median and p90 angle to the truth, the fingers' median joint
    angle error, with 21 points and with tyrax-mocap's five.
 2. Cost: LiveHands.step over a 60 fps sequence with an image every second frame
-   (30 Hz, both hands, 21 points): per-frame p50, p99 and the image frames' p99.
+   (30 Hz, both hands, 21 points): per-frame p50, p99 and the image frames' p99;
+   ``--arms``: with the arms corrected too (HandOptions.arms).
 Synthetic observations (tests/hand_scenes.py), not a device's: numbers are printed,
 never asserted.
 """
@@ -82,7 +83,7 @@ def accuracy(n_images: int) -> None:
             )
 
 
-def cost() -> None:
+def cost(arms: bool = False) -> None:
     take = sample_take(seconds=10.0, fps=60.0)
     motion = take_to_motion(take, ConvertOptions.as_captured("all"))
     frames = np.arange(1, motion.n_frames - 1, 2)
@@ -94,7 +95,7 @@ def cost() -> None:
     rows = [obs.rows(slice(k, k + 1)) if obs.present[k] else None for k in range(take.n_frames)]
     t0 = float(take.times[0])
     for _ in range(2):  # the first run compiles (or loads the cache) and warms up
-        live = LiveHands(motion.skeleton, motion.fps, take, t0=t0)
+        live = LiveHands(motion.skeleton, motion.fps, take, HandOptions(arms=arms), t0=t0)
         wall = np.zeros(motion.n_frames)
         cpu = np.zeros(motion.n_frames)
         for k in range(motion.n_frames):
@@ -102,7 +103,10 @@ def cost() -> None:
             live.step(t0 + k / motion.fps, motion.rotations[k], motion.translations[k, 0], rows[k])
             wall[k], cpu[k] = time.perf_counter() - a, time.thread_time() - c
     with_image = np.array([r is not None for r in rows[: motion.n_frames]])
-    print(f"\nLiveHands.step, {motion.n_frames} frames at 60 fps, an image (2 hands, 21 points) every 2nd frame:")
+    print(
+        f"\nLiveHands.step{' with the arms' if arms else ''}, {motion.n_frames} frames at 60 fps, an image "
+        "(2 hands, 21 points) every 2nd frame:"
+    )
     # the thread's CPU time as well as the wall clock: on a shared machine the wall
     # clock counts the time other processes held the core
     for label, spent in (("wall", wall), ("thread CPU", cpu)):
@@ -130,10 +134,11 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--images", type=int, default=200)
     ap.add_argument("--cost-only", action="store_true", help="skip the accuracy table")
+    ap.add_argument("--arms", action="store_true", help="time the live hands with the arms corrected too")
     args = ap.parse_args()
     if not args.cost_only:
         accuracy(args.images)
-    cost()
+    cost(args.arms)
     machine()
 
 
