@@ -292,3 +292,23 @@ def test_noisy_images_are_averaged_exact_ones_not():
     ok[2] = False  # a rejected fit counts for nothing and stays as it was
     out = smooth_over_images(t, q, ok, np.full((6, 1), 0.1))
     assert np.array_equal(out[2], q[2])
+
+
+def test_live_averages_noisy_images_causally(captured):
+    """Live, a noisy image moves the arm's correction only part of the way from the last
+    one (offline's averaging over images, causally): the forearm jumps less between
+    images than with each image's own solution, and never ahead of time."""
+    take, motion = captured
+    frames = np.arange(3, 57, 2)
+    truth = _arm_truth(motion, frames, np.random.default_rng(7))
+    obs = observe(take, motion, truth, frames, [front_camera(motion, f) for f in frames], noise_px=3.0, seed=3)
+    t0 = float(take.times[0])
+    got = {}
+    for per_rms in (0.0, 2.0):
+        options = HandOptions(arms=True, arm=ArmOptions(images_s_per_rms=per_rms))
+        live = LiveHands(motion.skeleton, motion.fps, take, options, t0=t0)
+        out = step_live(live, take, motion, obs)
+        got[per_rms] = out[:, live.names.index("left_forearm_joint")]
+    steps = {k: np.degrees(quat_angle(v[frames[1:]], v[frames[:-1]])) for k, v in got.items()}
+    assert np.median(steps[2.0]) < 0.8 * np.median(steps[0.0])
+    assert np.array_equal(got[0.0][: frames[0] + 1], got[2.0][: frames[0] + 1])  # the first image: nothing to average

@@ -980,6 +980,8 @@ class LiveHands:
         # the arms' columns: their entries of ``_q`` are corrections of ARKit's arm
         self._arm_cols = np.zeros(k, bool)
         self._arm_cols[[c for g, cols in self._groups.items() if g.endswith(" arm") for c in cols]] = True
+        self._wrist_or_arm = self._arm_cols.copy()
+        self._wrist_or_arm[[c for g, cols in self._groups.items() if g.endswith(" wrist") for c in cols]] = True
 
     def step(
         self,
@@ -1063,4 +1065,21 @@ class LiveHands:
             cols = [col[j] for j in fj]
             is_arm = self._arm_cols[cols]
             fq[is_arm] = arm_correction(q[np.array(fj)[is_arm]], fq[is_arm])  # kept as the correction
+            if m.side in self.arms:  # the causal counterpart of offline's averaging over images
+                fq = self._average(np.array(cols), fq, at, fit.rms)
             self._q[cols], self._at[cols] = fq, at
+
+    def _average(self, cols: np.ndarray, fq: np.ndarray, at: int, rms: float) -> np.ndarray:
+        """A side's new solutions (the wrist's and the arm's; ``fq`` (n, 4) for ``cols``)
+        moved from the last ones (when they are under ``bridge_s`` old) by an exponential
+        average whose time constant is offline's Gaussian width (images_s_per_rms times
+        the fit's RMS residual): exact points replace, noisy ones count for a share."""
+        tau = self.options.arm.images_s_per_rms * rms
+        age = (at - self._at[cols]) / self.fps
+        blend = self._wrist_or_arm[cols] & (age > 0) & (age <= self.options.bridge_s) & (tau > 0)
+        if not blend.any():
+            return fq
+        gain = 1.0 - np.exp(-age[blend] / max(tau, 1e-12))
+        out = fq.copy()
+        out[blend] = quat_slerp(self._q[cols[blend]], fq[blend], gain)
+        return out
