@@ -909,9 +909,9 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
         keep = np.unique(order)
         if arms and options.arm.images_s_per_rms > 0:  # the wrists' and arms' solutions smoothed over images
             cols = [c for side in arms for g in ("wrist", "arm") for c in groups[f"{side} {g}"]]
-            at = np.ix_(keep, cols)
-            sigma = options.arm.images_s_per_rms * fit_rms[at]
-            solved[at] = smooth_over_images(frames[keep] / motion.fps, solved[at], ok[at], sigma)
+            sel = np.ix_(keep, cols)
+            sigma = options.arm.images_s_per_rms * fit_rms[sel]
+            solved[sel] = smooth_over_images(frames[keep] / motion.fps, solved[sel], ok[sel], sigma)
         rot, src = evidence.spread(
             frames[keep], solved[keep], ok[keep], rotations, motion.fps, options.hold_s, options.fade_s,
             options.bridge_s,
