@@ -33,7 +33,6 @@ has undone the orientation Vision was given.
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -67,9 +66,6 @@ from .arms import (
 from .fit import fit_chains
 
 SIDES = ("left", "right")
-# How far back live keeps the captured poses, for images that lag their frame (Vision's
-# 12-30 Hz queue: up to a few frames)
-HISTORY_S = 0.5
 GROUPS = ("left wrist", "right wrist", "left fingers", "right fingers", "left arm", "right arm")
 FINGERS = tuple(FINGER_POINTS)  # thumb, index, middle, ring, little
 _P = {name: k for k, name in enumerate(HAND_POINTS)}
@@ -976,7 +972,7 @@ class LiveHands:
         self._hold = int(round(self.options.hold_s * self.fps))
         self._fade = int(round(self.options.fade_s * self.fps))
         self.source = {g: SOURCE_ARKIT for g in GROUPS}
-        self._history: deque = deque(maxlen=max(2, int(round(HISTORY_S * self.fps)) + 1))
+        self._steady: np.ndarray | None = None  # ARKit's arm averaged (``_settle``)
         # the arms' columns: their entries of ``_q`` are corrections of ARKit's arm
         self._arm_cols = np.zeros(k, bool)
         self._arm_cols[[c for g, cols in self._groups.items() if g.endswith(" arm") for c in cols]] = True
@@ -999,9 +995,8 @@ class LiveHands:
             rotations: (J, 4) the captured local rotation quats (world-aligned rest
                 frames, ARKit's world); root: (3,) the root's position, metres.
             observation: the one row (VisionObservations of 1 frame) that came with
-                this frame, or None; its time may be earlier than ``t``: it is fitted
-                against the captured pose of the frame nearest its time (the last
-                HISTORY_S seconds are kept).
+                this frame, or None; its time may be earlier than ``t`` (it is fitted
+                against ``rotations`` all the same: the live path keeps no history).
             camera: (4, 4) this frame's camera (world from camera) or None (the
                 identity); intrinsics: (3, 3) pixels or None.
 
@@ -1013,9 +1008,10 @@ class LiveHands:
         frame = int(np.rint((t - self.t0) * self.fps))
         captured = np.asarray(rotations, float)[self.joints]
         # copies: the caller writes this step's result into its own array afterwards
-        self._history.append((frame, np.array(rotations, float), np.array(root, float)))
+        steady = self._settle(captured)
         if observation is not None and observation.present[0] and self.models:
-            self._observe(frame, observation, camera, intrinsics)
+            q, r = np.asarray(rotations, float), np.asarray(root, float)
+            self._observe(frame, q, r, steady, observation, camera, intrinsics)
         age = frame - self._at
         out = captured.copy()
         src = np.zeros(len(self.joints), np.int8)
@@ -1025,7 +1021,7 @@ class LiveHands:
         shown = self._q
         if self._arm_cols.any():  # an arm's correction rides on ARKit's arm of this frame
             shown = self._q.copy()
-            shown[self._arm_cols] = quat_multiply(captured[self._arm_cols], self._q[self._arm_cols])
+            shown[self._arm_cols] = quat_multiply(steady[self._arm_cols], self._q[self._arm_cols])
         out[now | held] = shown[now | held]
         src[now], src[held] = SOURCE_CAMERA, SOURCE_HELD
         if fading.any():
@@ -1036,7 +1032,21 @@ class LiveHands:
             self.source[g] = int(group_source(src[None], cols)[0])
         return out
 
-    def _observe(self, frame, obs, camera, intrinsics) -> None:
+    def _settle(self, captured: np.ndarray) -> np.ndarray:
+        """ARKit's arm of this frame (``captured`` (K, 4), the solved joints' rotations)
+        into its exponential average over ``arm.smooth_s`` seconds (the causal
+        counterpart of offline's smoothing), what an arm's correction rides on;
+        returns it (K, 4), the other joints as captured."""
+        if self._steady is None or self.options.arm.smooth_s <= 0 or not self._arm_cols.any():
+            self._steady = captured.copy()
+            return self._steady
+        gain = 1.0 - np.exp(-1.0 / (self.fps * self.options.arm.smooth_s))
+        cols = self._arm_cols
+        self._steady[~cols] = captured[~cols]
+        self._steady[cols] = quat_slerp(self._steady[cols], captured[cols], np.full(int(cols.sum()), gain))
+        return self._steady
+
+    def _observe(self, frame, q, root, steady, obs, camera, intrinsics) -> None:
         cam, k = evidence.resolve_camera(obs.camera[0], obs.intrinsics[0], camera, intrinsics)
         size = obs.image_size[0]
         if not (np.isfinite(cam).all() and np.isfinite(k).all() and np.isfinite(size).all()):
@@ -1048,8 +1058,10 @@ class LiveHands:
         # stamp from the future or a damaged one is taken as now)
         t_frame = frame / self.fps
         at = frame - int(np.clip(np.rint((t_frame - (t_obs - (self.t0 or 0.0))) * self.fps), 0, 1e6))
-        # fitted against the captured pose nearest the image's own frame (a short history)
-        _, q, root = min(self._history, key=lambda h: abs(h[0] - at))
+        # fitted against this frame's captured pose, not the image's own frame's: the
+        # correction is then ARKit's arm of now (the lab's wave, exact points: live
+        # MPJPE 97-107 mm against 122-130 fitted on the image frame's pose, whose arm
+        # error had changed by the time the image arrived)
         world_r, world_p = self._fk(q, root)
         local_r = quat_to_matrix(q)
         fits = self._solver.image(
@@ -1064,7 +1076,7 @@ class LiveHands:
             fj, fq = fit_quats(m, fit, q)
             cols = [col[j] for j in fj]
             is_arm = self._arm_cols[cols]
-            fq[is_arm] = arm_correction(q[np.array(fj)[is_arm]], fq[is_arm])  # kept as the correction
+            fq[is_arm] = arm_correction(steady[np.array(cols)[is_arm]], fq[is_arm])  # kept as the correction
             if m.side in self.arms:  # the causal counterpart of offline's averaging over images
                 fq = self._average(np.array(cols), fq, at, fit.rms)
             self._q[cols], self._at[cols] = fq, at
