@@ -13,6 +13,12 @@ Angles, each against the truth's same measure (degrees):
   relative to spine_7 (the neck chain's product), which carries ARKit's torso error;
 - ankles during contact: the foot relative to the shin, on the truth's contact frames
   (the cleaning feet stage's contact test on the truth) (median);
+  beside it, without targets, the foot's world rotation against the truth's, the
+  oracle (the truth's world foot made local against the motion's shin: what a foot
+  right in the world scores with that shin), the truth's own foot pitch over the
+  horizontal on its contacts (0 for a foot flat as ARKit's neutral is) and the ankle
+  figure against the truth's foot turned by the constant that undoes that pitch (a truth
+  whose flat foot is ARKit's);
 - MPJPE: the lab's (``lab.evaluate``, root-relative after aligning the worlds) over
   all 91 joints;
 - fingers: per finger the curl (the summed rotation angles of its three joints), the
@@ -46,9 +52,16 @@ from armocap.lab.evaluate import evaluate
 from armocap.lab.observe import EXACT
 from armocap.lab.reference import retarget_reference
 from armocap.lab.simulate import SimParams, simulate
-from armocap.live.pipeline import run_live
+from armocap.clean.live_preset import run_live
 
 SIDES = ("left", "right")
+# the figures that explain the ankle's (measure's comments)
+EXPLAIN_ANKLE = (
+    "ankle world (contact)",
+    "ankle oracle (contact)",
+    "truth foot pitch (contact)",
+    "ankle vs level truth",
+)
 FINGERS = ("Thumb", "Index", "Mid", "Ring", "Pinky")
 TARGETS = {  # issue 27's table
     "wrist median": 12.0,
@@ -149,6 +162,26 @@ def measure(m, truth, contact) -> dict[str, float]:
     ankle = np.concatenate(
         [_angle(_local(m, f"{s}_foot_joint"), _local(truth, f"{s}_foot_joint"))[contact[s][:n]] for s in SIDES]
     )
+    # what explains it (no targets): the foot's world rotation against the truth's; the
+    # oracle - the truth's world foot made local against this motion's shin, the best a
+    # foot right in the world can score with the shin it has; the truth's own foot pitch
+    feet = {s: (m.skeleton.index(f"{s}_foot_joint"), m.skeleton.index(f"{s}_leg_joint")) for s in SIDES}
+    # over the horizontal (YXZ, + toes down) on its contacts, where a foot flat by ARKit's
+    # neutral has 0; and the ankle figure against the truth's foot turned by the constant
+    # that undoes that pitch (its median over the contacts, per foot): a truth whose flat
+    # foot is ARKit's
+    ankle_world, ankle_oracle, truth_pitch, ankle_level = [], [], [], []
+    for s, (a, k) in feet.items():
+        c = contact[s][:n]
+        if not c.any():
+            continue
+        t_foot, t_local = Rotation.from_quat(r_q[c, a]), _local(truth, f"{s}_foot_joint")[c]
+        ankle_world.append(_angle(Rotation.from_quat(c_q[c, a]), t_foot))
+        ankle_oracle.append(_angle(Rotation.from_quat(c_q[c, k]).inv() * t_foot, t_local))
+        pitch = t_foot.as_euler("YXZ", degrees=True)[:, 1]
+        truth_pitch.append(pitch)
+        level = t_local * Rotation.from_euler("X", -np.median(pitch), degrees=True)
+        ankle_level.append(_angle(_local(m, f"{s}_foot_joint")[c], level))
     curl = np.concatenate([np.abs(_curls(m, s) - _curls(truth, s)).ravel() for s in SIDES])
     mpjpe = evaluate(m, truth, joints="all").values["mpjpe_mm"]  # the lab's: root-relative, world aligned
     return {
@@ -157,6 +190,15 @@ def measure(m, truth, contact) -> dict[str, float]:
         "head median": float(np.median(head)),
         "head vs spine_7 median": float(np.median(head_rel)),
         "ankle (contact) median": float(np.median(ankle)) if len(ankle) else float("nan"),
+        **{
+            k: float(np.median(np.concatenate(v))) if v else float("nan")
+            for k, v in (
+                ("ankle world (contact)", ankle_world),
+                ("ankle oracle (contact)", ankle_oracle),
+                ("truth foot pitch (contact)", truth_pitch),
+                ("ankle vs level truth", ankle_level),
+            )
+        },
         "finger curl median": float(np.median(curl)),
         "MPJPE all 91 (mm)": float(mpjpe),
     }
@@ -167,14 +209,14 @@ def live_cost(capture, rounds: int = 3) -> None:
     unity-humanoid rig) frame by frame on ``capture`` with the extremities off and on
     ("auto", or "on" without observations), alternating runs, per-frame times pooled;
     prints p50 and p99 of each and their difference."""
-    from armocap.live.pipeline import LivePipeline, frame_of, header_of
+    from armocap.clean.live_preset import LivePipeline, frame_of, header_of
 
     frames = [frame_of(capture, k) for k in range(capture.n_frames)]
     mode = "auto" if observations_of(capture) is not None else "on"
     times: dict[str, list[float]] = {"off": [], mode: []}
     for _ in range(rounds):
         for m in times:
-            pipe = LivePipeline(header_of(capture), "live", None, "unity-humanoid", "all", extremities=m)
+            pipe = LivePipeline(header_of(capture), rig="unity-humanoid", joints="all", extremities=m)
             for f in frames:
                 t = time.perf_counter()
                 pipe.step(f)
@@ -237,7 +279,7 @@ def main() -> int:
                 mode = ExtremityOptions(enable=args.extremities if has_obs else "on")
                 frozen = take_to_motion(capture, ConvertOptions.as_captured("all"))
                 solved = solve_extremities(frozen, capture, mode)
-                live = run_live(capture, "none", joints="all", root="world", floor="none", extremities=mode)
+                live = run_live(capture, None, ConvertOptions.as_captured("all"), extremities=mode)
                 last = capture
                 for name, m in (("frozen", frozen), ("offline", solved), ("live", live)):
                     rows.setdefault((rig, name), []).append(measure(m, truth, contact))
@@ -255,7 +297,7 @@ def main() -> int:
     if args.live_cost and last is not None:
         live_cost(last)
     print("finger figures are against the lab's procedural finger truth (no real finger truth exists)")
-    keys = list(TARGETS) + ["head vs spine_7 median", "MPJPE all 91 (mm)"]
+    keys = list(TARGETS) + ["head vs spine_7 median", *EXPLAIN_ANKLE, "MPJPE all 91 (mm)"]
     for rig in ("tripod", "hand-held"):
         print(f"\n{rig}: {len(rows[(rig, 'frozen')])} capture(s)")
         print(f"  {'figure':26s} {'frozen':>8s} {'offline':>8s} {'live':>8s}  target")
