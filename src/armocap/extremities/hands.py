@@ -44,7 +44,16 @@ import numpy as np
 from ..motion import Motion
 from ..skeleton import FrameFK, Skeleton
 from ..take import Take
-from ..transforms import quat_from_rotvec, quat_multiply, quat_slerp, quat_to_matrix
+from ..transforms import (
+    quat_continuous,
+    quat_from_matrix,
+    quat_from_rotvec,
+    quat_inverse,
+    quat_multiply,
+    quat_slerp,
+    quat_to_matrix,
+    quat_to_rotvec,
+)
 from ..vision import HAND_POINTS, FINGER_POINTS, VisionObservations, arkit_hand_joints, assign_hands, project, to_sensor
 from . import evidence
 from .evidence import FADE_S, HOLD_S, BRIDGE_S, SOURCE_ARKIT, SOURCE_CAMERA, SOURCE_FADING, SOURCE_HELD
@@ -60,10 +69,20 @@ from .fingers import (
     point_sd,
     prior_weights,
 )
+from .arms import (
+    ArmModel,
+    ArmOptions,
+    ArmSolution,
+    arm_models,
+    mirrored_elbow,
+    solve_arm,
+    split_twist,
+    wrist_depth,
+)
 from .fit import fit_chains
 
 SIDES = ("left", "right")
-GROUPS = ("left wrist", "right wrist", "left fingers", "right fingers")
+GROUPS = ("left wrist", "right wrist", "left fingers", "right fingers", "left arm", "right arm")
 FINGERS = tuple(FINGER_POINTS)  # thumb, index, middle, ring, little
 _P = {name: k for k, name in enumerate(HAND_POINTS)}
 # the palm's points the wrist is fitted to (rigid with the hand: the metacarpals' and the
@@ -120,6 +139,9 @@ class HandOptions:
     hold_s, fade_s, bridge_s: see evidence.spread; finger_bridge_s: the fingers' bridge
         (offline), as long as their filter links images (fingers.FORGET_S): between two
         images that far apart the smoothed fingers are interpolated, not held.
+    arms: also correct the arms (``arms.solve_arm``) so the wrist lands where the hand
+        was seen; the wrist's fit is then free of ARKit's forearm (its limits apply to
+        the corrected one). ``arm``: how (arms.ArmOptions).
     """
 
     prior_weight: float = 0.1
@@ -140,6 +162,8 @@ class HandOptions:
     fade_s: float = FADE_S
     bridge_s: float = BRIDGE_S
     finger_bridge_s: float = FORGET_S
+    arms: bool = False
+    arm: ArmOptions = field(default_factory=ArmOptions)
 
 
 @dataclass
@@ -288,6 +312,7 @@ class HandModel:
     scale: float
     length: float
     batch: "_FingerBatch"
+    arm_joints: list[int] = field(default_factory=list)  # the upper arm and forearm, when corrected
 
     @property
     def solved_joints(self) -> list[int]:
@@ -405,12 +430,25 @@ class _Fit:
     finger_outcome: str
     rms: float = np.nan
     finger_var: dict[str, np.ndarray] = field(default_factory=dict)  # each finger's (4,) fingers.measurement_var
+    # the hand's pose in the image's camera: its world rotation (3, 3), the wrist's ray
+    # (3,) from the camera's centre (3,) and its depth along it (metres, from the palm's
+    # size in the image); with the arm corrected, its solution and the hand's local
+    # rotation (3, 3) relative to the corrected forearm
+    hand_world: np.ndarray | None = None
+    ray: np.ndarray | None = None
+    origin: np.ndarray | None = None
+    depth: float = np.nan
+    arm: ArmSolution | None = None
+    hand_local: np.ndarray | None = None
 
 
 _STARTS_DEG = np.array([[0.0, 0.0, 0.0], [90.0, 0.0, 0.0], [-90.0, 0.0, 0.0], [0.0, 0.0, 60.0], [0.0, 0.0, -60.0]])
 _STARTS_DEG = np.concatenate([_STARTS_DEG, np.zeros((len(_STARTS_DEG), 1))], axis=1)  # at ARKit's depth
 # the wrist's angles turn the hand (the chain's one joint); the fourth is its scale
 _WRIST_ANGLE_JOINT = np.array([0, 0, 0, -1])
+# A free fit's range of the hand's log depth relative to ARKit's (a mirrored arm puts
+# ARKit's wrist up to twice the arm's length nearer or farther: e^1.2 = 3.3 times)
+FREE_LOG_DEPTH = 1.2
 
 
 def fit_hand(
@@ -424,6 +462,7 @@ def fit_hand(
     intrinsics: np.ndarray,
     prior: tuple[np.ndarray | None, dict[str, tuple[np.ndarray, np.ndarray]]],
     options: HandOptions,
+    free: bool = False,
 ) -> _Fit:
     """Fit one hand to one image's points.
 
@@ -437,6 +476,9 @@ def fit_hand(
         camera: (4, 4) world from camera; intrinsics: (3, 3) pixels.
         prior: the previous wrist angles (3,) or None, and the fingers' predictions:
             finger -> (mean (4,), variance (4,)) radians (fingers.FingerTrack.predict).
+        free: the hand's rotation free of ARKit's forearm (no limits: the arm is
+            corrected after) and its depth along the wrist's ray free of ARKit's (no
+            pull toward it, within the arm's reach's range ``FREE_LOG_DEPTH``).
     """
     pj = model.point_joint
     seen = np.isfinite(points_px).all(axis=1) & (confidence >= options.min_confidence)
@@ -477,6 +519,10 @@ def fit_hand(
     if prev_w is not None:
         prior_w[:3] = prev_w
     starts = np.concatenate([prior_w[None], np.radians(_STARTS_DEG)])
+    lo, hi = np.append(model.lo, -options.max_log_depth), np.append(model.hi, options.max_log_depth)
+    if free:
+        lo, hi = np.array([-np.pi] * 3 + [-FREE_LOG_DEPTH]), np.array([np.pi] * 3 + [FREE_LOG_DEPTH])
+        pw[3] = 0.0
     theta, stats = _run(
         fore_r[None],
         base[None],
@@ -494,8 +540,8 @@ def fit_hand(
         intrinsics,
         np.array([size]),
         options.cauchy,
-        np.append(model.lo, -options.max_log_depth)[None],
-        np.append(model.hi, options.max_log_depth)[None],
+        lo[None],
+        hi[None],
         starts[None],
         prior_w[None],
         pw[None],
@@ -509,13 +555,28 @@ def fit_hand(
     fingers: dict[str, np.ndarray] = {}
     finger_var: dict[str, np.ndarray] = {}
     finger_outcome = "no evidence"
+    hand_solved = fore_r @ _rotvec_matrix(model.basis @ wrist)
     if options.fingers and model.chains:
-        hand_solved = fore_r @ _rotvec_matrix(model.basis @ wrist)
         fingers, finger_outcome, finger_var = _fit_fingers(
             model, hand_solved, hand_r, base, wrist_w, world_r, world_p, local_r, points_px, confidence, seen,
             cam_r, cam_t, intrinsics, size, grow, prev_f, options, (rms**2 * len(palm), 2 * len(palm) - 4),
         )  # fmt: skip
-    return _Fit(wrist, fingers, "accepted", finger_outcome, rms, finger_var)
+    # the offsets grown by ``grow`` about the base are, in the image, the hand at its size
+    # 1 / grow as far from the camera
+    ray = base - cam_t
+    along = float(np.linalg.norm(ray))
+    return _Fit(
+        wrist,
+        fingers,
+        "accepted",
+        finger_outcome,
+        rms,
+        finger_var=finger_var,
+        hand_world=hand_solved,
+        ray=ray / along,
+        origin=cam_t,
+        depth=along / grow,
+    )
 
 
 def _fit_fingers(
@@ -621,7 +682,13 @@ def fit_quats(model: HandModel, fit: _Fit, captured: np.ndarray) -> tuple[list[i
         np.add.at(vec, rows, angles[:, None] * c.paxis)
         joints.extend(int(j) for j in c.joints)
         base[1 + 3 * k : 4 + 3 * k] = captured[c.joints]
-    return joints, quat_multiply(base, quat_from_rotvec(vec))
+    quats = quat_multiply(base, quat_from_rotvec(vec))
+    if fit.arm is None or fit.hand_local is None:
+        return joints, quats
+    # the corrected arm: the upper arm and forearm, the hand relative to the new forearm
+    quats[0] = quat_from_matrix(fit.hand_local)
+    arm = quat_from_matrix(np.stack([fit.arm.arm_local, fit.arm.forearm_local]))
+    return joints + [int(j) for j in model.arm_joints], np.concatenate([quats, arm])
 
 
 # -- the per-image solver both forms share ----------------------------------------------------------
@@ -631,8 +698,9 @@ class _Solver:
     """Both hands of each analysed image in turn, in time order, remembering the last
     solutions for the prior: offline and live feed it the same images the same way."""
 
-    def __init__(self, models: list[HandModel], options: HandOptions):
+    def __init__(self, models: list[HandModel], options: HandOptions, arms: dict[str, ArmModel] | None = None):
         self.models = models
+        self.arms = arms or {}
         self._hands = np.array([m.hand for m in models], np.int64)
         self._sides = np.array([SIDES.index(m.side) for m in models], np.int64)
         self.options = options
@@ -682,11 +750,20 @@ class _Solver:
                 out[m.side] = _Fit(None, {}, "no evidence", "no evidence")
                 continue
             fingers = {f: self.tracks[f"{m.side} {f}"].predict(t) for f in m.chains}
+            arm = self.arms.get(m.side)
+            prior = self._prior(m.side, t)
+            if arm is not None and prior is not None:  # the last hand's world rotation, on ARKit's forearm
+                rel = world_r[m.forearm].T @ _rotvec_matrix(prior)
+                prior = m.basis.T @ quat_to_rotvec(quat_from_matrix(rel))
             fit = fit_hand(
                 m, world_r, world_p, local_r, px[slot], confidence[slot], camera, intrinsics,
-                (self._prior(m.side, t), fingers), self.options,
+                (prior, fingers), self.options, free=arm is not None,
             )  # fmt: skip
-            if fit.wrist is not None:
+            if arm is not None and fit.wrist is not None:
+                assert fit.hand_world is not None
+                self.prev[m.side] = (t, quat_to_rotvec(quat_from_matrix(fit.hand_world)))
+                _correct_arm(arm, m, fit, world_r, world_p, self.options)
+            elif fit.wrist is not None:
                 self.prev[m.side] = (t, fit.wrist)
             for f, a in fit.fingers.items():
                 fit.fingers[f] = self.tracks[f"{m.side} {f}"].update(t, a, fit.finger_var[f], key)
@@ -704,13 +781,41 @@ class _Solver:
         return out
 
 
+def _correct_arm(
+    arm: ArmModel, model: HandModel, fit: _Fit, world_r: np.ndarray, world_p: np.ndarray, options: HandOptions
+) -> None:
+    """Set ``fit.arm`` and ``fit.hand_local``: the arm turned so the wrist lands where the
+    free fit saw it (at the depth ``arms.wrist_depth`` decides), the hand's twist moved to
+    the forearm. world_r (J, 3, 3), world_p (J, 3): ARKit's pose at the image's time."""
+    assert fit.ray is not None and fit.origin is not None and fit.hand_world is not None
+    shoulder = world_p[arm.arm]
+    palm_sd = options.arm.depth_sd_per_rms * fit.rms
+    depth, mirrored, ambiguous = wrist_depth(
+        fit.origin, fit.ray, shoulder, world_p[arm.hand], arm.upper + arm.lower, fit.depth, palm_sd, options.arm
+    )
+    to_shoulder = shoulder - fit.origin
+    ray = to_shoulder / np.linalg.norm(to_shoulder)
+    wrist = fit.origin + depth * fit.ray
+    mirrored = mirrored_elbow(arm, world_p, wrist, ray, options.arm.ambiguity * palm_sd * depth)
+    sol = solve_arm(arm, world_r, world_p, wrist, mirrored, ray)
+    fore_w, hand_local = split_twist(
+        sol.forearm_world, sol.forearm_world.T @ fit.hand_world, arm.axis, np.radians(options.arm.twist_deg)
+    )
+    sol.forearm_local = sol.arm_local.T @ world_r[arm.clavicle].T @ fore_w
+    sol.forearm_world, sol.ambiguous = fore_w, ambiguous
+    fit.arm, fit.hand_local = sol, hand_local
+    # the wrist's angles relative to the corrected forearm (the prior of the next image)
+    fit.wrist = model.basis.T @ quat_to_rotvec(quat_from_matrix(hand_local))
+
+
 def _sensor_points(obs: VisionObservations, rows: np.ndarray) -> np.ndarray:
     """(N, MAX_HANDS, 21, 2) the rows' hand points on the sensor image (normalized)."""
     return to_sensor(obs.hands[rows], obs.orientation[rows][:, None, None])
 
 
-def _columns(models: list[HandModel]) -> tuple[list[int], dict[str, list[int]]]:
-    """The solved joints in order and, per GROUPS entry, their columns."""
+def _columns(models: list[HandModel], arms: dict[str, ArmModel]) -> tuple[list[int], dict[str, list[int]]]:
+    """The solved joints in order and, per GROUPS entry, their columns; each corrected
+    arm's upper arm and forearm after its hand's."""
     joints: list[int] = []
     groups: dict[str, list[int]] = {g: [] for g in GROUPS}
     for m in models:
@@ -719,7 +824,24 @@ def _columns(models: list[HandModel]) -> tuple[list[int], dict[str, list[int]]]:
         for c in m.chains.values():
             groups[f"{m.side} fingers"].extend(range(len(joints), len(joints) + 3))
             joints.extend(int(j) for j in c.joints)
+        if m.side in arms:
+            groups[f"{m.side} arm"].extend(range(len(joints), len(joints) + 2))
+            joints.extend(m.arm_joints)
     return joints, groups
+
+
+def _arm_models(skeleton: Skeleton, models: list[HandModel], options: HandOptions) -> dict[str, ArmModel]:
+    """The arms to correct (``options.arms``) of the modelled hands, each one's
+    ``HandModel.arm_joints`` set."""
+    if not options.arms:
+        return {}
+    arms = {
+        s: a for s, a in arm_models(skeleton).items() if any(m.side == s and m.forearm == a.forearm for m in models)
+    }
+    for m in models:
+        if m.side in arms:
+            m.arm_joints = arms[m.side].joints
+    return arms
 
 
 def group_source(src: np.ndarray, columns: list[int] | np.ndarray) -> np.ndarray:
@@ -728,6 +850,57 @@ def group_source(src: np.ndarray, columns: list[int] | np.ndarray) -> np.ndarray
     if not len(columns):
         return np.zeros(len(src), np.int8)
     return _BY_RANK[_RANK[src[:, columns]].max(axis=1)]
+
+
+_IDENTITY = np.array([0.0, 0.0, 0.0, 1.0])
+
+
+def arm_correction(captured: np.ndarray, solved: np.ndarray) -> np.ndarray:
+    """(..., 4) the local turn taking ``captured`` (..., 4) onto ``solved`` (..., 4):
+    captured * correction = solved. An arm's solution is held and faded as this
+    correction on ARKit's moving arm (the arm keeps ARKit's motion meanwhile), where a
+    hand's rotation is held as it was (ARKit's hands do not move); between two images
+    (a bridge) the solutions themselves are interpolated (ARKit's frame-to-frame jitter
+    is not carried in)."""
+    return quat_multiply(quat_inverse(captured), solved)
+
+
+def smooth_over_images(times: np.ndarray, q: np.ndarray, ok: np.ndarray, sigma_s: np.ndarray) -> np.ndarray:
+    """(N, K, 4) each column's solutions at ``times`` (N,) seconds (increasing) averaged
+    with their neighbours' by a Gaussian of ``sigma_s`` (N, K) seconds, each solution's
+    own width (within 2.5 of it; only ``ok`` (N, K) ones count; 0: kept as it is),
+    signs made to agree, normalized; others as they were."""
+    out = np.array(q, float)
+    for k in range(q.shape[1]):
+        idx = np.flatnonzero(ok[:, k])
+        if len(idx) < 2:
+            continue
+        qk = quat_continuous(q[idx, k])
+        dt = times[idx][:, None] - times[idx][None, :]
+        sd = np.maximum(sigma_s[idx, k], 1e-9)[:, None]
+        w = np.exp(-0.5 * (dt / sd) ** 2) * (np.abs(dt) <= 2.5 * sd)
+        avg = w @ qk
+        out[idx, k] = avg / np.linalg.norm(avg, axis=-1, keepdims=True)
+    return out
+
+
+def smooth_quats(q: np.ndarray, sigma: float) -> np.ndarray:
+    """(F, K, 4) unit quats smoothed over frames by a Gaussian of ``sigma`` frames (their
+    components, made continuous, then normalized); ``q`` itself when sigma is 0."""
+    if sigma <= 0 or len(q) < 2:
+        return q
+    from scipy.ndimage import gaussian_filter1d  # imported where it runs (module import cost)
+
+    out = gaussian_filter1d(quat_continuous(np.asarray(q, float)), sigma, axis=0, mode="nearest")
+    return out / np.linalg.norm(out, axis=-1, keepdims=True)
+
+
+def _count_arm(counts: dict[str, int], fit: _Fit) -> None:
+    """One image's arm outcome into ``counts`` (the hand's, and how its depth went)."""
+    counts[fit.wrist_outcome] += 1
+    if fit.arm is not None:
+        counts["mirrored"] += int(fit.arm.mirrored)
+        counts["ambiguous"] += int(fit.arm.ambiguous)
 
 
 # the order of precedence of the hands' source codes, and back
@@ -755,10 +928,14 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
     """
     options = options or HandOptions()
     models = hand_models(motion.skeleton, take, options)
-    joints, groups = _columns(models)
+    arms = _arm_models(motion.skeleton, models, options)
+    joints, groups = _columns(models, arms)
     n = motion.n_frames
     rotations = motion.rotations[:, joints].copy()
-    stats = {g: {"accepted": 0, "rejected": 0, "no evidence": 0} for g in GROUPS}
+    counted = [g for g in GROUPS if not g.endswith(" arm") or groups[g]]  # an arm only when corrected
+    stats = {g: {"accepted": 0, "rejected": 0, "no evidence": 0} for g in counted}
+    for side in arms:
+        stats[f"{side} arm"].update(mirrored=0, ambiguous=0)
     solution = HandSolution(
         [motion.skeleton.names[j] for j in joints],
         np.array(joints, np.int64),
@@ -780,17 +957,19 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
     local_r = quat_to_matrix(motion.rotations[need])
     world_p = world_p[need]
     sensor = _sensor_points(obs, rows)
-    solver = _Solver(models, options)
+    solver = _Solver(models, options, arms)
     col = {j: k for k, j in enumerate(joints)}
     found: list[tuple[int, int, np.ndarray]] = []  # (row order, column, quat)
+    fit_rms = np.zeros((len(rows), len(joints)))  # each solution's hand fit's RMS residual
     angles: dict[str, list] = {m.side: [] for m in models}
     known = cams.known() & np.isfinite(obs.time)
     accepted: list[tuple[int, HandModel, _Fit]] = []  # (row order, hand, fit)
     for i, k in enumerate(rows):
         if not known[k]:
             for m in models:
-                stats[f"{m.side} wrist"]["no evidence"] += 1
-                stats[f"{m.side} fingers"]["no evidence"] += 1
+                for g in ("wrist", "fingers", "arm"):
+                    if f"{m.side} {g}" in stats:
+                        stats[f"{m.side} {g}"]["no evidence"] += 1
             continue
         a = at[i]
         fits = solver.image(
@@ -801,6 +980,8 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
             fit = fits[m.side]
             stats[f"{m.side} wrist"][fit.wrist_outcome] += 1
             stats[f"{m.side} fingers"][fit.finger_outcome] += 1
+            if m.side in arms:
+                _count_arm(stats[f"{m.side} arm"], fit)
             if fit.wrist is not None:
                 accepted.append((i, m, fit))
     # the fingers smoothed back over the images (offline only: live keeps the filtered)
@@ -810,6 +991,7 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
             fit.fingers[f] = smooth[f"{m.side} {f}"][i]
         fj, fq = fit_quats(m, fit, motion.rotations[frames[i]])
         found.extend((i, col[j], q) for j, q in zip(fj, fq))
+        fit_rms[i, [col[j] for j in fj]] = fit.rms
         fa = np.full((len(FINGERS), 4), np.nan)
         for f, th in fit.fingers.items():
             fa[FINGERS.index(f)] = th
@@ -822,6 +1004,11 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
         for i, c, q in found:
             solved[i, c], ok[i, c] = q, True
         keep = np.unique(order)
+        if arms and options.arm.images_s_per_rms > 0:  # the wrists' and arms' solutions smoothed over images
+            cols = [c for side in arms for g in ("wrist", "arm") for c in groups[f"{side} {g}"]]
+            sel = np.ix_(keep, cols)
+            sigma = options.arm.images_s_per_rms * fit_rms[sel]
+            solved[sel] = smooth_over_images(frames[keep] / motion.fps, solved[sel], ok[sel], sigma)
         rot, src = evidence.spread(
             frames[keep], solved[keep], ok[keep], rotations, motion.fps, options.hold_s, options.fade_s,
             options.bridge_s,
@@ -833,6 +1020,17 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
                 frames[keep], solved[keep][:, fcols], ok[keep][:, fcols], rotations[:, fcols], motion.fps,
                 options.hold_s, options.fade_s, options.finger_bridge_s,
             )  # fmt: skip
+        arm_cols = [c for side in arms for c in groups[f"{side} arm"]]
+        if arm_cols:  # an arm's correction is spread, not its rotation
+            steady = smooth_quats(rotations[:, arm_cols], options.arm.smooth_s * motion.fps)
+            fix = arm_correction(steady[frames[keep]], solved[keep][:, arm_cols])
+            eye = np.broadcast_to(_IDENTITY, (n, len(arm_cols), 4))
+            delta, _ = evidence.spread(
+                frames[keep], fix, ok[keep][:, arm_cols], eye, motion.fps, options.hold_s, options.fade_s,
+                options.bridge_s,
+            )  # fmt: skip
+            moved = quat_multiply(steady, delta)
+            rot[:, arm_cols] = np.where((src[:, arm_cols] != SOURCE_ARKIT)[..., None], moved, rot[:, arm_cols])
         solution.rotations = rot
         for g, cols in groups.items():
             solution.source[g] = group_source(src, cols)
@@ -866,13 +1064,14 @@ class LiveHands:
     ):  # fmt: skip
         self.options = options or HandOptions()
         self.models = hand_models(skeleton, take, self.options)
-        joints, self._groups = _columns(self.models)
+        self.arms = _arm_models(skeleton, self.models, self.options)
+        joints, self._groups = _columns(self.models, self.arms)
         self.joints = np.array(joints, np.int64)
         self.names = [skeleton.names[j] for j in joints]
         self.fps = float(fps)
         self.t0 = t0
-        self._solver = _Solver(self.models, self.options)
-        need = joints + [m.forearm for m in self.models]
+        self._solver = _Solver(self.models, self.options, self.arms)
+        need = joints + [m.forearm for m in self.models] + [a.clavicle for a in self.arms.values()]
         need += [int(j) for m in self.models for j in m.point_joint if j >= 0]
         self._fk = FrameFK(skeleton.parents, skeleton.offsets, need)
         k = len(joints)
@@ -881,6 +1080,12 @@ class LiveHands:
         self._hold = int(round(self.options.hold_s * self.fps))
         self._fade = int(round(self.options.fade_s * self.fps))
         self.source = {g: SOURCE_ARKIT for g in GROUPS}
+        self._steady: np.ndarray | None = None  # ARKit's arm averaged (``_settle``)
+        # the arms' columns: their entries of ``_q`` are corrections of ARKit's arm
+        self._arm_cols = np.zeros(k, bool)
+        self._arm_cols[[c for g, cols in self._groups.items() if g.endswith(" arm") for c in cols]] = True
+        self._wrist_or_arm = self._arm_cols.copy()
+        self._wrist_or_arm[[c for g, cols in self._groups.items() if g.endswith(" wrist") for c in cols]] = True
 
     def step(
         self,
@@ -910,32 +1115,50 @@ class LiveHands:
             self.t0 = float(t)
         frame = int(np.rint((t - self.t0) * self.fps))
         captured = np.asarray(rotations, float)[self.joints]
+        # copies: the caller writes this step's result into its own array afterwards
+        steady = self._settle(captured)
         if observation is not None and observation.present[0] and self.models:
-            self._observe(frame, rotations, root, observation, camera, intrinsics)
+            q, r = np.asarray(rotations, float), np.asarray(root, float)
+            self._observe(frame, q, r, steady, observation, camera, intrinsics)
         age = frame - self._at
         out = captured.copy()
         src = np.zeros(len(self.joints), np.int8)
         now = age == 0
         held = (age > 0) & (age <= self._hold)
         fading = (age > self._hold) & (age <= self._hold + self._fade)
-        out[now | held] = self._q[now | held]
+        shown = self._q
+        if self._arm_cols.any():  # an arm's correction rides on ARKit's arm of this frame
+            shown = self._q.copy()
+            shown[self._arm_cols] = quat_multiply(steady[self._arm_cols], self._q[self._arm_cols])
+        out[now | held] = shown[now | held]
         src[now], src[held] = SOURCE_CAMERA, SOURCE_HELD
         if fading.any():
             alpha = (age[fading] - self._hold) / (self._fade + 1)
-            out[fading] = quat_slerp(self._q[fading], captured[fading], alpha)
+            out[fading] = quat_slerp(shown[fading], captured[fading], alpha)
             src[fading] = SOURCE_FADING
         for g, cols in self._groups.items():
             self.source[g] = int(group_source(src[None], cols)[0])
         return out
 
-    def _observe(self, frame, rotations, root, obs, camera, intrinsics) -> None:
+    def _settle(self, captured: np.ndarray) -> np.ndarray:
+        """ARKit's arm of this frame (``captured`` (K, 4), the solved joints' rotations)
+        into its exponential average over ``arm.smooth_s`` seconds (the causal
+        counterpart of offline's smoothing), what an arm's correction rides on;
+        returns it (K, 4), the other joints as captured."""
+        if self._steady is None or self.options.arm.smooth_s <= 0 or not self._arm_cols.any():
+            self._steady = captured.copy()
+            return self._steady
+        gain = 1.0 - np.exp(-1.0 / (self.fps * self.options.arm.smooth_s))
+        cols = self._arm_cols
+        self._steady[~cols] = captured[~cols]
+        self._steady[cols] = quat_slerp(self._steady[cols], captured[cols], np.full(int(cols.sum()), gain))
+        return self._steady
+
+    def _observe(self, frame, q, root, steady, obs, camera, intrinsics) -> None:
         cam, k = evidence.resolve_camera(obs.camera[0], obs.intrinsics[0], camera, intrinsics)
         size = obs.image_size[0]
         if not (np.isfinite(cam).all() and np.isfinite(k).all() and np.isfinite(size).all()):
             return
-        q = np.asarray(rotations, float)
-        world_r, world_p = self._fk(q, np.asarray(root, float))
-        local_r = quat_to_matrix(q)
         t_obs = float(obs.time[0])
         if not np.isfinite(t_obs):
             return
@@ -943,6 +1166,12 @@ class LiveHands:
         # stamp from the future or a damaged one is taken as now)
         t_frame = frame / self.fps
         at = frame - int(np.clip(np.rint((t_frame - (t_obs - (self.t0 or 0.0))) * self.fps), 0, 1e6))
+        # fitted against this frame's captured pose, not the image's own frame's: the
+        # correction is then ARKit's arm of now (the lab's wave, exact points: live
+        # MPJPE 97-107 mm against 122-130 fitted on the image frame's pose, whose arm
+        # error had changed by the time the image arrived)
+        world_r, world_p = self._fk(q, root)
+        local_r = quat_to_matrix(q)
         fits = self._solver.image(
             t_obs, world_r, world_p, local_r, _sensor_points(obs, np.array([0]))[0], obs.hand_confidence[0],
             cam, k, size,
@@ -954,4 +1183,23 @@ class LiveHands:
                 continue
             fj, fq = fit_quats(m, fit, q)
             cols = [col[j] for j in fj]
+            is_arm = self._arm_cols[cols]
+            fq[is_arm] = arm_correction(steady[np.array(cols)[is_arm]], fq[is_arm])  # kept as the correction
+            if m.side in self.arms:  # the causal counterpart of offline's averaging over images
+                fq = self._average(np.array(cols), fq, at, fit.rms)
             self._q[cols], self._at[cols] = fq, at
+
+    def _average(self, cols: np.ndarray, fq: np.ndarray, at: int, rms: float) -> np.ndarray:
+        """A side's new solutions (the wrist's and the arm's; ``fq`` (n, 4) for ``cols``)
+        moved from the last ones (when they are under ``bridge_s`` old) by an exponential
+        average whose time constant is offline's Gaussian width (images_s_per_rms times
+        the fit's RMS residual): exact points replace, noisy ones count for a share."""
+        tau = self.options.arm.images_s_per_rms * rms
+        age = (at - self._at[cols]) / self.fps
+        blend = self._wrist_or_arm[cols] & (age > 0) & (age <= self.options.bridge_s) & (tau > 0)
+        if not blend.any():
+            return fq
+        gain = 1.0 - np.exp(-age[blend] / max(tau, 1e-12))
+        out = fq.copy()
+        out[blend] = quat_slerp(self._q[cols[blend]], fq[blend], gain)
+        return out

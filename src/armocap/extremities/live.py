@@ -27,14 +27,14 @@ from .head import LiveHead, chain_indices
 HISTORY_S = 0.5
 
 
-def _live_hands(skeleton: Skeleton, fps: float):
-    """The hand helper's per-frame solver (``hands.LiveHands``) for this skeleton, or None
-    while that module is not there."""
+def _live_hands(skeleton: Skeleton, fps: float, arms: bool):
+    """The hand helper's per-frame solver (``hands.LiveHands``) for this skeleton (the
+    arms corrected too when ``arms``), or None while that module is not there."""
     try:
-        from .hands import LiveHands
+        from .hands import HandOptions, LiveHands
     except ImportError:
         return None
-    return LiveHands(skeleton, fps)
+    return LiveHands(skeleton, fps, options=HandOptions(arms=arms))
 
 
 class LiveExtremities:
@@ -57,7 +57,7 @@ class LiveExtremities:
             need += [self.chain[0], *self.chain[1].tolist()]
         self.fk = FrameFK(skeleton.parents, skeleton.offsets, need or [0])
         self.head = LiveHead(fps)
-        self.hands = _live_hands(skeleton, fps) if "hands" in run else None
+        self.hands = _live_hands(skeleton, fps, "arms" in run) if "hands" in run else None
         self.solve_feet = "feet" in run
         self._obs: VisionObservations | None = None  # this frame's row, for the hands
         self._camera: np.ndarray | None = None
