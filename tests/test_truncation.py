@@ -1,6 +1,8 @@
 """Truncation at every byte: a take in each form, and a BVH, cut at every byte offset,
 reads as a clear ArmocapError or as the frames that were complete - never a traceback."""
 
+import os
+
 import numpy as np
 import pytest
 
@@ -20,19 +22,29 @@ def take():
 
 
 def _every_cut(tmp_path, data: bytes, suffix: str, check) -> dict:
-    """Load every prefix of ``data``; ``check(obj)`` judges the ones that load."""
+    """Load every prefix of ``data``; ``check(obj)`` judges the ones that load.
+
+    Each prefix is written into one open file (write, then cut to its length) rather than
+    by reopening it truncated: ext4 flushes a file rewritten after an O_TRUNC when it is
+    closed (auto_da_alloc), 3-5 ms a prefix, most of these tests' time."""
     path = tmp_path / f"cut{suffix}"
     counts = {"error": 0, "read": 0}
-    for n in range(len(data)):
-        path.write_bytes(data[:n])
-        try:
-            obj = load(path)
-        except ArmocapError as e:
-            assert str(path) in str(e)
-            counts["error"] += 1
-            continue
-        check(obj, n)
-        counts["read"] += 1
+    fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        for n in range(len(data)):
+            os.pwrite(fd, data[:n], 0)
+            os.ftruncate(fd, n)
+            assert os.path.getsize(path) == n
+            try:
+                obj = load(path)
+            except ArmocapError as e:
+                assert str(path) in str(e)
+                counts["error"] += 1
+                continue
+            check(obj, n)
+            counts["read"] += 1
+    finally:
+        os.close(fd)
     return counts
 
 
