@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from armocap import sample_take, save_take
+from cli_in_process import armocap_in_process
 from conftest import MOCAP
 
 
@@ -64,6 +65,43 @@ def _outputs(folder: Path) -> dict:
 
 def _manifest(outdir: Path) -> dict:
     return {r["input"]: r for r in json.loads((outdir / "armocap-batch.json").read_text())["files"]}
+
+
+@pytest.fixture(scope="module")
+def three_takes(tmp_path_factory):
+    """(folder, its batch output): ``_takes(folder, 3, broken=False)`` (with the shared
+    clips) and ``armocap batch folder`` with the default options (BVH) - the inputs and
+    the by-path result the URL tests compare with (none of them writes into either)."""
+    root = tmp_path_factory.mktemp("three_takes")
+    src = root / "in"
+    _takes(src, 3, broken=False)
+    by_path = root / "by_path"
+    r = run("batch", src, "-o", by_path)
+    assert r.returncode == 0, r.stderr
+    return src, by_path
+
+
+@pytest.fixture(scope="module")
+def three_takes_cleaned(three_takes, tmp_path_factory):
+    """``armocap batch`` of the three takes' folder to a local folder, cleaned, BVH and
+    glTF, with reports: what the URL outputs must equal (both --jobs of that test)."""
+    local = tmp_path_factory.mktemp("three_takes_cleaned") / "local"
+    r = run("batch", three_takes[0], "-o", local, "--to", "bvh,glb", "--report", "--clean")
+    assert r.returncode == 0, r.stderr
+    return local
+
+
+@pytest.fixture(scope="module")
+def sixteen_takes(tmp_path_factory):
+    """(folder, one-process cleaned batch of it): 16 takes of 3 s (and the shared clips),
+    the input and the reference of both killed-run tests (which write elsewhere)."""
+    root = tmp_path_factory.mktemp("sixteen_takes")
+    src = root / "in"
+    _takes(src, 16, seconds=3.0, broken=False)
+    reference = root / "reference"
+    r = run("batch", src, "-o", reference, "--jobs", "1", "--clean")
+    assert r.returncode == 0, r.stderr
+    return src, reference
 
 
 def test_mixed_folder_failures_rerun_and_force(tmp_path):
@@ -121,7 +159,7 @@ def test_results_equal_convert_file_by_file(tmp_path, options):
         for kind in (".bvh", ".glb"):
             single = tmp_path / "single" / (Path(stem).name + kind)  # glTF names its scene after the file
             single.parent.mkdir(exist_ok=True)
-            c = run("convert", path, "-o", single, *options)
+            c = armocap_in_process("convert", path, "-o", single, *options)  # the command, not its process
             assert c.returncode == 0, c.stderr
             assert_same_output(stem + kind, (out / (stem + kind)).read_bytes(), single.read_bytes())
 
@@ -164,11 +202,8 @@ def _glb_words(data: bytes) -> np.ndarray:
 
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGINT], ids=["kill-9", "ctrl-c"])
-def test_killed_mid_run_then_rerun_completes(tmp_path, sig):
-    src = tmp_path / "in"
-    _takes(src, 16, seconds=3.0, broken=False)
-    reference = tmp_path / "reference"
-    assert run("batch", src, "-o", reference, "--jobs", "1", "--clean").returncode == 0
+def test_killed_mid_run_then_rerun_completes(tmp_path, sixteen_takes, sig):
+    src, reference = sixteen_takes
     out = tmp_path / "out"
     # SIGINT as a terminal's Ctrl-C delivers it: a test run started in the background (``pytest &``
     # without job control) ignores SIGINT, and its children would inherit that
@@ -245,13 +280,11 @@ def test_dask_worker_killed_while_holding_tasks(tmp_path):
     assert_same_outputs(_outputs(out), _outputs(reference))
 
 
-def test_urls_as_inputs(tmp_path):
+def test_urls_as_inputs(tmp_path, three_takes):
     """fsspec URLs (here file://, as a shared file system mounted elsewhere would be)."""
     pytest.importorskip("fsspec", reason="fsspec is not installed: pip install 'armocap[dask]'")
-    src = tmp_path / "in"
-    _takes(src, 3, broken=False)
-    by_path, by_url = tmp_path / "by_path", tmp_path / "by_url"
-    assert run("batch", src, "-o", by_path).returncode == 0
+    src, by_path = three_takes
+    by_url = tmp_path / "by_url"
     r = run("batch", f"file://{src}", "-o", by_url)
     assert r.returncode == 0, r.stderr
     assert_same_outputs(_outputs(by_url), _outputs(by_path))
@@ -294,15 +327,13 @@ def test_report_index_in_chromium(tmp_path):
 
 
 @pytest.mark.parametrize("jobs", [1, 2])
-def test_outputs_to_a_url(tmp_path, jobs):
+def test_outputs_to_a_url(tmp_path, three_takes, three_takes_cleaned, jobs):
     """OUTPUT as an fsspec URL (file:// here, as s3:// would be): the outputs, the
     manifest's JSON and CSV and the index are published there, the manifest's state lives
     in a local folder, and a re-run skips what is done."""
     pytest.importorskip("fsspec", reason="fsspec is not installed: pip install 'armocap[dask]'")
-    src = tmp_path / "in"
-    _takes(src, 3, broken=False)
-    local, remote, state = tmp_path / "local", tmp_path / "remote", tmp_path / "state"
-    assert run("batch", src, "-o", local, "--to", "bvh,glb", "--report", "--clean").returncode == 0
+    src, local = three_takes[0], three_takes_cleaned
+    remote, state = tmp_path / "remote", tmp_path / "state"
     args = ("batch", src, "-o", f"file://{remote}", "--to", "bvh,glb", "--report", "--clean", "--jobs", jobs,
             "--state", state)
     r = run(*args)
@@ -318,14 +349,14 @@ def test_outputs_to_a_url(tmp_path, jobs):
     assert again.returncode == 0 and f"0 done, {len(want) // 2} skipped" in again.stdout, again.stdout
 
 
-def test_outputs_to_an_in_memory_url_in_process(tmp_path):
-    """The API with an fsspec memory:// output (one process: memory is per process)."""
+def test_outputs_to_an_in_memory_url_in_process(tmp_path, three_takes):
+    """The API with an fsspec memory:// output (one process: memory is per process)
+    writes what the command writes to a folder."""
     fsspec = pytest.importorskip("fsspec", reason="fsspec is not installed: pip install 'armocap[dask]'")
     from armocap.batch import Settings, run_batch
     from armocap.convert import ConvertOptions
 
-    src = tmp_path / "in"
-    _takes(src, 2, broken=False)
+    src, local = three_takes
     # units None: as the CLI's default, a BVH keeps its own unit (issue 29)
     settings = Settings((".bvh",), ConvertOptions(), None, None, None, None, None, False, "memory://armocap-test/out")
     result = run_batch([str(src)], settings, jobs=1, state=str(tmp_path / "state"))
@@ -333,7 +364,5 @@ def test_outputs_to_an_in_memory_url_in_process(tmp_path):
     fs = fsspec.filesystem("memory")
     names = sorted(p.rsplit("/", 1)[-1] for p in fs.find("/armocap-test/out"))
     assert "armocap-batch.json" in names and sum(n.endswith(".bvh") for n in names) == result.counts["ok"]
-    local = tmp_path / "local"
-    assert run("batch", src, "-o", local).returncode == 0
     for rel, data in _outputs(local).items():
         assert fs.cat(f"/armocap-test/out/{rel}") == data
