@@ -114,7 +114,9 @@ TARGETS = {
 
 READERS = ("take_json", "take_jsonl", "take_bin", "tmocap", "bvh", "rig_json", "rig_bvh", "rig_gltf")
 # A reader may take a second per megabyte, and this long for any input however small
-# (the fixed cost of a call; seeds read in 1-5 ms).
+# (the fixed cost of a call; seeds read in 1-5 ms). Counted in this thread's CPU time, not
+# the clock's: on a machine busy with other work a seed's read took 0.29 s by the clock
+# (TooSlow, a false crash in the test suite's smoke run) while a blow-up costs CPU anyway.
 MIN_BUDGET_S = 0.25
 
 
@@ -124,8 +126,8 @@ class TooSlow(Exception):
 
 def run_one(target: str, data: bytes) -> None:
     """Run ``target`` on ``data``; ArmocapError is the expected way to refuse it. A
-    reader that takes longer than max(MIN_BUDGET_S, 1 s per MB) raises TooSlow."""
-    t0 = time.perf_counter()
+    reader that takes longer than max(MIN_BUDGET_S, 1 s per MB) of CPU raises TooSlow."""
+    t0 = time.thread_time()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         np.seterr(all="ignore")
@@ -133,6 +135,6 @@ def run_one(target: str, data: bytes) -> None:
             TARGETS[target](data)
         except ArmocapError:
             pass
-    took = time.perf_counter() - t0
+    took = time.thread_time() - t0
     if target in READERS and took > max(MIN_BUDGET_S, len(data) / 1e6):
         raise TooSlow(f"{target} took {took:.3f} s for {len(data)} bytes")
