@@ -1,3 +1,4 @@
+import functools
 import os
 from pathlib import Path
 
@@ -13,6 +14,17 @@ def mocap_files():
     if not MOCAP.is_dir():
         return [pytest.param(None, marks=pytest.mark.skip(reason=f"shared mocap folder not found at {MOCAP}"))]
     return [pytest.param(p, id=p.name) for p in sorted(MOCAP.glob("*.bvh"))]
+
+
+@functools.lru_cache(maxsize=None)
+def retargeted(path):
+    """retarget_reference(read_bvh(path)) with its defaults, made once a session: the lab's
+    and the reference leaves' tests take every shared clip in turn (callers must not
+    change it)."""
+    from armocap import read_bvh
+    from armocap.lab.reference import retarget_reference
+
+    return retarget_reference(read_bvh(path))
 
 
 # Every armocap command a test runs (subprocesses included) appends the traceback of an

@@ -12,7 +12,7 @@ from armocap.lab.reference import retarget_reference
 from armocap.lab.simulate import FLAWLESS, GLITCH_KINDS, Labels, SimParams, simulate
 from armocap.motion import Motion
 from armocap.skeleton import Skeleton
-from conftest import MOCAP, mocap_files
+from conftest import MOCAP, mocap_files, retargeted
 
 OFF = FLAWLESS
 
@@ -29,7 +29,7 @@ def truth():
 def test_retarget_follows_reference_bones(path):
     if path.name.startswith("bvhio"):
         pytest.skip("a parser fixture, not a body")
-    r = retarget_reference(read_bvh(path))
+    r = retargeted(path)
     assert max(r.bone_error_deg.values()) < 0.1
     assert max(r.chain_error_deg.values()) < 3.0
     assert len(r.bone_error_deg) >= 24
@@ -52,7 +52,7 @@ def test_retarget_turns_bones_like_the_reference(path):
     from armocap.transforms import quat_angle, quat_step_angles
 
     ref = read_bvh(path)
-    r = retarget_reference(ref)
+    r = retargeted(path)
     ref = resample(ref, np.arange(ref.n_frames) / ref.fps, 60.0)
     chains = {c["arkit"][0]: c["ref"] for c in find_map(ref.skeleton.names).chains}
     _, r_pos = ref.world()

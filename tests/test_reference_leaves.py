@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from armocap import arkit, read_bvh
-from armocap.lab.reference import find_map, retarget_reference
+from armocap.lab.reference import find_map
 from armocap.resample import resample
 from armocap.transforms import quat_apply
-from conftest import mocap_files
+from conftest import mocap_files, retargeted
 
 # ARKit joint -> the ARKit joint at the end of the anatomical line its source segment
 # follows (None: the head's crown, which has no joint)
@@ -55,7 +55,7 @@ def _truth_and_source(path):
     if path.name.startswith("bvhio"):
         pytest.skip("a parser fixture, not a body")
     ref = read_bvh(path)
-    truth = retarget_reference(ref).truth
+    truth = retargeted(path).truth
     ref = resample(ref, np.arange(ref.n_frames) / ref.fps, truth.fps)
     world = truth.anchors[:, None] @ truth.model_transforms()  # (F, J, 4, 4)
     n = min(len(world), ref.n_frames)
