@@ -7,8 +7,14 @@ the process itself (signals, pipes, terminals, what is imported) run it as one."
 
 import subprocess
 import sys
+import warnings
 
 from click.testing import CliRunner
+
+
+def _print_warning(message, category, filename, lineno, file=None, line=None):
+    """As Python prints a warning: on sys.stderr (the captured one while a command runs)."""
+    sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
 
 
 def armocap_in_process(*args) -> subprocess.CompletedProcess:
@@ -18,7 +24,14 @@ def armocap_in_process(*args) -> subprocess.CompletedProcess:
 
     argv = ["armocap", *map(str, args)]
     saved = sys.argv
-    with CliRunner().isolation() as (out, err, _):
+    with CliRunner().isolation() as (out, err, _), warnings.catch_warnings():
+        # warnings printed on stderr as a fresh interpreter prints them (Python's default
+        # filters), not collected by pytest: a test of "one line on stderr" sees them
+        warnings.resetwarnings()
+        for category in (DeprecationWarning, PendingDeprecationWarning, ImportWarning, ResourceWarning):
+            warnings.simplefilter("ignore", category)
+        warnings.filterwarnings("default", category=DeprecationWarning, module="__main__")
+        warnings.showwarning = _print_warning
         sys.argv = argv
         try:
             cli.main()

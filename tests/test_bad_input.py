@@ -8,10 +8,17 @@ import sys
 import pytest
 
 from armocap import sample_take, save_take
+from cli_in_process import armocap_in_process
 
 
-def run(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "armocap", *map(str, args)], capture_output=True, text=True, cwd=cwd)
+def run_process(*args):
+    """``python -m armocap ARGS`` as a process of its own (what a user runs)."""
+    return subprocess.run([sys.executable, "-m", "armocap", *map(str, args)], capture_output=True, text=True)
+
+
+# the commands' results, run through the CLI's entry point in this process (tests/cli_in_process.py);
+# test_missing_file_and_unknown_kind and test_internal_error_is_one_line_and_exit_3 run whole processes
+run = armocap_in_process
 
 
 @pytest.fixture(scope="module")
@@ -95,10 +102,10 @@ def test_jsonl_bad_middle_line(tmp_path, good_json):
 
 def test_missing_file_and_unknown_kind(tmp_path):
     out = tmp_path / "out.bvh"
-    _check_failure(run("convert", tmp_path / "nope.take.json", "-o", out), out, "nope.take.json", "no such file")
+    _check_failure(run_process("convert", tmp_path / "nope.take.json", "-o", out), out, "nope.take.json", "no such file")
     src = tmp_path / "x.txt"
     src.write_text("hello")
-    _check_failure(run("convert", src, "-o", out), out, "x.txt", "unknown file kind")
+    _check_failure(run_process("convert", src, "-o", out), out, "x.txt", "unknown file kind")
 
 
 def test_bad_bvh_number_names_line_and_frame(tmp_path):
