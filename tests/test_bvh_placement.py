@@ -12,13 +12,17 @@ from scipy.spatial.transform import Rotation
 
 from armocap import ConvertOptions, read_bvh, take_to_motion
 from armocap.api import make_motion
+from cli_in_process import armocap_in_process
 
 CLIP = MOCAP / "bandai2_walk-turn-left_normal_001.bvh"  # root joint_Root is static; Hips travels
 FEET = ["Foot_L", "Foot_R", "Toes_L", "Toes_R"]  # read from the file by hand
 
 
-def run(*args):
+def run_process(*args):
     return subprocess.run([sys.executable, "-m", "armocap", *map(str, args)], capture_output=True, text=True)
+
+
+run = armocap_in_process  # the command through the CLI's entry point, here (the batch runs as its own process)
 
 
 @pytest.fixture(scope="module")
@@ -144,7 +148,7 @@ def test_batch_honours_input_up(tmp_path):
     src.mkdir()
     (src / "fig.bvh").write_text(bvh_text("mixamo"))
     for up in ("y", "z"):
-        r = run("batch", src, "-o", tmp_path / f"out-{up}", "--to", "bvh", "--jobs", "1", "--input-up", up)
+        r = run_process("batch", src, "-o", tmp_path / f"out-{up}", "--to", "bvh", "--jobs", "1", "--input-up", up)
         assert r.returncode == 0, r.stderr
         c = run("convert", src / "fig.bvh", "-o", tmp_path / f"single-{up}.bvh", "--input-up", up)
         assert c.returncode == 0, c.stderr
