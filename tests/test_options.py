@@ -8,6 +8,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from armocap import ConvertOptions, arkit, sample_take, take_to_motion, write_bvh
+from cli_in_process import armocap_in_process
 
 
 @pytest.fixture(scope="module")
@@ -172,16 +173,12 @@ def test_defaults_and_presets_pass_their_checks():
 
 
 def test_simulate_strength_is_checked(tmp_path):
-    import subprocess
-    import sys
-
     from conftest import MOCAP
 
     src = MOCAP / "bandai1_bow_normal_001.bvh"
     if not src.exists():
         pytest.skip(f"shared mocap clip not found at {src}")
-    r = subprocess.run([sys.executable, "-m", "armocap", "simulate", str(src), "-o", str(tmp_path / "x.take.json"),
-                        "--strength", "-1"], capture_output=True, text=True)
+    r = armocap_in_process("simulate", src, "-o", tmp_path / "x.take.json", "--strength", "-1")
     assert r.returncode == 2 and r.stderr.strip() == "armocap: error: --strength must be zero or more, not -1.0"
 
 
@@ -215,9 +212,8 @@ def test_info_prints_the_warnings_convert_prints(tmp_path):
     take.names = [f"j{k}" for k in range(take.n_joints)]
     path = tmp_path / "renamed.take.json"
     save_take(take, path)
-    run = [sys.executable, "-m", "armocap"]
-    conv = subprocess.run([*run, "convert", str(path), "-o", str(tmp_path / "x.bvh")], capture_output=True, text=True)
-    info = subprocess.run([*run, "info", str(path)], capture_output=True, text=True)
+    conv = armocap_in_process("convert", path, "-o", tmp_path / "x.bvh")
+    info = armocap_in_process("info", path)
     assert conv.returncode == 0 and info.returncode == 0, (conv.stderr, info.stderr)
     said = [line for line in conv.stderr.splitlines() if line.startswith("warning:")]
     assert said and any("--joints body needs ARKit's joint names" in w for w in said)
@@ -233,8 +229,7 @@ def test_the_live_preset_reports_the_gaps_and_frozen_joints_as_offline_does(tmp_
     save_take(sample_take(seconds=7.0), path)  # the sample's tracking is lost at 6.0-6.25 s
     lines = {}
     for preset in ("offline", "live"):
-        r = subprocess.run([sys.executable, "-m", "armocap", "convert", str(path), "-o", str(tmp_path / f"{preset}.bvh"),
-                            "--clean", "--preset", preset], capture_output=True, text=True)
+        r = armocap_in_process("convert", path, "-o", tmp_path / f"{preset}.bvh", "--clean", "--preset", preset)
         assert r.returncode == 0, r.stderr
         lines[preset] = [x for x in r.stdout.splitlines() if x.startswith(("lost tracking:", "never-moving joints:"))]
     assert len(lines["live"]) == 2 and "1 gap(s)" in lines["live"][0]
