@@ -143,8 +143,8 @@ def test_head_solved_on_every_path_with_sources_in_info(path):
     # live: an image's solution shows from the frame that carries it (held until the next)
     assert (head[frames[1:] if path == "live" else frames] != SOURCE_ARKIT).all()
     assert (head == SOURCE_CAMERA).sum() >= len(frames) // 2
-    # "auto" runs the solvers the lab measured to help (AUTO_SOLVERS: the head); the feet
-    # and hands stay as captured unless asked for with "on"
+    # "auto" runs the solvers the lab measured to help (AUTO_SOLVERS: the head and fingers); the feet
+    # and wrists stay as captured unless asked for with "on"
     assert (info["source"]["left foot"] == SOURCE_ARKIT).all()
     assert (info["source"]["left wrist"] == SOURCE_ARKIT).all()
     # the joints now move, so they are no longer listed as never moving

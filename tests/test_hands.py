@@ -481,3 +481,79 @@ def test_no_prior_reach_means_no_finger_filter(captured):
     obs.present[10] = True
     linked = solve_hands(motion, take)  # within the default reach the first image is the second's prior
     assert not np.allclose(linked.rotations[11, cols], alone.rotations[11, cols], atol=1e-6)
+
+
+def test_fingers_without_the_wrist_keep_the_captured_wrist(captured):
+    """ "auto" writes the fingers and not the wrist (extremities.AUTO_SOLVERS): the hand is
+    still fitted (its frame carries the fingers), the fingers come back as with the
+    wrist, and the wrist joint keeps the captured rotation bit for bit, offline and live."""
+    from armocap.extremities import hand_options
+
+    take, motion = captured
+    f = 14
+    fingers = {**curled(motion, "left", FINGER_CURLS), **curled(motion, "right", FINGER_CURLS)}
+    truth = posed(motion, np.array([f]), {"left": quats(WRIST_POSES[0]), "right": quats([-30.0, 0.0, 30.0])}, fingers)
+    obs = observe(take, motion, truth, [f], [front_camera(motion, f, offset=(0.3, 0.6, 1.2))])
+    options = hand_options(frozenset({"fingers"}))
+    assert not options.wrists and not options.arms
+    sol = solve_hands(motion, take, options)
+    moved = sol.apply(motion)
+    for side in ("left", "right"):
+        w = joint(motion, f"{side}_hand_joint")
+        assert np.array_equal(moved.rotations[:, w], motion.rotations[:, w])
+        assert (sol.source[f"{side} wrist"] == evidence.SOURCE_ARKIT).all()
+        assert (sol.source[f"{side} fingers"] != evidence.SOURCE_ARKIT).any()
+    for name in fingers:
+        err = np.degrees(quat_angle(moved.rotations[f, joint(motion, name)], truth[f, joint(motion, name)]))
+        assert err < 2.0, (name, err)
+    live = LiveHands(motion.skeleton, motion.fps, take, options, t0=float(take.times[0]))
+    got = step_live(live, take, motion, obs)
+    for side in ("left", "right"):
+        c = live.names.index(f"{side}_hand_joint")
+        assert np.array_equal(got[:, c], motion.rotations[:, joint(motion, f"{side}_hand_joint")])
+
+
+def test_five_points_with_the_wrist_not_written_change_nothing_live(captured):
+    """Regression: with the wrist not written ("auto") and five points (no finger solved),
+    a live fit has no joint to write; it once indexed with an empty float array and raised."""
+    from armocap.extremities import hand_options
+
+    take, motion = captured
+    frames = np.array([6, 16, 26])
+    truth = posed(motion, frames, {"left": quats(WRIST_POSES[:3]), "right": quats(WRIST_POSES[2:5])})
+    obs = observe(take, motion, truth, frames, [front_camera(motion, f) for f in frames], points=TYRAX_HAND_POINTS)
+    options = hand_options(frozenset({"fingers"}))
+    live = LiveHands(motion.skeleton, motion.fps, take, options, t0=float(take.times[0]))
+    got = step_live(live, take, motion, obs)
+    assert np.array_equal(got, motion.rotations[:, live.joints])
+    sol = solve_hands(motion, take, options)
+    assert np.array_equal(sol.apply(motion).rotations, motion.rotations)
+
+
+def test_fingers_the_capture_measured_are_left_alone(captured):
+    """No harm to a source that moves its fingers (ARKit never does): a finger joint that
+    moves in the capture keeps its captured rotation, offline and live; frozen ones are solved."""
+    from armocap.extremities import ExtremityOptions, solve_extremities
+    from armocap.extremities.live import LiveExtremities
+
+    take, motion = captured
+    f = 14
+    fingers = {**curled(motion, "left", FINGER_CURLS), **curled(motion, "right", FINGER_CURLS)}
+    truth = posed(motion, np.array([f]), {"left": quats(WRIST_POSES[0]), "right": quats([-30.0, 0.0, 30.0])}, fingers)
+    obs = observe(take, motion, truth, [f], [front_camera(motion, f, offset=(0.3, 0.6, 1.2))])
+    moving = motion.replace(motion.rotations.copy())
+    j = joint(motion, "left_handIndex_1_joint")
+    turn = Rotation.from_euler("x", np.linspace(0.0, 20.0, motion.n_frames)[:, None], degrees=True)
+    moving.rotations[:, j] = (Rotation.from_quat(motion.rotations[:, j]) * turn).as_quat()
+    out = solve_extremities(moving, take, ExtremityOptions())
+    assert np.array_equal(out.rotations[:, j], moving.rotations[:, j])
+    assert out.info["extremities"]["report"]["measured"] == ["left_handIndex_1_joint"]
+    k = joint(motion, "left_handIndex_2_joint")  # frozen: solved
+    assert not np.array_equal(out.rotations[f, k], moving.rotations[f, k])
+    live = LiveExtremities(motion.skeleton, motion.fps, "on")
+    got = []
+    for n in range(motion.n_frames):
+        if obs.present[n]:
+            live.observe(obs.rows(slice(n, n + 1)), take.camera[n] if take.camera is not None else None)
+        got.append(live.step(float(take.times[n]), moving.rotations[n], moving.translations[n, 0])[0])
+    assert np.array_equal(np.array(got)[:, j], moving.rotations[:, j])

@@ -21,7 +21,7 @@ from ..errors import ArmocapError
 from ..motion import Motion
 from ..take import Take
 from ..vision import drop_garbage
-from .evidence import SOURCE_ARKIT, SOURCE_NAMES, observations_of
+from .evidence import SOURCE_ARKIT, SOURCE_NAMES, moving_columns, observations_of
 
 # The joint groups whose source is reported per frame (info["extremities"]["source"]).
 GROUPS = (
@@ -37,17 +37,32 @@ HAND_GROUPS = GROUPS[:4]  # what VMC's finger bones carry
 # out further from the truth than frozen (21.3 -> 33.2 deg median) and the ankles too
 # (20.3 -> 22.7 tripod; 16.5 -> 18.0 against a truth whose flat foot is ARKit's, the
 # feet section of docs/extremities.md): they run with "on" only, until they are.
-AUTO_SOLVERS = frozenset({"head"})
-# "arms": the upper arm and forearm turned so the wrist lands where the hand was seen
-# (part of the hand solver: it needs the hand's fit)
-ALL_SOLVERS = frozenset({"hands", "arms", "head", "feet"})
+AUTO_SOLVERS = frozenset({"head", "fingers"})
+# The hand solver's three parts, each written only when asked for (the hand is fitted
+# for any of them): "fingers" their curls, "wrists" the hand's rotation relative to the
+# forearm, "arms" the upper arm and forearm turned so the wrist lands where the hand
+# was seen.
+HAND_SOLVERS = frozenset({"fingers", "wrists", "arms"})
+ALL_SOLVERS = HAND_SOLVERS | {"head", "feet"}
+
+
+def hand_options(run: frozenset[str]):
+    """The hand solver's options (hands.HandOptions) for the solvers ``run``.
+
+    >>> o = hand_options(frozenset({"head", "fingers"}))
+    >>> o.fingers, o.wrists, o.arms
+    (True, False, False)
+    """
+    from .hands import HandOptions
+
+    return HandOptions(fingers="fingers" in run, wrists="wrists" in run, arms="arms" in run)
 
 
 def solvers_for(mode: str) -> frozenset[str]:
     """The solvers a mode ("auto", "on", "off") runs.
 
     >>> sorted(solvers_for("auto")), sorted(solvers_for("on")), sorted(solvers_for("off"))
-    (['head'], ['arms', 'feet', 'hands', 'head'], [])
+    (['fingers', 'head'], ['arms', 'feet', 'fingers', 'head', 'wrists'], [])
     """
     return {"auto": AUTO_SOLVERS, "on": ALL_SOLVERS}.get(mode, frozenset())
 
@@ -75,7 +90,13 @@ class ExtremityOptions:
 
     def solvers(self) -> frozenset[str]:
         """The solvers this mode runs with their switches on (``solvers_for`` narrowed)."""
-        on = {"hands": self.hands, "arms": self.hands and self.arms, "head": self.head, "feet": self.feet}
+        on = {
+            "fingers": self.hands,
+            "wrists": self.hands,
+            "arms": self.hands and self.arms,
+            "head": self.head,
+            "feet": self.feet,
+        }
         return frozenset(s for s in solvers_for(self.enable) if on[s])
 
     def wanted(self, take: Take) -> bool:
@@ -119,7 +140,7 @@ def solve_extremities(motion: Motion, take: Take, options: ExtremityOptions | No
     if not o.wanted(take):
         return motion
     run = o.solvers()
-    with_hands, with_head, with_feet = ("hands" in run, "head" in run, "feet" in run)
+    with_hands, with_head, with_feet = (bool(HAND_SOLVERS & run), "head" in run, "feet" in run)
     out = motion.replace(motion.rotations.copy())
     n = out.n_frames
     sources = {g: np.full(n, SOURCE_ARKIT, np.int8) for g in GROUPS}
@@ -133,18 +154,29 @@ def solve_extremities(motion: Motion, take: Take, options: ExtremityOptions | No
         solve_hands = _hands_solver() if with_hands else None
         if solve_hands is not None:
             # the hand helper's HandSolution: rotations of its joints, per-group sources, counts
-            from .hands import HandOptions
-
             with stage("solving the wrists and fingers from the camera"):
-                solution = solve_hands(out, take, HandOptions(arms=o.arms and "arms" in run))
+                solution = solve_hands(out, take, hand_options(run))
             out = solution.apply(out)
             for g, codes in solution.source.items():
                 if g in sources:
                     sources[g] = np.asarray(codes, np.int8)
+            # wrists and fingers the capture measured (they move) are left as captured
+            hand = [j for j, nm in enumerate(motion.skeleton.names) if joint_group(nm) in HAND_GROUPS]
+            measured = [j for j, moves in zip(hand, moving_columns(motion.rotations[:, hand])) if moves]
+            if measured:
+                out.rotations[:, measured] = motion.rotations[:, measured]
+                report["measured"] = [motion.skeleton.names[j] for j in measured]
+                for g in HAND_GROUPS:
+                    if all(j in measured for j in hand if joint_group(motion.skeleton.names[j]) == g):
+                        sources[g][:] = SOURCE_ARKIT
             report["hands"] = solution.stats
         elif with_hands:
             report["hands"] = "no hand solver in this build"
-        if with_head:
+        names = motion.skeleton.names
+        if with_head and "head_joint" in names and moving_columns(motion.rotations[:, [names.index("head_joint")]])[0]:
+            # ARKit never turns the head on its neck; a source that does measured it
+            report["head"] = "measured: the captured head moves on its neck"
+        elif with_head:
             from .head import solve_head
 
             with stage("solving the head from the face"):

@@ -36,6 +36,11 @@ FADE_S = 0.5
 # 12-30 Hz: consecutive results are 33-83 ms apart).
 BRIDGE_S = 0.25
 
+# A captured joint (a foot, a finger) whose local rotation stays within this of its first frame's over the
+# take is frozen (ARKit's: "not a single float bit" in the device's own numbers; float32
+# model transforms made local again leave ~1e-5 deg).
+FROZEN_TOLERANCE_DEG = 0.01
+
 
 @dataclass
 class ImageCameras:
@@ -242,3 +247,21 @@ class HoldFade:
             return self.q, SOURCE_HELD
         alpha = (age - self.hold) / (self.fade + 1)
         return quat_slerp(self.q, captured, np.full(len(captured), alpha)), SOURCE_FADING
+
+
+def is_frozen(q: np.ndarray, first: np.ndarray | None = None) -> bool:
+    """Whether the (F, 4) local rotations stay within FROZEN_TOLERANCE_DEG of ``first``
+    ((4,), default the first row), either sign of each quaternion."""
+    q = np.asarray(q, float)
+    if not len(q):
+        return True
+    ref = q[0] if first is None else np.asarray(first, float)
+    cos_half = np.abs(q @ ref) / (np.linalg.norm(q, axis=-1) * np.linalg.norm(ref))
+    return bool(np.all(cos_half >= np.cos(np.radians(FROZEN_TOLERANCE_DEG) / 2)))
+
+
+def moving_columns(q: np.ndarray) -> np.ndarray:
+    """(F, K, 4) local rotations -> (K,) True where a column moves (is_frozen false):
+    a joint the capture measured, which a solver of frozen joints leaves as it is (ARKit
+    never moves the wrists and fingers by a bit; a source that does measured them)."""
+    return np.array([not is_frozen(q[:, k]) for k in range(q.shape[1])], bool)

@@ -46,7 +46,7 @@ from ..clean.feet import (
 )
 from ..motion import Motion
 from ..transforms import quat_apply, quat_between, quat_multiply
-from .evidence import SOURCE_ARKIT, SOURCE_FLOOR, SOURCE_LEG
+from .evidence import FROZEN_TOLERANCE_DEG, SOURCE_ARKIT, SOURCE_FLOOR, SOURCE_LEG, is_frozen
 
 # The foot relative to the shin and the toes relative to the foot, degrees, intrinsic
 # YXZ about the rest frame's axes: yaw about +Y (ab/adduction), pitch about +X
@@ -67,10 +67,6 @@ HEEL_DEAD_BAND_M = 0.01
 # The span the ankles and toes are averaged over before the contact test and the heel's
 # height (see the module's docstring): centred offline, the last frames live.
 ANKLE_SMOOTH_S = 0.1
-# A captured foot whose local rotation stays within this of its first frame's over the
-# take is frozen (ARKit's: "not a single float bit" in the device's own numbers; float32
-# model transforms made local again leave ~1e-5 deg).
-FROZEN_TOLERANCE_DEG = 0.01
 # Live, a side is solved once its captured foot has stayed frozen this long (nothing later
 # is known: a foot that a source measures moves within it and is never touched).
 FROZEN_WAIT_S = 0.1
@@ -87,17 +83,6 @@ def smoothed(x: np.ndarray, fps: float) -> np.ndarray:
     from scipy.ndimage import uniform_filter1d  # here: see clean/smooth.py
 
     return uniform_filter1d(np.asarray(x, float), smooth_frames(fps), axis=0, mode="nearest")
-
-
-def is_frozen(q: np.ndarray, first: np.ndarray | None = None) -> bool:
-    """Whether the (F, 4) local rotations stay within FROZEN_TOLERANCE_DEG of ``first``
-    ((4,), default the first row), either sign of each quaternion."""
-    q = np.asarray(q, float)
-    if not len(q):
-        return True
-    ref = q[0] if first is None else np.asarray(first, float)
-    cos_half = np.abs(q @ ref) / (np.linalg.norm(q, axis=-1) * np.linalg.norm(ref))
-    return bool(np.all(cos_half >= np.cos(np.radians(FROZEN_TOLERANCE_DEG) / 2)))
 
 
 def foot_rows(

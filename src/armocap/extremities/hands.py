@@ -142,6 +142,8 @@ class HandOptions:
     arms: also correct the arms (``arms.solve_arm``) so the wrist lands where the hand
         was seen; the wrist's fit is then free of ARKit's forearm (its limits apply to
         the corrected one). ``arm``: how (arms.ArmOptions).
+    wrists: write the wrist's fitted rotation; False keeps the captured one (the wrist is
+        still fitted: the fingers are fitted in the hand it finds, and the arms from it).
     """
 
     prior_weight: float = 0.1
@@ -162,6 +164,7 @@ class HandOptions:
     fade_s: float = FADE_S
     bridge_s: float = BRIDGE_S
     finger_bridge_s: float = FORGET_S
+    wrists: bool = True
     arms: bool = False
     arm: ArmOptions = field(default_factory=ArmOptions)
 
@@ -667,10 +670,19 @@ def wrist_quat(model: HandModel, angles: np.ndarray) -> np.ndarray:
     return quat_from_rotvec(np.asarray(angles, float) @ model.basis.T)
 
 
-def fit_quats(model: HandModel, fit: _Fit, captured: np.ndarray) -> tuple[list[int], np.ndarray]:
+def fit_quats(model: HandModel, fit: _Fit, captured: np.ndarray, wrist: bool = True) -> tuple[list[int], np.ndarray]:
     """An accepted fit's local rotations: the joints (the hand, then each solved
-    finger's three) and their (n, 4) quats, given the captured local quats (J, 4) of the
-    frame. A finger joint's is its captured rotation, then its turn (CHAIN_ANGLE_JOINT)."""
+    finger's three, then the corrected arm's two) and their (n, 4) quats, given the
+    captured local quats (J, 4) of the frame. A finger joint's is its captured rotation,
+    then its turn (CHAIN_ANGLE_JOINT). ``wrist`` False: the hand's own rotation is left
+    out (it stays as captured)."""
+    joints, quats = _fit_quats(model, fit, captured)
+    if wrist:
+        return joints, quats
+    return joints[1:], quats[1:]
+
+
+def _fit_quats(model: HandModel, fit: _Fit, captured: np.ndarray) -> tuple[list[int], np.ndarray]:
     assert fit.wrist is not None
     joints = [model.hand]
     vec = np.zeros((1 + 3 * len(fit.fingers), 3))
@@ -989,7 +1001,7 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
     for i, m, fit in accepted:
         for f in fit.fingers if smooth else ():
             fit.fingers[f] = smooth[f"{m.side} {f}"][i]
-        fj, fq = fit_quats(m, fit, motion.rotations[frames[i]])
+        fj, fq = fit_quats(m, fit, motion.rotations[frames[i]], options.wrists)
         found.extend((i, col[j], q) for j, q in zip(fj, fq))
         fit_rms[i, [col[j] for j in fj]] = fit.rms
         fa = np.full((len(FINGERS), 4), np.nan)
@@ -1181,12 +1193,14 @@ class LiveHands:
             fit = fits[m.side]
             if fit.wrist is None:
                 continue
-            fj, fq = fit_quats(m, fit, q)
-            cols = [col[j] for j in fj]
+            fj, fq = fit_quats(m, fit, q, self.options.wrists)
+            if not fj:  # the wrist alone, and the wrist not written
+                continue
+            cols = np.array([col[j] for j in fj], np.int64)
             is_arm = self._arm_cols[cols]
-            fq[is_arm] = arm_correction(steady[np.array(cols)[is_arm]], fq[is_arm])  # kept as the correction
+            fq[is_arm] = arm_correction(steady[cols[is_arm]], fq[is_arm])  # kept as the correction
             if m.side in self.arms:  # the causal counterpart of offline's averaging over images
-                fq = self._average(np.array(cols), fq, at, fit.rms)
+                fq = self._average(cols, fq, at, fit.rms)
             self._q[cols], self._at[cols] = fq, at
 
     def _average(self, cols: np.ndarray, fq: np.ndarray, at: int, rms: float) -> np.ndarray:

@@ -18,7 +18,7 @@ import numpy as np
 from ..frame_kernels import FRAME_OPS
 from ..skeleton import FrameFK, Skeleton
 from ..vision import VisionObservations
-from .evidence import resolve_camera
+from .evidence import FROZEN_TOLERANCE_DEG, resolve_camera
 from .feet import LiveFeet
 from .head import LiveHead, chain_indices
 
@@ -27,14 +27,16 @@ from .head import LiveHead, chain_indices
 HISTORY_S = 0.5
 
 
-def _live_hands(skeleton: Skeleton, fps: float, arms: bool):
-    """The hand helper's per-frame solver (``hands.LiveHands``) for this skeleton (the
-    arms corrected too when ``arms``), or None while that module is not there."""
+def _live_hands(skeleton: Skeleton, fps: float, run: frozenset[str]):
+    """The hand helper's per-frame solver (``hands.LiveHands``) for this skeleton and the
+    hand solvers in ``run`` (extremities.hand_options), or None while that module is not there."""
     try:
-        from .hands import HandOptions, LiveHands
+        from .hands import LiveHands
     except ImportError:
         return None
-    return LiveHands(skeleton, fps, options=HandOptions(arms=arms))
+    from . import hand_options
+
+    return LiveHands(skeleton, fps, options=hand_options(run))
 
 
 class LiveExtremities:
@@ -57,12 +59,33 @@ class LiveExtremities:
             need += [self.chain[0], *self.chain[1].tolist()]
         self.fk = FrameFK(skeleton.parents, skeleton.offsets, need or [0])
         self.head = LiveHead(fps)
-        self.hands = _live_hands(skeleton, fps, "arms" in run) if "hands" in run else None
+        from . import HAND_SOLVERS
+
+        self.hands = _live_hands(skeleton, fps, run) if HAND_SOLVERS & run else None
+        from . import HAND_GROUPS, joint_group
+
+        # the hand solver's wrist and finger columns (not the arms, which ARKit solves) and
+        # which of them the stream has moved (then left as captured from that frame on)
+        cols = self.hands.joints if self.hands is not None else np.zeros(0, np.int64)
+        self._guarded = np.array([joint_group(names[j]) in HAND_GROUPS for j in cols], bool)
+        self._measured = np.zeros(len(cols), bool)
+        self._first: np.ndarray | None = None
+        self._cos_frozen = np.cos(np.radians(FROZEN_TOLERANCE_DEG) / 2)
+        self._head = names.index("head_joint") if "head_joint" in names else None
+        self._head_first: np.ndarray | None = None
         self.solve_feet = "feet" in run
         self._obs: VisionObservations | None = None  # this frame's row, for the hands
         self._camera: np.ndarray | None = None
         self.history: deque = deque(maxlen=max(2, int(HISTORY_S * fps)))
         self.pending: deque = deque(maxlen=8)
+
+    def _head_moves(self, q: np.ndarray) -> bool:
+        """Whether the captured head_joint (q (K, 4)) has turned from its first frame's."""
+        if self._head is None:
+            return False
+        if self._head_first is None:
+            self._head_first = q[self._head].copy()
+        return bool(abs(float(q[self._head] @ self._head_first)) < self._cos_frozen)
 
     def observe(self, obs: VisionObservations, camera: np.ndarray | None) -> None:
         """One frame's observations (a one-row VisionObservations), as it arrives;
@@ -96,6 +119,8 @@ class LiveExtremities:
         q = q.copy()
         rot, pos = self.fk(q, root)
         sources: dict[str, int] = {}
+        if self.chain is not None and self._head_moves(q):
+            self.chain = None  # ARKit never turns the head on its neck: a stream that does measured it
         if self.chain is not None:
             parent, chain = self.chain
             self.history.append(
@@ -108,7 +133,14 @@ class LiveExtremities:
         if self.hands is not None:
             own_k = self._obs.intrinsics[0] if self._obs is not None else None
             k = own_k if own_k is not None and np.isfinite(own_k).all() else None
+            captured = q[self.hands.joints]
             q[self.hands.joints] = self.hands.step(t, q, root, self._obs, self._camera, k)
+            # wrists and fingers the stream measures (they move) are left as captured
+            if self._first is None:
+                self._first = captured.copy()
+            cos_half = np.abs(np.sum(captured * self._first, axis=-1))
+            self._measured |= self._guarded & (cos_half < self._cos_frozen)
+            q[self.hands.joints[self._measured]] = captured[self._measured]
             sources.update({g: int(c) for g, c in self.hands.source.items()})
             self._obs = None
         if self.feet.ok and self.solve_feet:
