@@ -1018,7 +1018,7 @@ def solve_hands(motion: Motion, take: Take, options: HandOptions | None = None) 
         keep = np.unique(order)
         if arms and options.arm.images_s_per_rms > 0:  # the wrists' and arms' solutions smoothed over images
             cols = [c for side in arms for g in ("wrist", "arm") for c in groups[f"{side} {g}"]]
-            sel = np.ix_(keep, cols)
+            sel = np.ix_(keep, np.array(cols, np.int64))
             sigma = options.arm.images_s_per_rms * fit_rms[sel]
             solved[sel] = smooth_over_images(frames[keep] / motion.fps, solved[sel], ok[sel], sigma)
         rot, src = evidence.spread(
