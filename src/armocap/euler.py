@@ -75,7 +75,8 @@ def principal_euler(quats: np.ndarray, order: str) -> np.ndarray:
 
 
 def _principal_euler(q: np.ndarray, order: str) -> np.ndarray:
-    q = q / np.sqrt(np.einsum("...i,...i->...", q, q))[..., None]
+    with np.errstate(invalid="ignore"):  # a damaged (non-finite) row gives NaN angles, checked by the writers
+        q = q / np.sqrt(np.einsum("...i,...i->...", q, q))[..., None]
     # intrinsic (a, b, c) about axes (o0, o1, o2) is extrinsic (c, b, a) about (o2, o1, o0)
     k, j, i = _axes(order)
     sign = float((i - j) * (j - k) * (k - i) // 2)
