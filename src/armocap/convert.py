@@ -267,7 +267,7 @@ def _lowest_foot(motion: Motion) -> float:
     from .naming import guess_names
 
     sources = guess_names(motion.skeleton.names).sources
-    feet = [k for k, s in enumerate(sources) if s and s.endswith(("_foot_joint", "_toes_joint", "_toesEnd_joint"))]
+    feet = [k for k, s in enumerate(sources) if s in arkit.FOOT_JOINTS]
     feet = feet or list(range(motion.skeleton.n_joints))
     world_q, world_p = motion.world()
     lowest = float(world_p[:, feet, 1].min())
