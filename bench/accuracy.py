@@ -20,7 +20,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-
 from lab_clips import lab_clips
 
 from armocap.batch.engines import default_jobs, fan_out

@@ -42,11 +42,11 @@ import sys
 import time
 
 import numpy as np
+from lab_clips import lab_clips
 from scipy.spatial.transform import Rotation
 
-from lab_clips import lab_clips
-
 from armocap.clean.feet import FeetParams, foot_contacts, rest_ankle_height
+from armocap.clean.live_preset import run_live
 from armocap.convert import ConvertOptions, take_to_motion
 from armocap.extremities import ExtremityOptions, solve_extremities
 from armocap.extremities.evidence import SOURCE_ARKIT, observations_of
@@ -56,7 +56,6 @@ from armocap.lab.evaluate import evaluate
 from armocap.lab.observe import EXACT
 from armocap.lab.reference import retarget_reference
 from armocap.lab.simulate import SimParams, simulate
-from armocap.clean.live_preset import run_live
 
 SIDES = ("left", "right")
 # the figures that explain the ankle's (measure's comments)

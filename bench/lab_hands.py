@@ -20,10 +20,10 @@ import numpy as np
 from armocap.convert import ConvertOptions, take_to_motion
 from armocap.extremities.hands import solve_hands
 from armocap.io.bvh import read_bvh
+from armocap.lab.evaluate import _align_world
 from armocap.lab.observe import EXACT
 from armocap.lab.reference import retarget_reference
 from armocap.lab.simulate import SimParams, simulate
-from armocap.lab.evaluate import _align_world
 from armocap.transforms import quat_angle
 
 

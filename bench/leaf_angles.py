@@ -16,7 +16,6 @@ import argparse
 import sys
 
 import numpy as np
-
 from lab_clips import lab_clips
 
 from armocap import ConvertOptions, read_bvh, take_to_motion

@@ -16,7 +16,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-
 from lab_clips import lab_clips
 
 from armocap.batch.engines import fan_out

@@ -15,7 +15,6 @@ import argparse
 import sys
 
 import numpy as np
-
 from lab_clips import lab_clips
 
 from armocap import read_bvh

@@ -23,12 +23,11 @@ from pythonosc.osc_bundle import OscBundle
 from pythonosc.osc_message import OscMessage
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
-from test_vmc_avatar import BONES, heading_removed, received_positions, take_positions  # noqa: E402
-
+from armocap.clean.live_preset import LivePipeline, frame_of, header_of  # noqa: E402
 from armocap.io.formats import load  # noqa: E402
 from armocap.lab.reference import retarget_reference  # noqa: E402
-from armocap.clean.live_preset import LivePipeline, frame_of, header_of  # noqa: E402
 from armocap.live.vmc import VmcSender  # noqa: E402
+from test_vmc_avatar import BONES, heading_removed, received_positions, take_positions  # noqa: E402
 
 TARGET_DEG = 1.0
 

@@ -32,11 +32,11 @@ def smoke(messages: int, protocol: str = "armocap", seed: int = 0, every: int = 
     """Send ``messages`` fuzzed messages, a good frame after every ``every``, then one
     last good frame; returns the figures (and ``ok``: the checks passed)."""
     import numpy as np
+    from live_messages import mutate_one, tyrax_bad, v1_bad
     from websockets.sync.client import connect
 
     from armocap import sample_take
     from live_client import read, running_server, tyrax_messages, v1_messages
-    from live_messages import mutate_one, tyrax_bad, v1_bad
 
     take = sample_take(seconds=2.0)
     first, frames = (v1_messages if protocol == "armocap" else tyrax_messages)(take)

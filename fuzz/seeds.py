@@ -158,8 +158,9 @@ def _live_bad_seeds(take, put) -> None:
     """Connections with every kind of bad message (fuzz/live_messages.py) between good
     frames, and ones whose first tracked frame holds no skeleton (all zero; identity
     bases at one point)."""
-    from armocap.live import tyrax, v1
     from live_messages import frame, tyrax_bad, v1_bad
+
+    from armocap.live import tyrax, v1
 
     hello, frames = v1.encode_hello(take, "000000"), list(v1.encode_frames(take))
     bad = v1_bad(frames[2], take.n_joints)

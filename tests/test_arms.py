@@ -16,7 +16,6 @@ from armocap.extremities import evidence
 from armocap.extremities.arms import ArmOptions, mirror, ray_sphere, split_twist, two_bone, wrist_depth
 from armocap.extremities.hands import HandOptions, LiveHands, solve_hands
 from armocap.transforms import quat_angle
-
 from hand_scenes import FPS, front_camera, joint, observe, step_live
 
 SIDES = ("left", "right")

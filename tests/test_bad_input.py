@@ -107,7 +107,9 @@ def test_jsonl_bad_middle_line(tmp_path, good_json):
 
 def test_missing_file_and_unknown_kind(tmp_path):
     out = tmp_path / "out.bvh"
-    _check_failure(run_process("convert", tmp_path / "nope.take.json", "-o", out), out, "nope.take.json", "no such file")
+    _check_failure(
+        run_process("convert", tmp_path / "nope.take.json", "-o", out), out, "nope.take.json", "no such file"
+    )
     src = tmp_path / "x.txt"
     src.write_text("hello")
     _check_failure(run_process("convert", src, "-o", out), out, "x.txt", "unknown file kind")

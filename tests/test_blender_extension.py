@@ -166,8 +166,9 @@ print("INSTALLED")
 def _mixamo_character(scale=1.15, a_pose_deg=40.0):
     """An armature with Mixamo's bone names (the preset's), other proportions than the
     take's and an A-pose rest: the arms turned 40 degrees down at the shoulders."""
-    from armocap.rigs import load_rig
     from scipy.spatial.transform import Rotation
+
+    from armocap.rigs import load_rig
 
     rig = load_rig("mixamo")
     pos = rig.positions * scale + [0.0, 1.0, 0.0]

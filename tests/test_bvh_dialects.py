@@ -7,10 +7,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+import reference_bvh
 from armocap import read_bvh, write_bvh
 from armocap.euler import ROTATION_ORDERS
-
-import reference_bvh
 from bvh_dialects import bvh_files
 
 EXAMPLES = 300

@@ -3,10 +3,9 @@
 import numpy as np
 import pytest
 
+import reference_bvh
 from armocap import ArmocapError, convert_file, read_bvh
 from conftest import mocap_files
-
-import reference_bvh
 
 
 @pytest.mark.parametrize("path", mocap_files())

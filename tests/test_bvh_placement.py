@@ -7,12 +7,12 @@ import sys
 
 import numpy as np
 import pytest
-from conftest import MOCAP
 from scipy.spatial.transform import Rotation
 
 from armocap import ConvertOptions, read_bvh, take_to_motion
 from armocap.api import make_motion
 from cli_in_process import armocap_in_process
+from conftest import MOCAP
 
 CLIP = MOCAP / "bandai2_walk-turn-left_normal_001.bvh"  # root joint_Root is static; Hips travels
 FEET = ["Foot_L", "Foot_R", "Toes_L", "Toes_R"]  # read from the file by hand

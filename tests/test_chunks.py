@@ -7,13 +7,12 @@ import sys
 import numpy as np
 import pytest
 
+import reference_bvh
 from armocap import read_bvh, take_to_motion, write_bvh
 from armocap.io import bvh as bvh_module
 from armocap.io import numtext
 from armocap.motion import Motion
 from conftest import MOCAP
-
-import reference_bvh
 from random_takes import random_take
 
 CMU = MOCAP / "cmu_01_01_forward_jumps_turn.bvh"  # 2,752 frames: two of the writer's chunks

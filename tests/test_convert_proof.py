@@ -7,11 +7,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import reference_bvh
 from armocap import ConvertOptions, read_bvh, take_to_motion, write_bvh
 from armocap.euler import ROTATION_ORDERS
-
 from random_takes import random_take
-import reference_bvh
 
 EXACT = ConvertOptions.as_captured()
 TOL_M = 1e-5  # 0.01 mm

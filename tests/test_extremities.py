@@ -11,13 +11,12 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from armocap import ConvertOptions, sample_take, take_to_motion
-from armocap.api import convert_file, clean_file, make_motion
+from armocap.api import clean_file, convert_file, make_motion
+from armocap.clean.live_preset import run_live
 from armocap.clean.pipeline import CleanOptions
 from armocap.extremities import GROUPS, ExtremityOptions, joint_group, solve_extremities
-from armocap.extremities.feet import HEEL_DEAD_BAND_M
 from armocap.extremities.evidence import SOURCE_ARKIT, SOURCE_CAMERA, SOURCE_FLOOR, SOURCE_LEG, grid_index
-from armocap.clean.live_preset import run_live
-
+from armocap.extremities.feet import HEEL_DEAD_BAND_M
 from face_obs import face_observations
 
 RELATIVE = Rotation.from_euler("YXZ", [40.0, 15.0, -10.0], degrees=True).as_matrix()

@@ -24,8 +24,8 @@ def _variant(src: str, dst, factor: float, z_up: bool) -> None:
 
     m = read_bvh(src)
     if z_up:  # a quarter turn about +X taking +Y to +Z: the whole world, joints' frames too
-        from armocap.skeleton import Skeleton
         from armocap.motion import Motion
+        from armocap.skeleton import Skeleton
 
         turn = np.array([[1.0, 0, 0], [0, 0, -1.0], [0, 1.0, 0]])
         r = np.array([np.sin(np.pi / 4), 0, 0, np.cos(np.pi / 4)])

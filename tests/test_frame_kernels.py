@@ -7,8 +7,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import armocap.compiled
-from armocap import transforms as tf
 from armocap import frame_kernels as kernels
+from armocap import transforms as tf
 from armocap.skeleton import FrameFK, forward_kinematics
 
 

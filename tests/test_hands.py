@@ -21,13 +21,12 @@ from armocap.extremities.evidence import BRIDGE_S
 from armocap.extremities.hands import HandOptions, LiveHands, hand_models, solve_hands
 from armocap.transforms import quat_angle
 from armocap.vision import HAND_POINTS, TYRAX_HAND_POINTS, VisionObservations, arkit_hand_joints, project
-
 from hand_scenes import (
     FINGER_CURLS,
     FPS,
-    K,
     SIZE,
     WRIST_POSES,
+    K,
     curled,
     front_camera,
     joint,

@@ -18,7 +18,6 @@ from armocap.extremities.head import (
     solve_head_rows,
 )
 from armocap.skeleton import forward_kinematics
-
 from face_obs import face_observations, moving_cameras
 
 
@@ -316,8 +315,8 @@ def test_between_images_the_head_follows_the_face_not_the_torso_jitter(base):
 def _live_heads(take, obs):
     """The live pipeline (serve's path, no cleaning, root in ARKit's world) on ``take``
     with ``obs``: (F, 3, 3) head world rotations and (F,) head source codes."""
-    from armocap.extremities import ExtremityOptions
     from armocap.clean.live_preset import run_live
+    from armocap.extremities import ExtremityOptions
 
     take = _copy_take(take)
     take.vision = obs
@@ -375,8 +374,8 @@ def test_live_and_offline_agree_on_the_same_frames(base):
 def test_live_without_observations_passes_the_poses_untouched():
     """No observations: serve's path with the extremities "auto" gives exactly the poses
     it gives with them off (the head stage never runs)."""
-    from armocap.extremities import ExtremityOptions
     from armocap.clean.live_preset import run_live
+    from armocap.extremities import ExtremityOptions
 
     take = sample_take(seconds=2.0)
     out = {

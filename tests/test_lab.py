@@ -217,10 +217,9 @@ def test_evaluate_cli_json_keys(tmp_path):
 
 def test_yardstick_fans_out_with_equal_results():
     """bench/accuracy.py's captures on the batch engine: two processes give what one gives."""
-    from conftest import MOCAP
-
     from armocap.batch.engines import fan_out
     from armocap.lab.yardstick import Task, score
+    from conftest import MOCAP
 
     clip = MOCAP / "bandai1_bow_normal_001.bvh"
     if not clip.exists():
@@ -324,9 +323,8 @@ def test_each_failure_alone_and_all_of_them_together():
 def test_failure_breakdown_scores_a_flawless_capture():
     """bench/live_breakdown.py's unit: a flawless capture's raw error is nil (it is the
     truth), and each cleaner's is its harm; jitter ratios are the truth's or below."""
-    from conftest import MOCAP
-
     from armocap.lab.yardstick import BREAKDOWN, FailureTask, score_failure
+    from conftest import MOCAP
 
     clip = MOCAP / "bandai1_bow_normal_001.bvh"
     if not clip.exists():

@@ -12,7 +12,6 @@ import pytest
 
 from armocap.convert import ConvertOptions, take_to_motion
 from armocap.motion import Motion
-
 from conftest import MOCAP, REPO, SHARED
 
 DANCE = MOCAP / "bandai1_dance-short_normal_001.bvh"

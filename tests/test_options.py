@@ -3,6 +3,7 @@ untracked joints and lost tracking."""
 
 import subprocess
 import sys
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation

@@ -4,10 +4,9 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+import reference_bvh
 from armocap import ConvertOptions, Take, arkit, take_to_motion, write_bvh
 from armocap.take import model_from_local
-
-import reference_bvh
 
 NAMES = arkit.joint_names()
 PARENTS = arkit.joint_parents()

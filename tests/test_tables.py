@@ -7,9 +7,8 @@ import csv
 import numpy as np
 import pytest
 
-from armocap import convert_file, sample_take
-
 import reference_bvh
+from armocap import convert_file, sample_take
 
 
 @pytest.fixture(scope="module")

@@ -17,7 +17,6 @@ from armocap.convert import ConvertOptions
 from armocap.errors import ArmocapError
 from armocap.io.formats import open_take
 from armocap.io.take_chunks import TakeChunks
-
 from random_takes import random_take, scaled_take
 
 N_FRAMES = 150

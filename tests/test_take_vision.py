@@ -16,7 +16,6 @@ from armocap import load, save_take
 from armocap.io.formats import open_take
 from armocap.take import select_joints
 from armocap.vision import HAND_POINTS, VisionObservations
-
 from random_takes import random_take, random_vision
 
 REPO = Path(__file__).resolve().parents[1]
@@ -424,8 +423,8 @@ def check_tyrax_rows(v: VisionObservations, n: int, times):
 
 def test_tyrax_vision_keys_through_decode():
     from armocap.live import tyrax
-    from live_client import tyrax_messages
     from armocap.live.wire import unpack
+    from live_client import tyrax_messages
 
     take, _ = random_take(9, n_joints=4, n_frames=12)
     first, frames = tyrax_messages(take, vision=[tyrax_keys(k) for k in range(12)])
@@ -449,10 +448,9 @@ def test_tyrax_vision_keys_through_decode():
 
 @pytest.mark.parametrize("protocol", ["tyrax", "armocap"])
 def test_live_vision_through_serve_into_the_recording(tmp_path, protocol):
+    from armocap import sample_take
     from live_client import running_server, tyrax_messages, v1_messages
     from test_live import play, wait_for
-
-    from armocap import sample_take
 
     take = sample_take(seconds=0.2)  # 12 frames of ARKit's skeleton: what serve's rig follows
     if protocol == "tyrax":
@@ -597,11 +595,13 @@ def _near_valid():
 def test_any_json_as_vision_never_crashes_and_what_survives_is_clean():
     """Whatever a frame's vision holds: no exception; what survives is garbage-free
     (checking it again drops nothing), and written and read again it is the same."""
-    from hypothesis import given, settings, strategies as st, HealthCheck
+    import copy
+
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
 
     from armocap.io.take_vision import parse_vision, vision_object
     from armocap.vision import drop_garbage
-    import copy
 
     @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
     @given(st.lists(_json_values() | _near_valid(), min_size=1, max_size=4))

@@ -8,7 +8,6 @@ from scipy.spatial.transform import Rotation
 import armocap.compiled
 from armocap import transforms
 from armocap.io.numtext import format_rows
-from same_bits import same_bits_every_call
 from armocap.transforms import (
     quat_angle,
     quat_apply,
@@ -18,6 +17,7 @@ from armocap.transforms import (
     quat_slerp,
     quat_to_matrix,
 )
+from same_bits import same_bits_every_call
 
 R1 = Rotation.random(5000, random_state=1)
 R2 = Rotation.random(5000, random_state=2)

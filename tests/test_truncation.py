@@ -8,7 +8,6 @@ import pytest
 
 from armocap import load, save_take, take_to_motion, write_bvh
 from armocap.errors import ArmocapError
-
 from random_takes import random_take
 from test_formats import _tmocap_bytes
 

@@ -29,10 +29,10 @@ sys.path.insert(0, str(ROOT / "bench"))
 from lab_clips import lab_clips  # noqa: E402
 
 from armocap import arkit  # noqa: E402
+from armocap.choices import ARKIT_FPS  # noqa: E402
 from armocap.clean.live import STEADINESS, LiveParams  # noqa: E402
 from armocap.clean.wiener import MOTION_STATS, autocovariance, wiener_taps  # noqa: E402
 from armocap.convert import ConvertOptions, take_to_motion  # noqa: E402
-from armocap.choices import ARKIT_FPS  # noqa: E402
 from armocap.lab.simulate import only, simulate  # noqa: E402
 from armocap.lab.yardstick import _truth  # noqa: E402
 from armocap.transforms import quat_inverse, quat_multiply, quat_to_rotvec  # noqa: E402

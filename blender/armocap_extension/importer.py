@@ -30,7 +30,8 @@ class ImportSettings:
 
 def make_motion(path: str, s: ImportSettings, progress=lambda fraction: None):
     """The motion armocap would write for ``path`` with these settings, and its summary."""
-    from armocap.api import make_motion as armocap_motion, summary_of
+    from armocap.api import make_motion as armocap_motion
+    from armocap.api import summary_of
     from armocap.clean.pipeline import CleanOptions
     from armocap.convert import ConvertOptions
     from armocap.extremities import ExtremityOptions
@@ -103,10 +104,10 @@ def add_reference_video(context, path: str, s: ImportSettings, motion) -> tuple[
     1 + start x fps. Returns (the camera, None); (None, None) when the take names no
     video; (None, a warning) when it names one that is not there (a recorder names the
     movie before it has one, and a phone that could not make it keeps the take)."""
+    import bpy
     import numpy as np
     from mathutils import Matrix
 
-    import bpy
     from armocap.io.formats import load
     from armocap.video import video_file, video_of
 
@@ -173,9 +174,9 @@ def write_report(arm, folder: str) -> str:
     out = os.path.join(folder, os.path.basename(path).split(".")[0] + ".report.html")
     cleaned = None
     if s.clean != "none":
-        from armocap.io.formats import load
         from armocap.api import make_motion as armocap_motion
         from armocap.convert import ConvertOptions
+        from armocap.io.formats import load
 
         data = load(path)
         cleaned = armocap_motion(data, ConvertOptions.as_captured(s.joints), CleanOptions(preset=s.clean))

@@ -5,11 +5,9 @@ from __future__ import annotations
 import os
 from typing import Callable
 
-from .convert import ConvertOptions, motion_with_options, take_to_motion
 from .choices import MAX_SAMPLE_SECONDS
+from .convert import ConvertOptions, motion_with_options, take_to_motion
 from .errors import ArmocapError
-from .progress import stage
-from .video import video_of, video_summary
 from .io.formats import (
     MOTION_WRITERS,
     TAKE_STREAMS,
@@ -23,9 +21,11 @@ from .io.formats import (
 )
 from .io.take_chunks import TakeChunks
 from .motion import Motion
+from .progress import stage
 from .sample import sample_take
 from .summary import motion_summary, take_summary
 from .take import Take
+from .video import video_of, video_summary
 
 
 def convert_file(

@@ -4,15 +4,12 @@ from __future__ import annotations
 
 import json
 import sys
+from typing import TYPE_CHECKING
 
 import click
 
-from typing import TYPE_CHECKING
-
 from .choices import (
     ARKIT_FPS,
-    SERVE_PORT,
-    VMC_PORT,
     BVH_UNITS,
     CLEAN_PRESETS,
     EXTREMITY_MODES,
@@ -25,6 +22,8 @@ from .choices import (
     RIG_PRESETS,
     ROOT_MODES,
     ROTATION_ORDERS,
+    SERVE_PORT,
+    VMC_PORT,
 )
 from .errors import ArmocapError
 from .progress import reporting, stage

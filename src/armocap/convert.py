@@ -21,18 +21,17 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import arkit
-from .choices import FLOOR_MODES, JOINT_SETS, ROOT_MODES
+from .choices import FLOOR_MODES, JOINT_SETS, MAX_FPS, ROOT_MODES
 from .errors import ArmocapError
 from .finite import check_motion
+from .io.take_chunks import TakeChunks
 from .machine import cores, worker_pool
 from .motion import Motion
-from .io.take_chunks import TakeChunks
 from .resample import resample_arrays
 from .skeleton import Skeleton, with_ancestors
-from .choices import MAX_FPS
 from .take import UNTRACKED_TOLERANCE_RAD, Take, lost_gaps, select_joints
-from .vision import observed_frames
 from .transforms import NUMPY_OPS, QuatOps, compiled_rows, quat_apply, quat_from_matrix, quat_inverse
+from .vision import observed_frames
 
 _CHUNK = 1024  # frames per chunk
 

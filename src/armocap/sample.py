@@ -11,10 +11,10 @@ from __future__ import annotations
 import numpy as np
 
 from . import arkit
+from .choices import ARKIT_FPS
 from .euler import euler_to_quats
 from .synth import take_from_rotations
 from .take import Take
-from .choices import ARKIT_FPS
 
 
 def _smooth_step(t: np.ndarray, t0: float, t1: float) -> np.ndarray:

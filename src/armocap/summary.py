@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from .io.take_vision import format_vision_summary, vision_summary
 from .motion import Motion
 from .take import Take, lost_gaps, never_moving
 from .transforms import quat_from_matrix
-from .io.take_vision import format_vision_summary, vision_summary
 
 
 def take_summary(take: Take) -> dict:

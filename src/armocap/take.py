@@ -11,15 +11,14 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from . import compiled as _compiled
 from .choices import MAX_FPS
 from .errors import ArmocapError
+from .frame_kernels import all_rigid
 from .intervals import true_runs
 from .skeleton import depth_levels, validate_tree
-from . import compiled as _compiled
-from .frame_kernels import all_rigid
-from .transforms import DISTORTION_WARN, quat_angle, rigid_inverse, SCALE_TOLERANCE, split_scale
+from .transforms import DISTORTION_WARN, SCALE_TOLERANCE, quat_angle, rigid_inverse, split_scale
 from .vision import VisionObservations
-
 
 # a joint whose local rotation never strays this far from its first value is "untracked"
 # (ARKit's frozen joints do not change by a single float bit; float32 noise is ~1e-7)

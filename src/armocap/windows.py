@@ -10,7 +10,6 @@ give the same numbers (and ``np.median``'s, which a window holding NaN falls bac
 
 from __future__ import annotations
 
-
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
 

@@ -16,8 +16,8 @@ import io
 import json
 import os
 import shutil
-from typing import IO
 from pathlib import Path
+from typing import IO
 
 from ..errors import ArmocapError
 from ..io.files import atomic_write

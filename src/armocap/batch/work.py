@@ -4,8 +4,6 @@ its record for the manifest (plain values)."""
 
 from __future__ import annotations
 
-from typing import Any
-
 import contextlib
 import dataclasses
 import hashlib
@@ -16,6 +14,7 @@ import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from ..convert import ConvertOptions
 from . import storage

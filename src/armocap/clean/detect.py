@@ -21,11 +21,9 @@ import numpy as np
 
 from .. import arkit
 from ..errors import check_ranges
-from ..motion import Motion
 from ..machine import rows_on_cores, worker_pool
+from ..motion import Motion
 from ..skeleton import forward_kinematics
-from ..windows import frame_median, windowed_median
-from .depth import DEPTH_COS, DEPTH_PRIOR
 from ..transforms import (
     IDENTITY,
     compiled_rows,
@@ -38,7 +36,8 @@ from ..transforms import (
     quat_step_angles,
     quat_to_rotvec,
 )
-
+from ..windows import frame_median, windowed_median
+from .depth import DEPTH_COS, DEPTH_PRIOR
 
 ABRUPT_REACH = 2  # frames either side of a Hampel run in which its abrupt start or end may be
 # a clean capture's sharpest bends (a rotation from the midpoint of its neighbours) at

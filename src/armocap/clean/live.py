@@ -37,12 +37,11 @@ import numpy as np
 from .. import arkit
 from ..choices import CLEAN_PRESETS
 from ..errors import ArmocapError
-from ..skeleton import Skeleton
 from ..frame_kernels import _filter_step, _joint_gate
+from ..skeleton import Skeleton
 from . import wiener
 from .depth import DEPTH_COS
 from .live_depth import LiveDepth
-
 
 # per filter group (arkit.filter_group): the price on jerk against squared error of the
 # group's Wiener filter (clean.wiener; radians, per frame) - chosen on the lab's yardstick

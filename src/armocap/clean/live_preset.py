@@ -40,10 +40,10 @@ from ..convert import (
 from ..errors import ArmocapError, DegenerateFrame
 from ..extremities.evidence import observations_of
 from ..finite import check_motion
+from ..frame_kernels import FRAME_OPS, all_rigid
 from ..motion import Motion
 from ..resample import camera_clock, resample, sample_times
 from ..skeleton import FrameFK, Skeleton
-from ..frame_kernels import FRAME_OPS, all_rigid
 from ..take import Take, lost_gaps, never_moving, remove_basis_scale
 from ..transforms import SCALE_TOLERANCE, quat_apply, quat_from_matrix
 from .live import LiveCleaner, LiveParams

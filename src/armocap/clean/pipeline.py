@@ -15,18 +15,18 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..progress import stage
-from ..choices import CLEAN_PRESETS
 from .. import arkit
+from ..choices import CLEAN_PRESETS
 from ..convert import ConvertOptions, place_root, take_to_motion
 from ..errors import ArmocapError
 from ..finite import check_motion
 from ..machine import map_blocks
 from ..motion import Motion
+from ..progress import stage
 from ..take import Take, grid_frames, lost_on_grid
+from .depth import MIN_CAMERA_DISTANCE_M, resolve_depth
 from .detect import DetectParams, detect
 from .feet import FeetParams, lock_feet
-from .depth import MIN_CAMERA_DISTANCE_M, resolve_depth
 from .fill import fill_positions, fill_rotations
 from .live import LiveParams, live_params
 from .live_preset import run_live

@@ -17,7 +17,6 @@ import numpy as np
 # scipy.signal and scipy.ndimage cost 2-3 s to import on this machine (their docstrings
 # are parsed at import): they are imported where a filter runs, not by every command
 # that imports cleaning's settings (convert, for the extremities' feet settings).
-
 from ..motion import Motion
 from ..transforms import (
     compiled_rows,
@@ -26,7 +25,6 @@ from ..transforms import (
     quat_log_between,
     quat_slerp,
 )
-
 
 # The low-passes pass a constant unchanged. A signal that falls to exactly zero (the
 # feet's corrections between contacts) leaves the filter's state decaying through

@@ -14,11 +14,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..progress import stage
 from ..choices import EXTREMITY_MODES
 from ..clean.feet import FeetParams
 from ..errors import ArmocapError
 from ..motion import Motion
+from ..progress import stage
 from ..take import Take
 from ..vision import drop_garbage
 from .evidence import SOURCE_ARKIT, SOURCE_NAMES, moving_columns, observations_of

@@ -54,9 +54,19 @@ from ..transforms import (
     quat_to_matrix,
     quat_to_rotvec,
 )
-from ..vision import HAND_POINTS, FINGER_POINTS, VisionObservations, arkit_hand_joints, assign_hands, project, to_sensor
+from ..vision import FINGER_POINTS, HAND_POINTS, VisionObservations, arkit_hand_joints, assign_hands, project, to_sensor
 from . import evidence
-from .evidence import FADE_S, HOLD_S, BRIDGE_S, SOURCE_ARKIT, SOURCE_CAMERA, SOURCE_FADING, SOURCE_HELD
+from .arms import (
+    ArmModel,
+    ArmOptions,
+    ArmSolution,
+    arm_models,
+    mirrored_elbow,
+    solve_arm,
+    split_twist,
+    wrist_depth,
+)
+from .evidence import BRIDGE_S, FADE_S, HOLD_S, SOURCE_ARKIT, SOURCE_CAMERA, SOURCE_FADING, SOURCE_HELD
 from .fingers import (
     CAUCHY_PER_SD,
     FINGER_COUPLING,
@@ -68,16 +78,6 @@ from .fingers import (
     noise_sd,
     point_sd,
     prior_weights,
-)
-from .arms import (
-    ArmModel,
-    ArmOptions,
-    ArmSolution,
-    arm_models,
-    mirrored_elbow,
-    solve_arm,
-    split_twist,
-    wrist_depth,
 )
 from .fit import fit_chains
 

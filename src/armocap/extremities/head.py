@@ -38,8 +38,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..motion import Motion
-from ..take import Take
 from ..frame_kernels import (
     quat_from_matrix_rows,
     quat_from_rotvec_rows,
@@ -47,6 +45,8 @@ from ..frame_kernels import (
     quat_multiply_rows,
     quat_to_rotvec_rows,
 )
+from ..motion import Motion
+from ..take import Take
 from ..vision import VisionObservations, face_rotation
 from .evidence import BRIDGE_S, SOURCE_ARKIT, HoldFade, clamp_yxz, grid_index, image_cameras, spread
 

@@ -28,8 +28,8 @@ import numpy as np
 
 from ..choices import BVH_UNITS
 from ..errors import ArmocapError
-from ..finite import first_non_finite, motion_writer
 from ..euler import ROTATION_ORDERS, euler_chunks
+from ..finite import first_non_finite, motion_writer
 from ..machine import worker_pool
 from ..motion import EulerChannels, Motion, _quats_from_channels
 from ..skeleton import MAX_JOINTS, Skeleton

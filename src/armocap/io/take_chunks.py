@@ -25,16 +25,16 @@ from ..errors import ArmocapError
 from ..take import (
     Take,
     check_span,
-    frame_label,
     distortion_warning,
+    frame_label,
     lost_warning,
     merge_found_scale,
     remove_basis_scale,
-    vision_warning,
     rigid_bases,
     rigid_neutral,
     validate_frames,
     validate_header,
+    vision_warning,
 )
 from ..transforms import DISTORTION_WARN
 from ..vision import VisionObservations

@@ -16,14 +16,14 @@ from typing import Any, Callable, Iterator, NoReturn
 import numpy as np
 
 from ..errors import ArmocapError
-from ..video import VIDEO_KEY, video_of
 from ..skeleton import validate_tree
 from ..take import Take, frame_label, validate_take
 from ..transforms import from_column_major, to_column_major
+from ..video import VIDEO_KEY, video_of
+from ..vision import VisionObservations
 from .files import atomic_write, open_for_reading, read_bytes
 from .take_chunks import TakeChunks, head_take
 from .take_vision import for_writing, parse_vision, vision_object
-from ..vision import VisionObservations
 
 FORMAT = "armocap.take"
 VERSION = 3  # 2: optional per-frame camera, intrinsics, state, reason; 3: vision (Vision's observations)

@@ -18,8 +18,8 @@ from ..errors import ArmocapError
 from ..skeleton import MAX_JOINTS
 from ..take import Take, validate_take
 from ..transforms import from_column_major
-from .files import read_bytes
 from .binary import Cursor, frame_records
+from .files import read_bytes
 
 
 def read_tmocap(path: str | os.PathLike) -> Take:

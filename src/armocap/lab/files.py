@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import os
 
+from ..choices import ARKIT_FPS
 from ..errors import ArmocapError
 from ..io.formats import loaded, save_take
 from ..motion import Motion
@@ -12,7 +13,6 @@ from ..summary import take_summary
 from ..take import Take
 from ..video import video_file, video_of
 from .fingers import DEFAULT_MODE, DEFAULT_SEED
-from ..choices import ARKIT_FPS
 
 
 def _truth_from(
@@ -107,7 +107,6 @@ def simulate_file(
     """An ARKit-like capture of a reference BVH (or of a truth take): writes the capture,
     the truth on the same skeleton (``truth_output``) and the labels (JSON)."""
     import json
-
     from dataclasses import replace
 
     from ..io import take_json

@@ -19,14 +19,14 @@ from importlib import resources
 import numpy as np
 
 from .. import arkit
-from . import fingers as fingers_mod
+from ..choices import ARKIT_FPS
 from ..errors import ArmocapError
 from ..motion import Motion
 from ..resample import resample
 from ..synth import take_from_rotations
 from ..take import Take, model_from_local
 from ..transforms import quat_apply, quat_between, quat_from_matrix, quat_from_rotvec, quat_inverse, quat_multiply, unit
-from ..choices import ARKIT_FPS
+from . import fingers as fingers_mod
 
 
 @dataclass

@@ -24,15 +24,14 @@ users describe (docs/accuracy-lab.md has the sources):
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
-
 from typing import Any
 
 import numpy as np
 
 from .. import arkit
+from ..convert import ConvertOptions, take_to_motion
 from ..errors import ArmocapError, check_ranges
 from ..intervals import true_runs
-from ..convert import ConvertOptions, take_to_motion
 from ..skeleton import forward_kinematics
 from ..synth import take_from_rotations
 from ..take import Take

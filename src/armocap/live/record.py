@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
+from ..clean.live_frame import LiveFrame, LiveHeader, take_of_header
 from ..io.take_json import frame_object, take_header
 from ..io.take_vision import vision_object
 from ..transforms import to_column_major
-from ..clean.live_frame import LiveFrame, LiveHeader, take_of_header
 
 
 class TakeRecorder:

@@ -27,34 +27,33 @@ import struct
 import sys
 import time
 import traceback
-from urllib.parse import parse_qs, urlsplit
 from collections import deque
 from dataclasses import dataclass, field
 from http import HTTPStatus
 from importlib import resources
+from urllib.parse import parse_qs, urlsplit
 
 import numpy as np
 from websockets.asyncio.server import serve
 from websockets.datastructures import Headers
-from websockets.http11 import Response
 from websockets.exceptions import ConnectionClosed
+from websockets.http11 import Response
 
-from ..extremities import HAND_GROUPS
 from .. import arkit
-from ..choices import EXTREMITY_MODES, LIVE_PRESETS
+from ..choices import EXTREMITY_MODES, LIVE_PRESETS, SERVE_PORT
 from ..clean.live import LiveParams, live_params
+from ..clean.live_frame import LiveFrame, LiveHeader
+from ..clean.live_preset import LivePipeline, LivePose
 from ..errors import ArmocapError
+from ..extremities import HAND_GROUPS
 from ..skeleton import forward_kinematics
 from . import tyrax, v1
-from ..clean.live_frame import LiveFrame, LiveHeader
+from .avatar import RootFit, read_avatar, root_fit
 from .pairing import pairing_uri, qr_svg, qr_terminal
-from ..clean.live_preset import LivePipeline, LivePose
 from .record import TakeRecorder
 from .sanity import DegenerateFrame, check_frame
-from .avatar import RootFit, read_avatar, root_fit
 from .vmc import VmcSender
 from .wire import MAX_MESSAGE, ProtocolError, loads, pack, unpack
-from ..choices import SERVE_PORT
 
 DEFAULT_PORT = SERVE_PORT
 LOCKOUT_TRIES = 5

@@ -17,13 +17,13 @@ from typing import Any
 
 import numpy as np
 
-from ..io.take_vision import BAD_CAMERA, BAD_IMAGE, HAND_SHAPE, FACE_TYPES, are_numbers, count_dropped, is_number
+from ..choices import ARKIT_FPS
+from ..clean.live_frame import LiveFrame, LiveHeader
+from ..io.take_vision import BAD_CAMERA, BAD_IMAGE, FACE_TYPES, HAND_SHAPE, are_numbers, count_dropped, is_number
 from ..take import Take
 from ..transforms import compose, quat_from_matrix, quat_to_matrix
-from ..vision import N_HAND_POINTS, TYRAX_HAND_POINTS, HAND_POINTS, VisionObservations, drop_garbage
-from ..clean.live_frame import LiveFrame, LiveHeader
+from ..vision import HAND_POINTS, N_HAND_POINTS, TYRAX_HAND_POINTS, VisionObservations, drop_garbage
 from .wire import ProtocolError, floats, number, pack, skeleton, vector
-from ..choices import ARKIT_FPS
 
 VISION_KEYS = ("cq", "fa", "ia", "hl", "hr")
 # ``ia`` given as one number (width / height) leaves the pixel size unknown: the image is

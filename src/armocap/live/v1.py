@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..choices import ARKIT_FPS
+from ..clean.live_frame import LiveFrame, LiveHeader
 from ..io.take_vision import for_writing, parse_vision, vision_object
 from ..take import Take
 from ..transforms import from_column_major, to_column_major
-from ..clean.live_frame import LiveFrame, LiveHeader
 from .wire import MAX_NUMBER, ProtocolError, floats, number, pack, skeleton
-from ..choices import ARKIT_FPS
 
 PROTO = "armocap"
 VERSION = 1

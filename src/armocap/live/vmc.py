@@ -28,9 +28,9 @@ import numpy as np
 from pythonosc.osc_bundle_builder import IMMEDIATELY, OscBundleBuilder
 from pythonosc.osc_message_builder import OscMessageBuilder
 
+from ..choices import VMC_PORT
 from ..errors import ArmocapError
 from ..skeleton import Skeleton
-from ..choices import VMC_PORT
 
 DEFAULT_PORT = VMC_PORT  # the receivers' ("Marionette") port
 MAX_BUNDLE = 1200  # bytes: what the reference sender keeps each bundle under

@@ -19,7 +19,6 @@ import os
 from collections import deque
 from dataclasses import dataclass
 from importlib import resources
-
 from typing import cast
 
 import numpy as np
@@ -28,8 +27,8 @@ from ..choices import RIG_PRESETS
 from ..errors import ArmocapError
 from ..finite import check_motion
 from ..motion import Motion
-from ..skeleton import Skeleton
 from ..naming import CONVENTIONS, guess_names
+from ..skeleton import Skeleton
 from ..transforms import NUMPY_OPS, QuatOps, quat_between
 
 PRESETS = RIG_PRESETS
