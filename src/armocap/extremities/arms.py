@@ -34,6 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..skeleton import Skeleton
+from ..transforms import quat_between, quat_from_rotvec, quat_to_matrix
 
 SIDES = ("left", "right")
 
@@ -232,22 +233,14 @@ def two_bone(shoulder: np.ndarray, elbow: np.ndarray, wrist: np.ndarray, upper: 
 
 
 def swing(u: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """(3, 3) the shortest rotation taking the direction of ``u`` (3,) to that of ``v``."""
-    a, b = u / np.linalg.norm(u), v / np.linalg.norm(v)
-    axis = np.cross(a, b)
-    s, c = float(np.linalg.norm(axis)), float(a @ b)
-    if s < 1e-12:
-        if c > 0:
-            return np.eye(3)
-        perp = np.cross(a, [1.0, 0.0, 0.0] if abs(a[0]) < 0.9 else [0.0, 1.0, 0.0])
-        return axis_angle(perp / np.linalg.norm(perp), np.pi)
-    return axis_angle(axis / s, float(np.arctan2(s, c)))
+    """(3, 3) the shortest rotation taking the direction of ``u`` (3,) to that of ``v``
+    (transforms.quat_between's, opposite directions included)."""
+    return quat_to_matrix(quat_between(u, v))
 
 
 def axis_angle(axis: np.ndarray, angle: float) -> np.ndarray:
     """(3, 3) the rotation by ``angle`` radians about the unit ``axis`` (3,)."""
-    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+    return quat_to_matrix(quat_from_rotvec(np.asarray(axis, float) * angle))
 
 
 def twist_angle(rot: np.ndarray, axis: np.ndarray) -> float:

@@ -657,11 +657,7 @@ def _contiguous(a):
 
 def _rotvec_matrix(v: np.ndarray) -> np.ndarray:
     """(3,) rotation vector -> (3, 3)."""
-    t = float(np.linalg.norm(v))
-    k = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-    if t < 1e-12:
-        return np.eye(3) + k
-    return np.eye(3) + np.sin(t) / t * k + (1.0 - np.cos(t)) / (t * t) * (k @ k)
+    return quat_to_matrix(quat_from_rotvec(np.asarray(v, float)))
 
 
 def wrist_quat(model: HandModel, angles: np.ndarray) -> np.ndarray:
