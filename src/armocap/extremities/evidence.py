@@ -265,3 +265,20 @@ def moving_columns(q: np.ndarray) -> np.ndarray:
     a joint the capture measured, which a solver of frozen joints leaves as it is (ARKit
     never moves the wrists and fingers by a bit; a source that does measured them)."""
     return np.array([not is_frozen(q[:, k]) for k in range(q.shape[1])], bool)
+
+
+class MovedSince:
+    """The live form of is_frozen: which of K columns of unit local quats have turned by
+    more than FROZEN_TOLERANCE_DEG from the first frame given, on any frame so far."""
+
+    def __init__(self, k: int):
+        self.first: np.ndarray | None = None  # (K, 4)
+        self.moved = np.zeros(k, bool)
+        self._cos = np.cos(np.radians(FROZEN_TOLERANCE_DEG) / 2)
+
+    def update(self, q: np.ndarray) -> np.ndarray:
+        """``q`` (K, 4) this frame's columns -> (K,) moved so far (unit quaternions: no norms)."""
+        if self.first is None:
+            self.first = np.array(q, float)
+        self.moved |= np.abs(np.einsum("ij,ij->i", q, self.first)) < self._cos
+        return self.moved

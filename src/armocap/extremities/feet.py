@@ -46,7 +46,7 @@ from ..clean.feet import (
 )
 from ..motion import Motion
 from ..transforms import quat_apply, quat_between, quat_multiply
-from .evidence import FROZEN_TOLERANCE_DEG, SOURCE_ARKIT, SOURCE_FLOOR, SOURCE_LEG, is_frozen
+from .evidence import SOURCE_ARKIT, SOURCE_FLOOR, SOURCE_LEG, MovedSince, is_frozen
 
 # The foot relative to the shin and the toes relative to the foot, degrees, intrinsic
 # YXZ about the rest frame's axes: yaw about +Y (ab/adduction), pitch about +X
@@ -284,11 +284,10 @@ class LiveFeet:
         self.need = max(1, int(self.p.min_contact_s * fps))
         self.held = {s: 0 for s in self.legs}
         self.weight = {s: 0.0 for s in self.legs}
-        self.first: np.ndarray | None = None  # (4, 4) the captured feet and toes on the first frame
+        self._moved = MovedSince(4)  # the captured feet and toes against the first frame's
         self.moving: set[str] = set()
         self.floor: float | None = None
         self._since_fit = 0
-        self._cos_frozen = np.cos(np.radians(FROZEN_TOLERANCE_DEG) / 2)
         self._wait = max(1, round(FROZEN_WAIT_S * fps))  # frames a side must stay frozen first
         self._seen = 0
         if self.ok:
@@ -307,12 +306,9 @@ class LiveFeet:
         knees, ank, toe = self.knees, self.ank, self.toe
         sides = ("left", "right")
         if len(self.moving) < 2:  # is_frozen against the first frame, both sides at once
-            now = q[ank + toe]
-            if self.first is None:
-                self.first = now.copy()
-            cos = np.abs(np.einsum("ij,ij->i", now, self.first))  # unit quaternions: no norms
+            moved = self._moved.update(q[ank + toe])
             for k, side in enumerate(sides):
-                if cos[k] < self._cos_frozen or cos[k + 2] < self._cos_frozen:
+                if moved[k] or moved[k + 2]:
                     self.moving.add(side)
         now_pos = pos[ank + toe]
         if self.raw.n == len(self.raw.a):  # the running sum of the kept rows

@@ -18,7 +18,7 @@ import numpy as np
 from ..frame_kernels import FRAME_OPS
 from ..skeleton import FrameFK, Skeleton
 from ..vision import VisionObservations
-from .evidence import FROZEN_TOLERANCE_DEG, resolve_camera
+from .evidence import MovedSince, resolve_camera
 from .feet import LiveFeet
 from .head import LiveHead, chain_indices
 
@@ -68,11 +68,9 @@ class LiveExtremities:
         # which of them the stream has moved (then left as captured from that frame on)
         cols = self.hands.joints if self.hands is not None else np.zeros(0, np.int64)
         self._guarded = np.array([joint_group(names[j]) in HAND_GROUPS for j in cols], bool)
-        self._measured = np.zeros(len(cols), bool)
-        self._first: np.ndarray | None = None
-        self._cos_frozen = np.cos(np.radians(FROZEN_TOLERANCE_DEG) / 2)
+        self._hands_moved = MovedSince(len(cols))
         self._head = names.index("head_joint") if "head_joint" in names else None
-        self._head_first: np.ndarray | None = None
+        self._head_moved = MovedSince(1)
         self.solve_feet = "feet" in run
         self._obs: VisionObservations | None = None  # this frame's row, for the hands
         self._camera: np.ndarray | None = None
@@ -81,11 +79,7 @@ class LiveExtremities:
 
     def _head_moves(self, q: np.ndarray) -> bool:
         """Whether the captured head_joint (q (K, 4)) has turned from its first frame's."""
-        if self._head is None:
-            return False
-        if self._head_first is None:
-            self._head_first = q[self._head].copy()
-        return bool(abs(float(q[self._head] @ self._head_first)) < self._cos_frozen)
+        return self._head is not None and bool(self._head_moved.update(q[[self._head]])[0])
 
     def observe(self, obs: VisionObservations, camera: np.ndarray | None) -> None:
         """One frame's observations (a one-row VisionObservations), as it arrives;
@@ -136,11 +130,8 @@ class LiveExtremities:
             captured = q[self.hands.joints]
             q[self.hands.joints] = self.hands.step(t, q, root, self._obs, self._camera, k)
             # wrists and fingers the stream measures (they move) are left as captured
-            if self._first is None:
-                self._first = captured.copy()
-            cos_half = np.abs(np.sum(captured * self._first, axis=-1))
-            self._measured |= self._guarded & (cos_half < self._cos_frozen)
-            q[self.hands.joints[self._measured]] = captured[self._measured]
+            measured = self._guarded & self._hands_moved.update(captured)
+            q[self.hands.joints[measured]] = captured[measured]
             sources.update({g: int(c) for g, c in self.hands.source.items()})
             self._obs = None
         if self.feet.ok and self.solve_feet:
